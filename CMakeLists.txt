@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.18)
+project(nerf_cpu LANGUAGES CXX)
+
+# Layered libraries, each folder one target, dependencies pointing down only:
+#   util <- datasets <- {nerf, sfm} <- pipeline (the `nerf` executable)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(NERF_NATIVE "Optimise Release builds for the building machine (-march=native)" ON)
+if(NERF_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-march=native)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+include(cmake/RequirePackage.cmake)
+nerf_require_package(Eigen3 libeigen3-dev CONFIG)
+nerf_require_package(Ceres libceres-dev)
+nerf_require_package(OpenImageIO libopenimageio-dev CONFIG)
+nerf_require_package(OpenCV libopencv-dev COMPONENTS core imgproc)
+nerf_require_package(nlohmann_json nlohmann-json3-dev CONFIG)
+nerf_require_package(CLI11 libcli11-dev CONFIG)
+nerf_require_package(OpenMP "libgomp1 (part of build-essential)")
+nerf_require_package(GTest libgtest-dev)
+nerf_require_program(COLMAP_EXECUTABLE colmap colmap)
+nerf_require_program(FFMPEG_EXECUTABLE ffmpeg ffmpeg)
+
+enable_testing()
+include(GoogleTest)
+
+# Where tests find data: the embedded scenes and the shared real scenes.
+set(NERF_DATASETS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/datasets")
+get_filename_component(NERF_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+# nerf_add_test(NAME SOURCES... LIBS ... [LABELS ...]): one GoogleTest binary registered with ctest.
+function(nerf_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    NERF_DATASETS_DIR="${NERF_DATASETS_DIR}" NERF_SHARED_DATA_DIR="${NERF_SHARED_DATA_DIR}"
+    NERF_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  set(labels unit)
+  if(ARG_LABELS)
+    set(labels ${ARG_LABELS})
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(util)
+add_subdirectory(datasets)
+add_subdirectory(nerf)
+add_subdirectory(sfm)
+add_subdirectory(pipeline)
+add_subdirectory(tests)
+add_subdirectory(bench)

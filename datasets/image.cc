@@ -1,0 +1,118 @@
+#include "datasets/image.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+
+namespace {
+
+OIIO::ImageBuf ReadOriented(const std::string& path) {
+  CheckInput(fs::exists(path), path, "image file not found");
+  OIIO::ImageBuf source(path);
+  if (!source.read(0, 0, /*force=*/true, OIIO::TypeDesc::FLOAT)) {
+    throw InputError(StrCat(path, ": cannot read image (", source.geterror(), ")"));
+  }
+  // EXIF orientation (phones often store portrait shots rotated).
+  if (source.orientation() != 1) return OIIO::ImageBufAlgo::reorient(source);
+  return source;
+}
+
+}  // namespace
+
+bool HasImageExtension(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".tif" || ext == ".tiff" ||
+         ext == ".exr";
+}
+
+Image ReadImage(const std::string& path) {
+  const OIIO::ImageBuf buf = ReadOriented(path);
+  const OIIO::ImageSpec& spec = buf.spec();
+  CheckInput(spec.nchannels >= 1, path, "image has no channels");
+  // Grey -> RGB, RGB stays, RGBA stays; extra channels beyond 4 are dropped.
+  const int channels = spec.nchannels >= 4 ? 4 : 3;
+  Image image(spec.width, spec.height, channels);
+  std::vector<float> raw(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
+  if (!buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, raw.data())) {
+    throw InputError(StrCat(path, ": cannot decode pixels (", buf.geterror(), ")"));
+  }
+  const bool associated = spec.nchannels >= 4 && spec.alpha_channel == 3 &&
+                          spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 0;
+  const size_t n = static_cast<size_t>(spec.width) * spec.height;
+  for (size_t i = 0; i < n; ++i) {
+    const float* src = &raw[i * spec.nchannels];
+    float* dst = &image.pixels[i * channels];
+    for (int c = 0; c < 3; ++c) dst[c] = src[spec.nchannels >= 3 ? c : 0];
+    if (channels == 4) {
+      const float alpha = src[3];
+      dst[3] = alpha;
+      // OpenImageIO hands PNG RGBA over premultiplied; undo it to get Blender's straight colour.
+      if (associated && alpha > 0.0f) {
+        for (int c = 0; c < 3; ++c) dst[c] = std::min(1.0f, dst[c] / alpha);
+      }
+    }
+    for (int c = 0; c < channels; ++c) dst[c] = std::clamp(dst[c], 0.0f, 1.0f);
+  }
+  return image;
+}
+
+ImageSize ReadImageSize(const std::string& path) {
+  CheckInput(fs::exists(path), path, "image file not found");
+  auto input = OIIO::ImageInput::open(path);
+  if (!input) throw InputError(StrCat(path, ": cannot read image (", OIIO::geterror(), ")"));
+  const OIIO::ImageSpec& spec = input->spec();
+  const int orientation = spec.get_int_attribute("Orientation", 1);
+  ImageSize size{spec.width, spec.height, spec.nchannels >= 4 ? 4 : 3};
+  if (orientation >= 5 && orientation <= 8) std::swap(size.width, size.height);  // 90-degree turns
+  return size;
+}
+
+void WriteImage(const std::string& path, const Image& image) {
+  OIIO::ImageSpec spec(image.width, image.height, image.channels, OIIO::TypeDesc::UINT8);
+  if (image.channels == 4) {
+    spec.alpha_channel = 3;
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+  }
+  spec.attribute("CompressionQuality", 95);
+  WriteFileAtomically(path, [&](const std::string& temp_path) {
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out || !out->open(temp_path, spec) ||
+        !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) || !out->close()) {
+      throw InputError(StrCat(path, ": cannot write image (", OIIO::geterror(), ")"));
+    }
+  });
+}
+
+void ResizeImageFile(const std::string& input_path, const std::string& output_path, int out_width,
+                     int out_height) {
+  const OIIO::ImageBuf source = ReadOriented(input_path);
+  OIIO::ImageSpec spec = source.spec();
+  spec.width = spec.full_width = out_width;
+  spec.height = spec.full_height = out_height;
+  spec.attribute("Orientation", 1);  // pixels are upright now
+  OIIO::ImageBuf resized(spec);
+  // A box filter as wide as the scale factor averages the covered source area.
+  const float filter_width = std::max(1.0f, static_cast<float>(source.spec().width) / out_width);
+  if (!OIIO::ImageBufAlgo::resize(resized, source, "box", filter_width)) {
+    throw InputError(StrCat(input_path, ": resize failed (", resized.geterror(), ")"));
+  }
+  resized.specmod().attribute("CompressionQuality", 92);
+  WriteFileAtomically(output_path, [&](const std::string& temp_path) {
+    if (!resized.write(temp_path, OIIO::TypeDesc::UINT8)) {
+      throw InputError(StrCat(output_path, ": cannot write image (", resized.geterror(), ")"));
+    }
+  });
+}
+
+}  // namespace nerf

@@ -1,0 +1,88 @@
+#include "datasets/image.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include "util/error.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+TEST(Image, RgbaPngRoundTripsStraightAlphaTo8Bits) {
+  Image image(4, 3, 4);
+  for (int y = 0; y < 3; ++y) {
+    for (int x = 0; x < 4; ++x) {
+      image.at(x, y, 0) = x / 3.0f;
+      image.at(x, y, 1) = y / 2.0f;
+      image.at(x, y, 2) = 0.25f;
+      image.at(x, y, 3) = (x + y) / 5.0f;
+    }
+  }
+  const std::string path = (MakeTestTempDir() / "rgba.png").string();
+  WriteImage(path, image);
+  const Image back = ReadImage(path);
+  ASSERT_EQ(back.channels, 4);
+  ASSERT_EQ(back.width, 4);
+  for (int y = 0; y < 3; ++y) {
+    for (int x = 0; x < 4; ++x) {
+      EXPECT_NEAR(back.at(x, y, 3), image.at(x, y, 3), 0.5 / 255);
+      if (image.at(x, y, 3) > 0.3f) {  // colour of nearly transparent pixels is quantised harder
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(back.at(x, y, c), image.at(x, y, c), 2.0 / 255);
+      }
+    }
+  }
+}
+
+TEST(Image, Reads16BitPng) {
+  const std::string path = (MakeTestTempDir() / "deep.png").string();
+  OIIO::ImageSpec spec(2, 1, 3, OIIO::TypeDesc::UINT16);
+  const uint16_t pixels[6] = {0, 32768, 65535, 1000, 2000, 3000};
+  auto out = OIIO::ImageOutput::create(path);
+  ASSERT_TRUE(out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT16, pixels) && out->close());
+  const Image image = ReadImage(path);
+  EXPECT_NEAR(image.at(0, 0, 1), 32768.0 / 65535.0, 1e-6);
+  EXPECT_NEAR(image.at(1, 0, 0), 1000.0 / 65535.0, 1e-6);
+}
+
+TEST(Image, AppliesExifOrientation) {
+  // 3 wide, 2 high, stored with Orientation 6 (rotate 90 degrees clockwise to display).
+  const std::string path = (MakeTestTempDir() / "rotated.jpg").string();
+  OIIO::ImageSpec spec(3, 2, 3, OIIO::TypeDesc::UINT8);
+  spec.attribute("Orientation", 6);
+  std::vector<uint8_t> pixels(18, 128);
+  auto out = OIIO::ImageOutput::create(path);
+  ASSERT_TRUE(out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) &&
+              out->close());
+  const Image image = ReadImage(path);
+  EXPECT_EQ(image.width, 2);
+  EXPECT_EQ(image.height, 3);
+  const ImageSize size = ReadImageSize(path);
+  EXPECT_EQ(size.width, 2);
+  EXPECT_EQ(size.height, 3);
+}
+
+TEST(Image, ResizeKeepsExifFocalLength) {
+  const std::string dir = MakeTestTempDir().string();
+  OIIO::ImageSpec spec(16, 12, 3, OIIO::TypeDesc::UINT8);
+  spec.attribute("Exif:FocalLength", 4.25f);
+  std::vector<uint8_t> pixels(16 * 12 * 3, 200);
+  auto out = OIIO::ImageOutput::create(dir + "/in.jpg");
+  ASSERT_TRUE(out->open(dir + "/in.jpg", spec) && out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) &&
+              out->close());
+  ResizeImageFile(dir + "/in.jpg", dir + "/out.jpg", 4, 3);
+  auto in = OIIO::ImageInput::open(dir + "/out.jpg");
+  ASSERT_TRUE(in);
+  EXPECT_EQ(in->spec().width, 4);
+  EXPECT_NEAR(in->spec().get_float_attribute("Exif:FocalLength"), 4.25f, 1e-4);
+  EXPECT_NEAR(ReadImage(dir + "/out.jpg").at(1, 1, 0), 200 / 255.0, 3 / 255.0);
+}
+
+TEST(Image, MissingAndCorruptFilesAreNamed) {
+  EXPECT_INPUT_ERROR(ReadImage("/no/such.png"), "/no/such.png: image file not found");
+  EXPECT_FALSE(HasImageExtension("notes.txt"));
+  EXPECT_TRUE(HasImageExtension("IMG_1.JPG"));
+}
+
+}  // namespace
+}  // namespace nerf

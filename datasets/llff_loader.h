@@ -1,0 +1,46 @@
+// LLFF scenes: `poses_bounds.npy` + `images/` (or a downscaled `images_N/`).
+//
+// poses_bounds.npy is an N x 17 float64 array, one row per image in sorted file-name order: a 3x5
+// matrix [R | c | hwf] flattened row-major, rotation columns [down, right, backwards], camera centre
+// c, hwf = (height, width, focal) of the full-resolution images, then the near and far depth bounds.
+#ifndef DATASETS_LLFF_LOADER_H_
+#define DATASETS_LLFF_LOADER_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "datasets/camera_conventions.h"
+#include "datasets/scene.h"
+
+namespace nerf {
+
+struct LlffPosesBounds {
+  std::vector<Matrix35d> poses;        // LLFF layout, as in the file
+  std::vector<Eigen::Vector2d> bounds;  // (near, far) per view
+};
+
+// Throws InputError naming the file when it is missing, malformed or not N x 17.
+LlffPosesBounds ReadLlffPosesBounds(const std::string& path);
+void WriteLlffPosesBounds(const std::string& path, const LlffPosesBounds& poses_bounds);
+
+struct LlffOptions {
+  // Which image folder to read: 1 reads `images/`, N > 1 reads `images_N/` (which must exist).
+  int downsample = 1;
+  // Every `holdout`-th view (0, N, 2N, ...) goes to the test split, as in nerf-pytorch; 0: none.
+  int holdout = 8;
+  // false: read image sizes only, leave View::image empty.
+  bool load_images = true;
+
+  void Check() const;  // throws InputError on out-of-range values
+};
+
+// Reads an LLFF scene folder. Intrinsics are scaled to the loaded images: fx = focal * W / hwf_W.
+Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options = LlffOptions());
+
+// Sorted image files (by extension) of a folder; throws InputError if the folder does not exist.
+std::vector<std::string> ListImageFiles(const std::string& folder);
+
+}  // namespace nerf
+
+#endif  // DATASETS_LLFF_LOADER_H_
