@@ -1,1 +1,11 @@
+add_library(nerf_core rays.cc sampling.cc adam.cc checkpoint.cc scene_setup.cc trainer.cc
+                      render_image.cc)
+target_include_directories(nerf_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(nerf_core PUBLIC nerf_datasets Ceres::ceres Eigen3::Eigen OpenMP::OpenMP_CXX)
 
+nerf_add_test(nerf_core_test
+  SOURCES kernels_test.cc positional_encoding_test.cc nerf_mlp_test.cc sampling_test.cc
+          volume_rendering_test.cc nerf_renderer_test.cc adam_test.cc checkpoint_test.cc
+          rays_test.cc
+  LIBS nerf_core)
+nerf_add_test(nerf_training_test SOURCES training_test.cc LIBS nerf_core)

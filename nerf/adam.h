@@ -1,0 +1,44 @@
+// Adam (Kingma & Ba 2015) on flat parameter / gradient buffers, with PyTorch's bias correction, so
+// that one optimiser serves every module. Defaults are nerf-pytorch's.
+#ifndef NERF_ADAM_H_
+#define NERF_ADAM_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace nerf {
+
+struct AdamOptions {
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double epsilon = 1e-8;
+  void Check() const;  // throws std::invalid_argument
+};
+
+// lr * 0.1^(step / (decay_ksteps * 1000)): nerf-pytorch's exponential decay (lrate_decay = 250).
+double DecayedLearningRate(double base_lr, double decay_ksteps, int64_t step);
+
+class Adam {
+ public:
+  Adam(size_t n_params, const AdamOptions& options = AdamOptions());
+
+  // One update: params -= lr * m_hat / (sqrt(v_hat) + eps).
+  void Step(double learning_rate, const float* grads, float* params);
+
+  int64_t step() const { return step_; }
+  std::vector<float>& first_moment() { return m_; }
+  std::vector<float>& second_moment() { return v_; }
+  const std::vector<float>& first_moment() const { return m_; }
+  const std::vector<float>& second_moment() const { return v_; }
+  void set_step(int64_t step) { step_ = step; }
+
+ private:
+  AdamOptions options_;
+  std::vector<float> m_, v_;
+  int64_t step_ = 0;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_ADAM_H_

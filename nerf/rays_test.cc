@@ -1,0 +1,73 @@
+#include "nerf/rays.h"
+
+#include <gtest/gtest.h>
+
+#include "datasets/blender_loader.h"
+#include "datasets/llff_loader.h"
+#include "nerf/scene_setup.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+TEST(Rays, PinholeRaysFollowNerfPytorch) {
+  const PinholeCamera camera{8, 6, 10.0, 10.0, 4.0, 3.0};
+  Eigen::Matrix4d world_from_cam = Eigen::Matrix4d::Identity();
+  world_from_cam.block<3, 1>(0, 3) << 1, 2, 3;
+  RaySpace space;
+  space.near = 2;
+  space.far = 6;
+  const Ray<double> centre = CameraRay(camera, world_from_cam, 4, 3, space);
+  EXPECT_EQ(centre.direction[2], -1.0);
+  EXPECT_EQ(centre.direction[0], 0.0);
+  EXPECT_EQ(centre.origin[1], 2.0);
+  // Column 0, row 0 is left (-x) and up (+y) of the centre.
+  const Ray<double> corner = CameraRay(camera, world_from_cam, 0, 0, space);
+  EXPECT_DOUBLE_EQ(corner.direction[0], -0.4);
+  EXPECT_DOUBLE_EQ(corner.direction[1], 0.3);
+  EXPECT_NEAR(std::hypot(corner.viewdir[0], corner.viewdir[1], corner.viewdir[2]), 1.0, 1e-15);
+}
+
+TEST(Rays, NdcRaysStartOnTheNearPlaneOfForwardFacingScenes) {
+  NERF_REQUIRE_SHARED_DATA();
+  LlffOptions options;
+  options.downsample = 8;
+  options.load_images = false;
+  const PreparedScene scene = PrepareScene(LoadLlffScene(SharedDataDir() + "/fern", options), {});
+  ASSERT_TRUE(scene.space.ndc);
+  EXPECT_NEAR(scene.min_bound, 1.0 / 0.75, 1e-12);
+  for (const PreparedView& view : scene.views) {
+    const Ray<double> ray = CameraRay(view.camera, view.world_from_cam, 100, 200, scene.space);
+    EXPECT_NEAR(ray.origin[2], -1.0, 1e-9);
+    EXPECT_NEAR(ray.origin[2] + ray.direction[2], 1.0, 1e-9);
+  }
+  // Recentering puts the average camera at the origin, looking down -z.
+  std::vector<Eigen::Matrix4d> poses;
+  for (const PreparedView& view : scene.views) poses.push_back(view.world_from_cam);
+  EXPECT_TRUE(AveragePose(poses).isApprox(Eigen::Matrix4d::Identity(), 1e-9));
+}
+
+TEST(SceneSetup, ChoosesPerSceneAndSaysWhy) {
+  BlenderOptions blender;
+  blender.load_images = false;
+  const PreparedScene lego = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small", blender), {});
+  EXPECT_FALSE(lego.space.ndc);
+  EXPECT_TRUE(lego.white_background);
+  EXPECT_EQ(lego.space.near, 2.0);
+  EXPECT_EQ(lego.space.far, 6.0);
+  ASSERT_EQ(lego.choices.size(), 2u);
+  EXPECT_NE(lego.choices[0].reason.find("RGBA"), std::string::npos);
+
+  LlffOptions llff;
+  llff.load_images = false;
+  SceneSetupOptions options;
+  options.ndc = Toggle::kOff;
+  const PreparedScene fern = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), options);
+  EXPECT_FALSE(fern.space.ndc);
+  EXPECT_FALSE(fern.white_background);
+  EXPECT_NEAR(fern.space.near, 0.9 / 0.75, 1e-12);
+  EXPECT_EQ(fern.choices.back().reason, "set by option");
+}
+
+}  // namespace
+}  // namespace nerf

@@ -1,0 +1,68 @@
+// From a loaded Scene to what NeRF trains on: normalised poses, target colours with the background
+// applied, and the ray space (NDC or a depth range). Every choice is recorded with its reason.
+//
+// Forward-facing (LLFF) scenes follow nerf-pytorch's load_llff_data: scale so that the nearest bound
+// becomes 1 / bd_factor, re-centre on the average pose, then NDC rays (near 0, far 1). Without NDC:
+// near = 0.9 * min bound, far = max bound. Synthetic scenes keep their poses and bounds (2, 6).
+#ifndef NERF_SCENE_SETUP_H_
+#define NERF_SCENE_SETUP_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <string>
+#include <vector>
+
+#include "datasets/scene.h"
+#include "nerf/rays.h"
+
+namespace nerf {
+
+enum class Toggle { kAuto, kOn, kOff };
+Toggle ParseToggle(const std::string& text, const std::string& option_name);
+const char* ToggleName(Toggle toggle);
+
+struct SceneSetupOptions {
+  Toggle ndc = Toggle::kAuto;               // auto: NDC exactly for forward-facing scenes
+  Toggle white_background = Toggle::kAuto;  // auto: on exactly for RGBA images
+  double bd_factor = 0.75;                  // LLFF: nearest bound becomes 1 / bd_factor
+  bool recenter = true;                     // LLFF: re-centre poses on their average
+  void Check() const;                       // throws InputError
+};
+
+struct PreparedView {
+  std::string name;
+  Split split = Split::kTrain;
+  PinholeCamera camera;
+  Eigen::Matrix4d world_from_cam;  // normalised
+  Image rgb;                       // 3 channels, background applied
+};
+
+struct SetupChoice {
+  std::string name;    // e.g. "ndc"
+  std::string value;   // e.g. "on"
+  std::string reason;  // e.g. "cameras are forward-facing"
+};
+
+struct PreparedScene {
+  SceneKind kind = SceneKind::kForwardFacing;
+  RaySpace space;
+  bool white_background = false;
+  // x_normalised = scale * (normalised_from_world * x_world): what the normalisation did.
+  Eigen::Matrix4d normalized_from_world = Eigen::Matrix4d::Identity();
+  double scale = 1.0;
+  double min_bound = 0.0, max_bound = 0.0;  // depth bounds after scaling
+  std::vector<PreparedView> views;
+  std::vector<SetupChoice> choices;
+
+  std::vector<int> ViewsInSplit(Split split) const;
+};
+
+// The average camera (nerf-pytorch's poses_avg): mean centre, mean backwards axis, mean up axis.
+Eigen::Matrix4d AveragePose(const std::vector<Eigen::Matrix4d>& world_from_cams);
+
+PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options);
+
+}  // namespace nerf
+
+#endif  // NERF_SCENE_SETUP_H_

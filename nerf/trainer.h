@@ -1,0 +1,80 @@
+// The training loop of the seed NeRF: batches of random rays, coarse + fine MSE, reverse-mode
+// gradients, Adam with nerf-pytorch's exponential learning-rate decay.
+//
+// Rays are split into chunks of `chunk_rays`; the two cores each take chunks and accumulate into
+// their own gradient buffer, summed after the batch (no shared writes, no races). With a fixed seed
+// and thread count the run is deterministic.
+#ifndef NERF_TRAINER_H_
+#define NERF_TRAINER_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "nerf/adam.h"
+#include "nerf/nerf_renderer.h"
+#include "nerf/scene_setup.h"
+
+namespace nerf {
+
+struct TrainOptions {
+  int batch_rays = 1024;        // N_rand: rays per step
+  double learning_rate = 5e-4;  // lrate
+  double lrate_decay = 250;     // thousands of steps over which the rate falls 10x
+  bool no_batching = false;     // true: each step's rays come from one random image
+  int precrop_iters = 0;        // steps that sample only the centre crop (no_batching only)
+  double precrop_frac = 0.5;    // side of that crop as a fraction of the image
+  uint64_t seed = 0;
+  int chunk_rays = 32;  // rays per work item: bounds the per-thread working set
+  void Check() const;   // throws InputError
+};
+
+struct StepStats {
+  double loss = 0;         // coarse + fine MSE
+  double psnr = 0;         // of the final (fine, else coarse) colour
+  double learning_rate = 0;
+};
+
+class NerfTrainer {
+ public:
+  NerfTrainer(const NerfModelConfig& model, const TrainOptions& options, const PreparedScene* scene);
+
+  StepStats Step();
+
+  const NerfRenderer<float>& renderer() const { return renderer_; }
+  std::vector<float>& params() { return params_; }
+  const std::vector<float>& params() const { return params_; }
+  Adam& adam() { return adam_; }
+  int64_t step() const { return adam_.step(); }
+
+ private:
+  struct ThreadState {
+    NerfRenderer<float>::Workspace workspace;
+    std::vector<float> grads;
+    std::vector<RayRenderOutput<float>> coarse, fine;
+    std::vector<float> d_coarse, d_fine;
+  };
+  void SampleBatch();
+  void ShuffleAllRays();
+
+  NerfModelConfig model_;
+  TrainOptions options_;
+  const PreparedScene* scene_;
+  std::vector<int> train_views_;
+  NerfRenderer<float> renderer_;
+  std::vector<float> params_, grads_;
+  Adam adam_;
+  RandomStream rng_;
+  std::vector<ThreadState> threads_;
+  // The batch.
+  std::vector<Ray<float>> rays_;
+  std::vector<float> targets_;
+  std::vector<uint64_t> ray_ids_;
+  // Batching over all images: a shuffled list of (view, pixel), consumed epoch by epoch.
+  std::vector<uint64_t> all_rays_;
+  size_t next_ray_ = 0;
+  std::vector<uint32_t> pixel_pool_;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_TRAINER_H_
