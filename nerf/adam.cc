@@ -31,9 +31,10 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   const float inv_sqrt_correction2 = 1.0 / std::sqrt(correction2);
   const float eps = options_.epsilon;
   const size_t n = m_.size();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static, 4096)
   for (size_t i = 0; i < n; ++i) {
     const float g = grads[i];
+    if (g == 0.0f && i >= sparse_begin_ && i < sparse_end_) continue;
     m_[i] = b1 * m_[i] + one_minus_b1 * g;
     v_[i] = b2 * v_[i] + one_minus_b2 * g * g;
     params[i] -= step_size * m_[i] / (std::sqrt(v_[i]) * inv_sqrt_correction2 + eps);

@@ -32,11 +32,19 @@ class Adam {
   const std::vector<float>& first_moment() const { return m_; }
   const std::vector<float>& second_moment() const { return v_; }
   void set_step(int64_t step) { step_ = step; }
+  // Entries in [begin, end) whose gradient is exactly 0 are left alone (value and moments), as
+  // tiny-cuda-nn does for hash tables: most entries see no sample in a step, and decaying their
+  // moments would move them anyway.
+  void set_sparse_range(size_t begin, size_t end) {
+    sparse_begin_ = begin;
+    sparse_end_ = end;
+  }
 
  private:
   AdamOptions options_;
   std::vector<float> m_, v_;
   int64_t step_ = 0;
+  size_t sparse_begin_ = 0, sparse_end_ = 0;
 };
 
 }  // namespace nerf

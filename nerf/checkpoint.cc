@@ -76,6 +76,8 @@ void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint) {
     out.append(reinterpret_cast<const char*>(v->data()), n * sizeof(float));
   }
   Append(&out, checkpoint.step);
+  Append(&out, static_cast<uint64_t>(checkpoint.extra.size()));
+  out.append(reinterpret_cast<const char*>(checkpoint.extra.data()), checkpoint.extra.size() * sizeof(float));
   Append(&out, Fnv1a(out.data(), out.size()));
   WriteStringAtomically(path, out);
 }
@@ -97,6 +99,10 @@ Checkpoint LoadCheckpoint(const std::string& path) {
   reader.ReadFloats(n, &checkpoint.adam_m);
   reader.ReadFloats(n, &checkpoint.adam_v);
   checkpoint.step = reader.Read<int64_t>();
+  const uint64_t n_extra = reader.Read<uint64_t>();
+  CheckInput(n_extra <= bytes.size() / sizeof(float), path, "truncated checkpoint (claims ", n_extra,
+             " state values)");
+  reader.ReadFloats(n_extra, &checkpoint.extra);
   const size_t body = reader.offset();
   const uint64_t checksum = reader.Read<uint64_t>();
   CheckInput(checksum == Fnv1a(bytes.data(), body), path,

@@ -20,6 +20,7 @@ Checkpoint Example() {
   c.adam_m = {0.1f, 0.2f, 0.3f};
   c.adam_v = {0.01f, 0.02f, 0.03f};
   c.step = 1234;
+  c.extra = {7.0f, 8.0f};
   return c;
 }
 
@@ -32,6 +33,7 @@ TEST(Checkpoint, RoundTrips) {
   EXPECT_EQ(back.adam_m, Example().adam_m);
   EXPECT_EQ(back.adam_v, Example().adam_v);
   EXPECT_EQ(back.step, 1234);
+  EXPECT_EQ(back.extra, Example().extra);
 }
 
 TEST(Checkpoint, RejectsTruncatedCorruptAndForeignFiles) {

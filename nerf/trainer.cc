@@ -24,85 +24,24 @@ NerfTrainer::NerfTrainer(const NerfModelConfig& model, const TrainOptions& optio
                          const PreparedScene* scene)
     : model_(model),
       options_((options.Check(), options)),
-      scene_(scene),
-      train_views_(scene->ViewsInSplit(Split::kTrain)),
       renderer_(model),
       params_(renderer_.n_params()),
       grads_(renderer_.n_params()),
       adam_(renderer_.n_params()),
-      rng_(options.seed, 0xFFFFFFFFull) {
-  CheckInput(!train_views_.empty(), "scene", "has no training views");
-  for (int v : train_views_) {
-    CheckInput(!scene->views[v].rgb.pixels.empty(), scene->views[v].name,
-               "training view has no pixels loaded");
-  }
+      scene_(scene) {
   renderer_.Initialize(options.seed, params_.data());
   threads_.resize(omp_get_max_threads());
   for (ThreadState& t : threads_) t.grads.resize(renderer_.n_params());
 }
 
-void NerfTrainer::ShuffleAllRays() {
-  if (all_rays_.empty()) {
-    for (size_t k = 0; k < train_views_.size(); ++k) {
-      const PinholeCamera& camera = scene_->views[train_views_[k]].camera;
-      const uint64_t n = static_cast<uint64_t>(camera.width) * camera.height;
-      for (uint64_t p = 0; p < n; ++p) all_rays_.push_back((static_cast<uint64_t>(k) << 32) | p);
-    }
-  }
-  for (size_t i = all_rays_.size() - 1; i > 0; --i) std::swap(all_rays_[i], all_rays_[rng_.Below(i + 1)]);
-  next_ray_ = 0;
-}
-
-void NerfTrainer::SampleBatch() {
-  const int n = options_.batch_rays;
-  rays_.resize(n);
-  targets_.resize(3 * n);
-  ray_ids_.resize(n);
-  auto add = [&](int slot, int view_index, int x, int y) {
-    const PreparedView& view = scene_->views[view_index];
-    rays_[slot] = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene_->space));
-    for (int c = 0; c < 3; ++c) targets_[3 * slot + c] = view.rgb.at(x, y, c);
-    ray_ids_[slot] = static_cast<uint64_t>(adam_.step()) * n + slot;
-  };
-  if (!options_.no_batching) {
-    for (int k = 0; k < n; ++k) {
-      if (next_ray_ >= all_rays_.size()) ShuffleAllRays();
-      const uint64_t code = all_rays_[next_ray_++];
-      const int view_index = train_views_[code >> 32];
-      const int width = scene_->views[view_index].camera.width;
-      const uint32_t pixel = static_cast<uint32_t>(code & 0xFFFFFFFFu);
-      add(k, view_index, pixel % width, pixel / width);
-    }
-    return;
-  }
-  // One random image; pixels without replacement, from the centre crop during the first steps.
-  const int view_index = train_views_[rng_.Below(train_views_.size())];
-  const PinholeCamera& camera = scene_->views[view_index].camera;
-  int x0 = 0, y0 = 0, w = camera.width, h = camera.height;
-  if (adam_.step() < options_.precrop_iters) {
-    const int dw = static_cast<int>(camera.width / 2 * options_.precrop_frac);
-    const int dh = static_cast<int>(camera.height / 2 * options_.precrop_frac);
-    x0 = camera.width / 2 - dw;
-    y0 = camera.height / 2 - dh;
-    w = 2 * dw;
-    h = 2 * dh;
-  }
-  pixel_pool_.resize(static_cast<size_t>(w) * h);
-  for (size_t p = 0; p < pixel_pool_.size(); ++p) pixel_pool_[p] = static_cast<uint32_t>(p);
-  const int take = std::min<int>(n, pixel_pool_.size());
-  for (int k = 0; k < n; ++k) {
-    // Partial Fisher-Yates: the first `take` draws are distinct; beyond that pixels repeat.
-    const size_t remaining = pixel_pool_.size() - (k % take);
-    const size_t pick = (k % take) + rng_.Below(remaining);
-    std::swap(pixel_pool_[k % take], pixel_pool_[pick]);
-    const uint32_t p = pixel_pool_[k % take];
-    add(k, view_index, x0 + p % w, y0 + p / w);
-  }
-}
-
 StepStats NerfTrainer::Step() {
-  SampleBatch();
+  if (!sampler_) {
+    sampler_ = std::make_unique<RayBatchSampler>(
+        scene_, RayBatchOptions{options_.no_batching, options_.precrop_iters, options_.precrop_frac,
+                                options_.seed});
+  }
   const int n = options_.batch_rays;
+  sampler_->Sample(n, adam_.step(), &batch_);
   const int chunk = options_.chunk_rays;
   const int n_chunks = (n + chunk - 1) / chunk;
   const bool fine = renderer_.has_fine();
@@ -121,13 +60,13 @@ StepStats NerfTrainer::Step() {
       state.fine.resize(count);
       state.d_coarse.resize(3 * count);
       state.d_fine.resize(3 * count);
-      renderer_.Forward(params_.data(), &rays_[first], count, &ray_ids_[first], options_.seed,
+      renderer_.Forward(params_.data(), &batch_.rays[first], count, &batch_.ray_ids[first], options_.seed,
                         RenderMode{true, true}, &state.workspace, state.coarse.data(),
                         fine ? state.fine.data() : nullptr);
       double se_coarse = 0, se_fine = 0;
       for (int r = 0; r < count; ++r) {
         for (int ch = 0; ch < 3; ++ch) {
-          const SquaredError loss{targets_[3 * (first + r) + ch]};
+          const SquaredError loss{batch_.targets[3 * (first + r) + ch]};
           float value;
           state.d_coarse[3 * r + ch] = Derivative1(loss, state.coarse[r].rgb[ch], &value) * inv_count;
           se_coarse += value;

@@ -8,10 +8,12 @@
 #define NERF_TRAINER_H_
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "nerf/adam.h"
 #include "nerf/nerf_renderer.h"
+#include "nerf/ray_batch.h"
 #include "nerf/scene_setup.h"
 
 namespace nerf {
@@ -44,6 +46,7 @@ class NerfTrainer {
   std::vector<float>& params() { return params_; }
   const std::vector<float>& params() const { return params_; }
   Adam& adam() { return adam_; }
+  const Adam& adam() const { return adam_; }
   int64_t step() const { return adam_.step(); }
 
  private:
@@ -53,26 +56,16 @@ class NerfTrainer {
     std::vector<RayRenderOutput<float>> coarse, fine;
     std::vector<float> d_coarse, d_fine;
   };
-  void SampleBatch();
-  void ShuffleAllRays();
 
   NerfModelConfig model_;
   TrainOptions options_;
-  const PreparedScene* scene_;
-  std::vector<int> train_views_;
   NerfRenderer<float> renderer_;
   std::vector<float> params_, grads_;
   Adam adam_;
-  RandomStream rng_;
+  const PreparedScene* scene_;
+  std::unique_ptr<RayBatchSampler> sampler_;  // made at the first step (needs the images)
+  RayBatch batch_;
   std::vector<ThreadState> threads_;
-  // The batch.
-  std::vector<Ray<float>> rays_;
-  std::vector<float> targets_;
-  std::vector<uint64_t> ray_ids_;
-  // Batching over all images: a shuffled list of (view, pixel), consumed epoch by epoch.
-  std::vector<uint64_t> all_rays_;
-  size_t next_ray_ = 0;
-  std::vector<uint32_t> pixel_pool_;
 };
 
 }  // namespace nerf

@@ -39,21 +39,21 @@ struct CompositeContext {
   std::vector<double> delta;     // n
 };
 
-// raw: 4 values per sample (sample-major). z: n depths. noise: n values or nullptr.
+// raw: 4 values per sample (sample-major). z: n depths. deltas: n distances to the next sample (the
+// quantity alpha uses). noise: n values or nullptr.
 template <typename T>
-void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const T* noise,
-                  bool white_background, CompositeContext<T>* ctx, RayRenderOutput<T>* out) {
+void CompositeRayWithDeltas(const T* raw, const T* z, const double* deltas, int n, const T* noise,
+                            bool white_background, CompositeContext<T>* ctx,
+                            RayRenderOutput<T>* out) {
   ctx->transmittance.resize(n + 1);
   ctx->alpha.resize(n);
   ctx->weight.resize(n);
   ctx->colour.resize(3 * n);
-  ctx->delta.resize(n);
+  ctx->delta.assign(deltas, deltas + n);
   ctx->transmittance[0] = T(1);
   T rgb[3] = {T(0), T(0), T(0)};
   T depth = T(0), acc = T(0);
   for (int i = 0; i < n; ++i) {
-    const double gap = i + 1 < n ? ValueOf(z[i + 1]) - ValueOf(z[i]) : 1e10;
-    ctx->delta[i] = gap * direction_norm;
     const T sigma = noise ? raw[4 * i + 3] + noise[i] : raw[4 * i + 3];
     AlphaFromDensity{ctx->delta[i]}(&sigma, &ctx->alpha[i]);
     const T step_in[2] = {ctx->transmittance[i], ctx->alpha[i]};
@@ -73,6 +73,19 @@ void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const 
   out->acc = acc;
   using std::max;
   out->disp = ValueOf(acc) > 0 ? T(1) / max(T(1e-10), depth / acc) : T(0);
+}
+
+// As nerf-pytorch: deltas from the depth gaps (1e10 past the last sample), times |d|.
+template <typename T>
+void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const T* noise,
+                  bool white_background, CompositeContext<T>* ctx, RayRenderOutput<T>* out) {
+  thread_local std::vector<double> deltas;
+  deltas.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double gap = i + 1 < n ? ValueOf(z[i + 1]) - ValueOf(z[i]) : 1e10;
+    deltas[i] = gap * direction_norm;
+  }
+  CompositeRayWithDeltas(raw, z, deltas.data(), n, noise, white_background, ctx, out);
 }
 
 // d_raw (4 per sample) from d loss / d rgb (the loss uses colour only, as in nerf-pytorch).

@@ -1,0 +1,174 @@
+#include "nerf/fast_field.h"
+
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "nerf/fast_model.h"
+#include "nerf/test_helpers.h"
+#include "nerf/volume_rendering.h"
+
+namespace nerf {
+namespace {
+
+FastFieldConfig TinyField() {
+  FastFieldConfig config;
+  config.grid.levels = 2;
+  config.grid.features = 2;
+  config.grid.log2_table_size = 6;
+  config.grid.base_resolution = 2;
+  config.grid.finest_resolution = 8;
+  config.density_hidden = 8;
+  config.density_outputs = 4;
+  config.colour_hidden = 8;
+  config.colour_hidden_layers = 1;
+  return config;
+}
+
+TEST(FastField, SphericalHarmonicsKnownValuesAndDerivatives) {
+  const double up[3] = {0, 0, 1};
+  double sh[16];
+  SphericalHarmonics4()(up, sh);
+  EXPECT_NEAR(sh[0], 0.5 / std::sqrt(M_PI), 1e-15);
+  EXPECT_NEAR(sh[2], std::sqrt(3 / (4 * M_PI)), 1e-15);
+  EXPECT_NEAR(sh[6], std::sqrt(5 / (16 * M_PI)) * 2, 1e-14);
+  EXPECT_EQ(sh[1], 0.0);
+  ExpectJetMatchesNumericDiff<3, 16>(SphericalHarmonics4(), {0.48, -0.6, 0.64});
+}
+
+TEST(FastField, TruncatedExpStaysFinite) {
+  double value;
+  const double d = Derivative1(TruncatedExp(), 1e4, &value);
+  EXPECT_EQ(value, std::exp(15.0));
+  EXPECT_EQ(d, 0.0);
+  EXPECT_DOUBLE_EQ(Derivative1(TruncatedExp(), 0.5), std::exp(0.5));
+}
+
+// Whole field: reverse mode (MLP backward + hash scatter) against Jets over every parameter and
+// against central differences.
+TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
+  const FastFieldLayout layout(TinyField());
+  const int n = 5;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> uniform(0, 1);
+  std::vector<float> positions(3 * n), directions(3 * n);
+  for (float& p : positions) p = uniform(rng);
+  for (int s = 0; s < n; ++s) {
+    Eigen::Vector3f d(uniform(rng) - 0.5f, uniform(rng) - 0.5f, uniform(rng) - 0.5f);
+    d.normalize();
+    for (int k = 0; k < 3; ++k) directions[3 * s + k] = d[k];
+  }
+  std::vector<float> init(layout.n_params());
+  InitializeFastField(layout, 4, init.data());
+  std::vector<double> params(init.begin(), init.end());
+  // Grid entries of ~1e-4 make the grid's influence tiny; enlarge them so it shows.
+  for (size_t k = 0; k < layout.grid().n_params(); ++k) params[k] *= 3000;
+  std::vector<double> g(4 * n);
+  for (double& v : g) v = uniform(rng) - 0.5;
+
+  FastField<double> field(layout);
+  FastField<double>::Context ctx;
+  std::vector<double> raw(4 * n), grads(params.size(), 0.0);
+  field.Forward(params.data(), positions.data(), directions.data(), n, &ctx, raw.data());
+  FastField<double>::Matrix d_features;
+  field.Backward(params.data(), &ctx, g.data(), grads.data(), &d_features);
+  layout.grid().Backward(positions.data(), n, d_features.data(), grads.data(), 0, 1);
+
+  auto loss_of = [&](auto& f, const auto& p, auto* c) {
+    using T = std::decay_t<decltype(p[0])>;
+    std::vector<T> out(4 * n);
+    f.Forward(p.data(), positions.data(), directions.data(), n, c, out.data());
+    T loss = T(0);
+    for (int k = 0; k < 4 * n; ++k) loss += out[k] * g[k];
+    return loss;
+  };
+  constexpr int kChunk = 64;
+  using Jet = ceres::Jet<double, kChunk>;
+  FastField<Jet> jet_field(layout);
+  FastField<Jet>::Context jet_ctx;
+  std::vector<Jet> jet_params(params.size());
+  for (size_t first = 0; first < params.size(); first += kChunk) {
+    for (size_t k = 0; k < params.size(); ++k) {
+      jet_params[k] = Jet(params[k]);
+      if (k >= first && k < first + kChunk) jet_params[k].v[k - first] = 1.0;
+    }
+    const Jet loss = loss_of(jet_field, jet_params, &jet_ctx);
+    for (size_t k = first; k < std::min(params.size(), first + kChunk); ++k) {
+      ASSERT_LT(RelativeError(grads[k], loss.v[k - first], 1e-12), 1e-9) << "parameter " << k;
+    }
+  }
+  const double h = 1e-6;
+  for (size_t k = 0; k < params.size(); k += 5) {
+    std::vector<double> plus = params, minus = params;
+    plus[k] += h;
+    minus[k] -= h;
+    FastField<double>::Context c;
+    const double numeric = (loss_of(field, plus, &c) - loss_of(field, minus, &c)) / (2 * h);
+    EXPECT_LT(RelativeError(grads[k], numeric, 1e-4), 1e-5) << "parameter " << k;
+  }
+}
+
+// The occupancy grid only removes samples from the ray's fixed lattice: the kept samples have the
+// same positions (bit for bit) as without the grid, so their values and gradients are those of the
+// same samples composited alone.
+TEST(OccupancyGrid, KeepsSamplesOnTheRayLatticeAndTheirGradients) {
+  OccupancyGridConfig config;
+  config.resolution = 8;
+  SamplingBox box;
+  box.step = 0.05f;
+  OccupancyGrid full(config, box.min, box.max, box.step);
+  OccupancyGrid sparse(config, box.min, box.max, box.step);
+  // Empty the half-space x < 0 in the sparse grid.
+  for (int z = 0; z < 8; ++z)
+    for (int y = 0; y < 8; ++y)
+      for (int x = 0; x < 4; ++x) sparse.density()[(z * 8 + y) * 8 + x] = 0.0f;
+  sparse.RefreshOccupancy();
+  Ray<float> ray;
+  const float o[3] = {-1.5f, 0.1f, 0.2f}, d[3] = {1.0f, 0.05f, -0.1f};
+  for (int k = 0; k < 3; ++k) {
+    ray.origin[k] = o[k];
+    ray.direction[k] = d[k];
+    ray.viewdir[k] = d[k];
+  }
+  ray.near = 0.0f;
+  ray.far = 10.0f;
+  std::vector<float> t_full(1024), t_sparse(1024);
+  const int n_full = MarchRay(ray, 0.3f, box, full, 1024, t_full.data());
+  const int n_sparse = MarchRay(ray, 0.3f, box, sparse, 1024, t_sparse.data());
+  ASSERT_GT(n_full, n_sparse);
+  ASSERT_GT(n_sparse, 0);
+  // Sparse samples are the tail of the full lattice (x >= 0).
+  for (int s = 0; s < n_sparse; ++s) {
+    EXPECT_NEAR(t_sparse[s], t_full[n_full - n_sparse + s], 1e-5f * t_full[n_full - 1]) << s;
+    EXPECT_GE(ray.origin[0] + t_sparse[s] * ray.direction[0], -1e-5f);
+  }
+  // Compositing: skipped samples of zero density leave the kept samples' gradients unchanged, up to
+  // the (1 + 1e-10) factor each skipped sample applies to the transmittance.
+  std::mt19937 rng(8);
+  std::normal_distribution<double> normal;
+  std::vector<double> raw(4 * n_full), z(t_full.begin(), t_full.begin() + n_full);
+  for (double& v : raw) v = normal(rng);
+  const int skipped = n_full - n_sparse;
+  for (int s = 0; s < n_full; ++s) raw[4 * s + 3] = s < skipped ? 0.0 : std::abs(raw[4 * s + 3]) * 5;
+  std::vector<double> deltas(n_full, box.step);
+  const double g[3] = {0.3, -0.7, 0.2};
+  CompositeContext<double> ctx_full, ctx_sparse;
+  RayRenderOutput<double> out_full, out_sparse;
+  std::vector<double> d_full(4 * n_full), d_sparse(4 * n_sparse);
+  CompositeRayWithDeltas(raw.data(), z.data(), deltas.data(), n_full, static_cast<const double*>(nullptr), true,
+                         &ctx_full, &out_full);
+  CompositeRayBackward(raw.data(), static_cast<const double*>(nullptr), n_full, true, ctx_full, g, d_full.data());
+  CompositeRayWithDeltas(raw.data() + 4 * skipped, z.data() + skipped, deltas.data(), n_sparse,
+                         static_cast<const double*>(nullptr), true, &ctx_sparse, &out_sparse);
+  CompositeRayBackward(raw.data() + 4 * skipped, static_cast<const double*>(nullptr), n_sparse, true, ctx_sparse, g,
+                       d_sparse.data());
+  const double tolerance = 2 * skipped * 1e-10;
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(out_full.rgb[c], out_sparse.rgb[c], tolerance);
+  for (int k = 0; k < 4 * n_sparse; ++k) {
+    EXPECT_NEAR(d_sparse[k], d_full[4 * skipped + k], tolerance * (1 + std::abs(d_sparse[k]))) << k;
+  }
+}
+
+}  // namespace
+}  // namespace nerf

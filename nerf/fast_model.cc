@@ -1,0 +1,415 @@
+#include "nerf/fast_model.h"
+
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "nerf/jet_eval.h"
+#include "nerf/kernels.h"
+#include "nerf/volume_rendering.h"
+#include "util/error.h"
+
+namespace nerf {
+
+void FastModelConfig::Check() const {
+  field.Check();
+  occupancy.Check();
+  if (marching_steps < 16) throw InputError("marching_steps must be >= 16");
+  if (max_samples_per_ray < 1) throw InputError("max_samples_per_ray must be >= 1");
+  if (batch_samples < 1024) throw InputError("batch_samples must be >= 1024");
+  if (initial_batch_rays < 1 || max_batch_rays < initial_batch_rays) {
+    throw InputError("need 1 <= initial_batch_rays <= max_batch_rays");
+  }
+  if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
+  if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
+}
+
+SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps) {
+  SamplingBox box;
+  if (scene.space.ndc) {
+    box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
+    box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
+  } else {
+    // Least-squares point nearest to every optical axis: sum (I - f f^T) (p - c) = 0.
+    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (const PreparedView& view : scene.views) {
+      const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
+      const Eigen::Vector3d centre = view.world_from_cam.block<3, 1>(0, 3);
+      const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
+      a += projector;
+      b += projector * centre;
+    }
+    const Eigen::Vector3d focus = a.ldlt().solve(b);
+    double distance = 0;
+    for (const PreparedView& view : scene.views) {
+      distance += (view.world_from_cam.block<3, 1>(0, 3) - focus).norm();
+    }
+    distance /= scene.views.size();
+    const PinholeCamera& camera = scene.views.front().camera;
+    const double half = distance * 0.5 * camera.width / camera.fx;
+    box.min = (focus.array() - half).cast<float>();
+    box.max = (focus.array() + half).cast<float>();
+  }
+  box.step = (box.max - box.min).norm() / marching_steps;
+  return box;
+}
+
+namespace {
+
+// [t0, t1] of the ray inside the box and between its near and far; false if empty.
+bool RayBoxRange(const Ray<float>& ray, const SamplingBox& box, float* t0, float* t1) {
+  float lo = ray.near, hi = ray.far;
+  for (int k = 0; k < 3; ++k) {
+    const float o = ray.origin[k], d = ray.direction[k];
+    if (std::abs(d) < 1e-12f) {
+      if (o < box.min[k] || o > box.max[k]) return false;
+      continue;
+    }
+    float a = (box.min[k] - o) / d, b = (box.max[k] - o) / d;
+    if (a > b) std::swap(a, b);
+    lo = std::max(lo, a);
+    hi = std::min(hi, b);
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return lo < hi;
+}
+
+float DirectionNorm(const Ray<float>& ray) {
+  return std::sqrt(ray.direction[0] * ray.direction[0] + ray.direction[1] * ray.direction[1] +
+                   ray.direction[2] * ray.direction[2]);
+}
+
+// Marches from *t (advancing it) to t_end with stride dt, writing occupied sample positions.
+int MarchSegment(const Ray<float>& ray, float* t, float t_end, float dt, const SamplingBox& box,
+                 const OccupancyGrid& grid, int max_samples, float* t_out) {
+  const Eigen::Vector3f extent = box.max - box.min;
+  const int res = grid.config().resolution;
+  int n = 0;
+  while (*t < t_end && n < max_samples) {
+    float unit[3];
+    for (int k = 0; k < 3; ++k) unit[k] = (ray.origin[k] + *t * ray.direction[k] - box.min[k]) / extent[k];
+    if (grid.OccupiedUnit(unit)) {
+      if (t_out) t_out[n] = *t;
+      ++n;
+      *t += dt;
+      continue;
+    }
+    // Empty cell: jump (in whole strides, so samples stay on the ray's lattice) past its exit.
+    float t_exit = t_end;
+    for (int k = 0; k < 3; ++k) {
+      const float d = ray.direction[k];
+      if (std::abs(d) < 1e-12f) continue;
+      const float cell = std::floor(std::clamp(unit[k], 0.0f, 1.0f) * res);
+      const float boundary = box.min[k] + (d > 0 ? cell + 1 : cell) / res * extent[k];
+      t_exit = std::min(t_exit, (boundary - ray.origin[k]) / d);
+    }
+    const float strides = std::max(1.0f, std::ceil((t_exit - *t) / dt));
+    *t += strides * dt;
+  }
+  return n;
+}
+
+}  // namespace
+
+int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const OccupancyGrid& grid,
+             int max_samples, float* t_out) {
+  float t0, t1;
+  if (!RayBoxRange(ray, box, &t0, &t1)) return 0;
+  const float dt = box.step / DirectionNorm(ray);
+  float t = t0 + jitter * dt;
+  return MarchSegment(ray, &t, t1, dt, box, grid, max_samples, t_out);
+}
+
+FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
+    : config_((config.Check(), config)),
+      scene_(scene),
+      layout_(config.field),
+      field_(layout_),
+      box_(MakeSamplingBox(*scene, config.marching_steps)),
+      occupancy_(config.occupancy, box_.min, box_.max, box_.step),
+      params_(layout_.n_params()),
+      grads_(layout_.n_params()),
+      adam_(layout_.n_params(), AdamOptions{config.adam_beta1, config.adam_beta2, config.adam_epsilon}),
+      batch_rays_(config.initial_batch_rays) {
+  InitializeFastField(layout_, config.seed, params_.data());
+  adam_.set_sparse_range(0, layout_.grid().n_params());
+  threads_.resize(omp_get_max_threads());
+  for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
+}
+
+void FastModel::ToUnit(const float* p, float* unit) const {
+  for (int k = 0; k < 3; ++k) unit[k] = (p[k] - box_.min[k]) / (box_.max[k] - box_.min[k]);
+}
+
+void FastModel::UpdateOccupancy() {
+  occupancy_.Update(
+      [this](const float* unit, size_t n, float* density) {
+        ThreadState& state = threads_[omp_get_thread_num()];
+        state.raw.resize(4 * n);
+        field_.Forward(params_.data(), unit, nullptr, n, &state.ctx, state.raw.data());
+        for (size_t k = 0; k < n; ++k) density[k] = state.raw[4 * k + 3];
+      },
+      config_.seed * 7919 + adam_.step());
+}
+
+StepStats FastModel::Step() {
+  if (!sampler_) {
+    sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
+  }
+  const int n_rays = batch_rays_;
+  sampler_->Sample(n_rays, adam_.step(), &batch_);
+
+  // March: count, then place the samples.
+  counts_.resize(n_rays);
+  std::vector<float> jitter(n_rays);
+  for (int r = 0; r < n_rays; ++r) jitter[r] = RandomStream(config_.seed, batch_.ray_ids[r]).Uniform();
+#pragma omp parallel for schedule(dynamic, 64)
+  for (int r = 0; r < n_rays; ++r) {
+    counts_[r] = MarchRay(batch_.rays[r], jitter[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
+  }
+  offsets_.resize(n_rays + 1);
+  offsets_[0] = 0;
+  for (int r = 0; r < n_rays; ++r) offsets_[r + 1] = offsets_[r] + counts_[r];
+  const size_t total = offsets_[n_rays];
+  const int dims = layout_.grid().config().output_dims();
+  t_.resize(total);
+  positions_.resize(3 * total);
+  directions_.resize(3 * total);
+  d_features_.resize(static_cast<size_t>(dims) * total);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (int r = 0; r < n_rays; ++r) {
+    const Ray<float>& ray = batch_.rays[r];
+    float* t = t_.data() + offsets_[r];
+    MarchRay(ray, jitter[r], box_, occupancy_, config_.max_samples_per_ray, t);
+    for (int s = 0; s < counts_[r]; ++s) {
+      const size_t i = offsets_[r] + s;
+      const float p[3] = {ray.origin[0] + t[s] * ray.direction[0], ray.origin[1] + t[s] * ray.direction[1],
+                          ray.origin[2] + t[s] * ray.direction[2]};
+      ToUnit(p, &positions_[3 * i]);
+      for (int k = 0; k < 3; ++k) directions_[3 * i + k] = ray.viewdir[k];
+    }
+  }
+
+  // Chunks of whole rays with about 4096 samples each.
+  std::vector<int> chunk_first = {0};
+  for (int r = 0; r < n_rays; ++r) {
+    if (offsets_[r + 1] - offsets_[chunk_first.back()] >= 4096) chunk_first.push_back(r + 1);
+  }
+  if (chunk_first.back() != n_rays) chunk_first.push_back(n_rays);
+  const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
+  std::vector<double> chunk_se(n_chunks, 0.0);
+  const float inv_count = 1.0f / (3.0f * n_rays);
+  const bool white = scene_->white_background;
+  const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
+
+#pragma omp parallel
+  {
+    ThreadState& state = threads_[omp_get_thread_num()];
+    std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
+    std::vector<double> deltas(config_.max_samples_per_ray, box_.step);
+#pragma omp for schedule(dynamic)
+    for (int c = 0; c < n_chunks; ++c) {
+      const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
+      const size_t s0 = offsets_[r0], count = offsets_[r1] - s0;
+      state.raw.resize(4 * count);
+      state.d_raw.assign(4 * count, 0.0f);
+      if (count > 0) {
+        field_.Forward(params_.data(), &positions_[3 * s0], &directions_[3 * s0], count, &state.ctx,
+                       state.raw.data());
+      }
+      double se = 0;
+      for (int r = r0; r < r1; ++r) {
+        const size_t local = offsets_[r] - s0;
+        RayRenderOutput<float> out;
+        CompositeRayWithDeltas(state.raw.data() + 4 * local, &t_[offsets_[r]], deltas.data(), counts_[r],
+                               static_cast<const float*>(nullptr), white, &state.composite, &out);
+        float d_rgb[3];
+        for (int ch = 0; ch < 3; ++ch) {
+          float value;
+          d_rgb[ch] = Derivative1(SquaredError{batch_.targets[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
+          se += value;
+        }
+        CompositeRayBackward(state.raw.data() + 4 * local, static_cast<const float*>(nullptr), counts_[r], white,
+                             state.composite, d_rgb, state.d_raw.data() + 4 * local);
+      }
+      chunk_se[c] = se;
+      if (count > 0) {
+        field_.Backward(params_.data(), &state.ctx, state.d_raw.data(), state.grads.data(), &state.d_features);
+        std::memcpy(&d_features_[dims * s0], state.d_features.data(), sizeof(float) * dims * count);
+      }
+    }
+  }
+  // Hash tables: each thread scatters its own levels.
+  const size_t grid_params = layout_.grid().n_params();
+#pragma omp parallel
+  {
+    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
+#pragma omp for schedule(static)
+    for (size_t k = 0; k < grid_params; ++k) grads_[k] = 0.0f;
+    layout_.grid().Backward(positions_.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
+  }
+  std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
+  for (const ThreadState& state : threads_) {
+    for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
+  }
+
+  StepStats stats;
+  double se = 0;
+  for (double v : chunk_se) se += v;
+  stats.loss = se * inv_count;
+  stats.psnr = -10.0 * std::log10(stats.loss);
+  stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step());
+  adam_.Step(stats.learning_rate, grads_.data(), params_.data());
+
+  // Rays per step follow the samples each ray needs.
+  const double samples_per_ray = std::max(1.0, static_cast<double>(total) / n_rays);
+  mean_samples_per_ray_ = samples_per_ray;
+  batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / samples_per_ray), 256,
+                           config_.max_batch_rays);
+  if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
+  return stats;
+}
+
+RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const {
+  const int n_pixels = camera.width * camera.height;
+  RenderedImage out;
+  out.rgb = Image(camera.width, camera.height, 3);
+  out.depth.resize(n_pixels);
+  out.disparity.resize(n_pixels);
+  out.opacity.resize(n_pixels);
+  const int chunk_rays = 2048;
+  const int n_chunks = (n_pixels + chunk_rays - 1) / chunk_rays;
+  const bool white = scene_->white_background;
+  const float min_transmittance = config_.min_transmittance;
+#pragma omp parallel
+  {
+    FastField<float>::Context ctx;
+    std::vector<Ray<float>> rays(chunk_rays);
+    std::vector<float> cursor(chunk_rays), t_end(chunk_rays), dt(chunk_rays), transmittance(chunk_rays);
+    std::vector<float> rgb(3 * chunk_rays), depth(chunk_rays), acc(chunk_rays);
+    std::vector<int> alive, sample_ray, sample_count;
+    std::vector<float> sample_t, positions, directions, raw;
+#pragma omp for schedule(dynamic)
+    for (int c = 0; c < n_chunks; ++c) {
+      const int first = c * chunk_rays;
+      const int count = std::min(chunk_rays, n_pixels - first);
+      alive.clear();
+      for (int k = 0; k < count; ++k) {
+        const int p = first + k;
+        rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, p % camera.width, p / camera.width,
+                                           scene_->space));
+        transmittance[k] = 1.0f;
+        rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = depth[k] = acc[k] = 0.0f;
+        float t0, t1;
+        if (RayBoxRange(rays[k], box_, &t0, &t1)) {
+          dt[k] = box_.step / DirectionNorm(rays[k]);
+          cursor[k] = t0 + 0.5f * dt[k];
+          t_end[k] = t1;
+          alive.push_back(k);
+        }
+      }
+      // Waves: each live ray marches a few samples, the field runs on all of them at once, then
+      // each ray composites its samples front to back and stops when it is opaque.
+      while (!alive.empty()) {
+        const int per_ray = std::clamp(8192 / static_cast<int>(alive.size()), 4, 64);
+        sample_t.resize(alive.size() * per_ray);
+        sample_count.resize(alive.size());
+        size_t n_samples = 0;
+        for (size_t a = 0; a < alive.size(); ++a) {
+          const int k = alive[a];
+          sample_count[a] = MarchSegment(rays[k], &cursor[k], t_end[k], dt[k], box_, occupancy_, per_ray,
+                                         &sample_t[n_samples]);
+          n_samples += sample_count[a];
+        }
+        positions.resize(3 * n_samples);
+        directions.resize(3 * n_samples);
+        raw.resize(4 * n_samples);
+        size_t i = 0;
+        for (size_t a = 0; a < alive.size(); ++a) {
+          const Ray<float>& ray = rays[alive[a]];
+          for (int s = 0; s < sample_count[a]; ++s, ++i) {
+            const float t = sample_t[i];
+            const float p[3] = {ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
+                                ray.origin[2] + t * ray.direction[2]};
+            ToUnit(p, &positions[3 * i]);
+            for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
+          }
+        }
+        if (n_samples > 0) field_.Forward(params_.data(), positions.data(), directions.data(), n_samples, &ctx, raw.data());
+        size_t next_alive = 0;
+        i = 0;
+        for (size_t a = 0; a < alive.size(); ++a) {
+          const int k = alive[a];
+          bool done = sample_count[a] == 0;
+          for (int s = 0; s < sample_count[a]; ++s, ++i) {
+            if (done) continue;
+            float alpha;
+            AlphaFromDensity{box_.step}(&raw[4 * i + 3], &alpha);
+            const float step_in[2] = {transmittance[k], alpha};
+            float step_out[2];
+            CompositeStep()(step_in, step_out);
+            for (int ch = 0; ch < 3; ++ch) {
+              float colour;
+              Sigmoid()(&raw[4 * i + ch], &colour);
+              rgb[3 * k + ch] += step_out[0] * colour;
+            }
+            depth[k] += step_out[0] * sample_t[i];
+            acc[k] += step_out[0];
+            transmittance[k] = step_out[1];
+            if (transmittance[k] < min_transmittance) done = true;
+          }
+          if (!done) alive[next_alive++] = k;
+        }
+        alive.resize(next_alive);
+      }
+      for (int k = 0; k < count; ++k) {
+        const int p = first + k;
+        for (int ch = 0; ch < 3; ++ch) {
+          const float v = white ? rgb[3 * k + ch] + (1.0f - acc[k]) : rgb[3 * k + ch];
+          out.rgb.pixels[3 * p + ch] = std::clamp(v, 0.0f, 1.0f);
+        }
+        out.depth[p] = depth[k];
+        out.opacity[p] = acc[k];
+        out.disparity[p] = acc[k] > 0 ? 1.0f / std::max(1e-10f, depth[k] / acc[k]) : 0.0f;
+      }
+    }
+  }
+  return out;
+}
+
+void FastModel::SaveState(Checkpoint* checkpoint) const {
+  checkpoint->params = params_;
+  checkpoint->adam_m = adam_.first_moment();
+  checkpoint->adam_v = adam_.second_moment();
+  checkpoint->step = adam_.step();
+  checkpoint->extra = occupancy_.density();
+}
+
+void FastModel::LoadState(const Checkpoint& checkpoint) {
+  CheckInput(checkpoint.params.size() == params_.size(), "checkpoint", "has ", checkpoint.params.size(),
+             " parameters but the fast model configured here has ", params_.size());
+  CheckInput(checkpoint.extra.size() == occupancy_.density().size(), "checkpoint",
+             "occupancy grid size does not match the configuration");
+  params_ = checkpoint.params;
+  adam_.first_moment() = checkpoint.adam_m;
+  adam_.second_moment() = checkpoint.adam_v;
+  adam_.set_step(checkpoint.step);
+  occupancy_.density() = checkpoint.extra;
+  occupancy_.RefreshOccupancy();
+}
+
+std::string FastModel::Describe() const {
+  std::ostringstream out;
+  out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
+      << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
+      << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
+  return out.str();
+}
+
+}  // namespace nerf

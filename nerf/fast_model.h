@@ -1,0 +1,107 @@
+// The fast model (`--model fast`): the hash-grid field sampled by marching an occupancy grid, on the
+// same rays, compositing kernels, loss and Adam as the seed model.
+//
+// Training step: draw rays -> march each through occupied cells of the sampling box with a fixed
+// step (jittered per ray) -> field forward in chunks of rays (both cores) -> composite -> MSE ->
+// reverse pass through compositing and the MLPs (per-thread gradient buffers) -> hash-table scatter
+// split by level across threads -> Adam (sparse on the tables). The number of rays per step adapts
+// so that a step holds about `batch_samples` samples. Rendering marches in waves with early ray
+// termination.
+#ifndef NERF_FAST_MODEL_H_
+#define NERF_FAST_MODEL_H_
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "nerf/adam.h"
+#include "nerf/fast_field.h"
+#include "nerf/model.h"
+#include "nerf/occupancy_grid.h"
+#include "nerf/ray_batch.h"
+
+namespace nerf {
+
+struct FastModelConfig {
+  FastFieldConfig field;
+  OccupancyGridConfig occupancy;
+  int marching_steps = 1024;       // samples along the sampling box's diagonal
+  int max_samples_per_ray = 1024;
+  int batch_samples = 1 << 18;     // target samples per training step
+  int initial_batch_rays = 4096;
+  int max_batch_rays = 1 << 16;
+  double learning_rate = 1e-2;
+  double lrate_decay = 20;         // thousands of steps for a 10x decay
+  double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
+  double min_transmittance = 1e-4;  // early termination when rendering
+  uint64_t seed = 0;
+  void Check() const;  // throws InputError
+};
+
+// The box that samples live in, in ray space (world for pinhole rays, NDC coordinates for NDC).
+struct SamplingBox {
+  Eigen::Vector3f min = Eigen::Vector3f::Constant(-1), max = Eigen::Vector3f::Constant(1);
+  float step = 0.01f;  // ray-space distance between samples
+};
+
+// NDC scenes: x, y in [-1.5, 1.5] (other views see past the reference frame), z in [-1, 1]. Others:
+// a cube around the point nearest to all optical axes, its half-size the mean camera distance
+// times tan(half the horizontal field of view): what a camera sees at the centre's depth.
+SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps);
+
+// Ray parameters of the samples of one ray: fixed steps of box.step from the entry point (shifted by
+// jitter in [0, 1) steps), kept where the grid is occupied, at most max_samples. Returns the count.
+int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const OccupancyGrid& grid,
+             int max_samples, float* t_out);
+
+class FastModel : public TrainableModel {
+ public:
+  // `scene` must outlive the model; its images are needed only for Step().
+  FastModel(const FastModelConfig& config, const PreparedScene* scene);
+
+  StepStats Step() override;
+  int64_t step() const override { return adam_.step(); }
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override;
+  void SaveState(Checkpoint* checkpoint) const override;
+  void LoadState(const Checkpoint& checkpoint) override;
+  std::string Describe() const override;
+
+  const FastFieldLayout& layout() const { return layout_; }
+  const OccupancyGrid& occupancy() const { return occupancy_; }
+  const SamplingBox& box() const { return box_; }
+  std::vector<float>& params() { return params_; }
+  double mean_samples_per_ray() const { return mean_samples_per_ray_; }
+
+ private:
+  struct ThreadState {
+    FastField<float>::Context ctx;
+    std::vector<float> raw, d_raw, grads;
+    FastField<float>::Matrix d_features;
+    CompositeContext<float> composite;
+    std::vector<float> z;
+  };
+  void UpdateOccupancy();
+  void ToUnit(const float* p, float* unit) const;
+
+  FastModelConfig config_;
+  const PreparedScene* scene_;
+  FastFieldLayout layout_;
+  FastField<float> field_;
+  SamplingBox box_;
+  OccupancyGrid occupancy_;
+  std::vector<float> params_, grads_;
+  Adam adam_;
+  std::unique_ptr<RayBatchSampler> sampler_;
+  RayBatch batch_;
+  std::vector<ThreadState> threads_;
+  int batch_rays_;
+  double mean_samples_per_ray_ = 0;
+  // Per-step sample buffers.
+  std::vector<int> counts_;
+  std::vector<size_t> offsets_;
+  std::vector<float> t_, deltas_, positions_, directions_, d_features_;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_FAST_MODEL_H_

@@ -1,0 +1,83 @@
+#include "nerf/hash_grid.h"
+
+#include <algorithm>
+#include <random>
+
+#include "util/error.h"
+
+namespace nerf {
+
+void HashGridConfig::Check() const {
+  if (levels < 1 || levels > 32) throw InputError(StrCat("hash grid levels must be in [1, 32], got ", levels));
+  if (features < 1 || features > 8) throw InputError(StrCat("hash grid features must be in [1, 8], got ", features));
+  if (log2_table_size < 4 || log2_table_size > 24) {
+    throw InputError(StrCat("hash grid log2_table_size must be in [4, 24], got ", log2_table_size));
+  }
+  if (base_resolution < 2) throw InputError("hash grid base_resolution must be >= 2");
+  if (!(finest_resolution >= base_resolution)) {
+    throw InputError("hash grid finest_resolution must be >= base_resolution");
+  }
+}
+
+HashGrid::HashGrid(const HashGridConfig& config) : config_(config) {
+  config.Check();
+  const double growth =
+      config.levels > 1
+          ? std::exp((std::log(config.finest_resolution) - std::log(config.base_resolution)) /
+                     (config.levels - 1))
+          : 1.0;
+  const size_t table = size_t{1} << config.log2_table_size;
+  level_offsets_.push_back(0);
+  for (int l = 0; l < config.levels; ++l) {
+    const double scale = config.base_resolution * std::pow(growth, l);
+    const uint32_t vertices = static_cast<uint32_t>(std::ceil(scale)) + 1;
+    const double dense_entries = static_cast<double>(vertices) * vertices * vertices;
+    const bool dense = dense_entries <= static_cast<double>(table);
+    const size_t entries = dense ? static_cast<size_t>(dense_entries) : table;
+    scales_.push_back(scale);
+    vertices_per_axis_.push_back(vertices);
+    dense_.push_back(dense);
+    level_sizes_.push_back(entries);
+    level_offsets_.push_back(level_offsets_.back() + entries * config.features);
+  }
+}
+
+void HashGrid::Initialize(uint64_t seed, float* params) const {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> dist(-1e-4f, 1e-4f);
+  for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
+}
+
+void HashGrid::Corners(const float* position, int level, uint32_t* index, float* weight) const {
+  const float scale = static_cast<float>(scales_[level]);
+  uint32_t cell[3];
+  float frac[3];
+  for (int k = 0; k < 3; ++k) {
+    const float p = std::clamp(position[k], 0.0f, 1.0f) * scale;
+    const float floor_p = std::floor(p);
+    cell[k] = static_cast<uint32_t>(floor_p);
+    frac[k] = p - floor_p;
+  }
+  TrilinearWeights()(frac, weight);
+  const uint32_t base = static_cast<uint32_t>(level_offsets_[level]);
+  const uint32_t F = config_.features;
+  if (dense_[level]) {
+    const uint32_t n = vertices_per_axis_[level];
+    for (int c = 0; c < 8; ++c) {
+      const uint32_t x = std::min(cell[0] + (c & 1), n - 1);
+      const uint32_t y = std::min(cell[1] + ((c >> 1) & 1), n - 1);
+      const uint32_t z = std::min(cell[2] + ((c >> 2) & 1), n - 1);
+      index[c] = base + (x + n * (y + n * z)) * F;
+    }
+  } else {
+    const uint32_t mask = static_cast<uint32_t>(level_sizes_[level] - 1);
+    for (int c = 0; c < 8; ++c) {
+      const uint32_t x = cell[0] + (c & 1);
+      const uint32_t y = (cell[1] + ((c >> 1) & 1)) * 2654435761u;
+      const uint32_t z = (cell[2] + ((c >> 2) & 1)) * 805459861u;
+      index[c] = base + ((x ^ y ^ z) & mask) * F;
+    }
+  }
+}
+
+}  // namespace nerf

@@ -1,0 +1,114 @@
+// Multiresolution hash encoding (Mueller et al. 2022, "Instant Neural Graphics Primitives").
+//
+// L levels with resolutions growing geometrically from base_resolution to finest_resolution; each
+// level stores F features per grid vertex in a table of at most 2^log2_table_size entries, indexed
+// densely where the level's vertices fit and by the spatial hash (x * 1) ^ (y * 2654435761) ^
+// (z * 805459861) otherwise. A position in [0, 1]^3 gets, per level, the trilinear interpolation of
+// its cell's 8 vertex features: L * F outputs.
+//
+// Parameters (the tables) live in a caller-owned flat buffer. The backward is a scatter of
+// weight * d_feature into the gradient buffer; threads split it by level, so no two threads ever
+// write the same entry.
+#ifndef NERF_HASH_GRID_H_
+#define NERF_HASH_GRID_H_
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace nerf {
+
+struct HashGridConfig {
+  int levels = 16;              // L
+  int features = 2;             // F per level
+  int log2_table_size = 19;     // T = 2^19 entries per level at most
+  int base_resolution = 16;     // N_min
+  double finest_resolution = 2048;  // N_max
+  void Check() const;           // throws InputError
+  int output_dims() const { return levels * features; }
+};
+
+// Trilinear interpolation weights of the 8 cell corners (corner bit k of c selects axis k's upper
+// side) from the fractional position f in [0, 1]^3; templated so tests can differentiate it.
+struct TrilinearWeights {
+  template <typename T>
+  void operator()(const T* f, T* w) const {
+    for (int c = 0; c < 8; ++c) {
+      T weight = T(1);
+      for (int k = 0; k < 3; ++k) weight *= ((c >> k) & 1) ? f[k] : T(1) - f[k];
+      w[c] = weight;
+    }
+  }
+};
+
+class HashGrid {
+ public:
+  explicit HashGrid(const HashGridConfig& config);
+
+  const HashGridConfig& config() const { return config_; }
+  size_t n_params() const { return level_offsets_.back(); }
+  double resolution(int level) const { return scales_[level]; }
+  size_t level_offset(int level) const { return level_offsets_[level]; }
+  size_t level_entries(int level) const { return level_sizes_[level]; }
+
+  // U(-1e-4, 1e-4), as instant-ngp.
+  void Initialize(uint64_t seed, float* params) const;
+
+  // For one position and level: the 8 table entries (indices into params, already times F) and
+  // their trilinear weights.
+  void Corners(const float* position, int level, uint32_t* index, float* weight) const;
+
+  // One position, all levels: out[L * F]. Templated on the table scalar (Jet tests).
+  template <typename T>
+  void EncodeOne(const T* params, const float* position, T* out) const {
+    uint32_t index[8];
+    float weight[8];
+    const int F = config_.features;
+    for (int l = 0; l < config_.levels; ++l) {
+      Corners(position, l, index, weight);
+      for (int f = 0; f < F; ++f) {
+        T sum = T(0);
+        for (int c = 0; c < 8; ++c) sum += T(weight[c]) * params[index[c] + f];
+        out[l * F + f] = sum;
+      }
+    }
+  }
+
+  // positions: 3 x n (sample-major), features: (L * F) x n column-major.
+  template <typename T>
+  void Forward(const T* params, const float* positions, size_t n, T* features) const {
+    for (size_t s = 0; s < n; ++s) EncodeOne(params, positions + 3 * s, features + s * config_.output_dims());
+  }
+  // grads += (d features / d params)^T d_features, for the levels l = level_first, level_first +
+  // level_stride, ... (callers give each thread its own levels).
+  template <typename T>
+  void Backward(const float* positions, size_t n, const T* d_features, T* grads, int level_first,
+                int level_stride) const {
+    const int F = config_.features;
+    const int dims = config_.output_dims();
+    uint32_t index[8];
+    float weight[8];
+    for (int l = level_first; l < config_.levels; l += level_stride) {
+      for (size_t s = 0; s < n; ++s) {
+        const T* d = d_features + s * dims + l * F;
+        Corners(positions + 3 * s, l, index, weight);
+        for (int c = 0; c < 8; ++c) {
+          for (int f = 0; f < F; ++f) grads[index[c] + f] += T(weight[c]) * d[f];
+        }
+      }
+    }
+  }
+
+ private:
+  HashGridConfig config_;
+  std::vector<double> scales_;
+  std::vector<uint32_t> vertices_per_axis_;
+  std::vector<bool> dense_;
+  std::vector<size_t> level_sizes_;    // entries per level
+  std::vector<size_t> level_offsets_;  // in floats, L + 1 values
+};
+
+}  // namespace nerf
+
+#endif  // NERF_HASH_GRID_H_

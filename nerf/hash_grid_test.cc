@@ -1,0 +1,96 @@
+#include "nerf/hash_grid.h"
+
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "nerf/test_helpers.h"
+
+namespace nerf {
+namespace {
+
+HashGridConfig SmallGrid() {
+  HashGridConfig config;
+  config.levels = 3;
+  config.features = 2;
+  config.log2_table_size = 8;
+  config.base_resolution = 4;
+  config.finest_resolution = 16;
+  return config;
+}
+
+TEST(HashGrid, PaperConfigurationLayout) {
+  const HashGrid grid{HashGridConfig()};
+  EXPECT_DOUBLE_EQ(grid.resolution(0), 16.0);
+  EXPECT_NEAR(grid.resolution(15), 2048.0, 1e-9);
+  EXPECT_EQ(grid.level_entries(0), 17u * 17 * 17);  // dense
+  EXPECT_EQ(grid.level_entries(15), 1u << 19);      // hashed
+  EXPECT_EQ(grid.config().output_dims(), 32);
+}
+
+TEST(HashGrid, TrilinearWeightsSumToOneAndDifferentiate) {
+  const float f[3] = {0.2f, 0.7f, 0.4f};
+  float w[8];
+  TrilinearWeights()(f, w);
+  float sum = 0;
+  for (float v : w) sum += v;
+  EXPECT_NEAR(sum, 1.0f, 1e-6);
+  EXPECT_NEAR(w[7], 0.2f * 0.7f * 0.4f, 1e-7);
+  ExpectJetMatchesNumericDiff<3, 8>(TrilinearWeights(), {0.2, 0.7, 0.4});
+}
+
+TEST(HashGrid, InterpolatesALinearFieldExactlyOnDenseLevels) {
+  HashGridConfig config = SmallGrid();
+  config.levels = 1;
+  config.features = 1;
+  const HashGrid grid(config);
+  std::vector<double> params(grid.n_params());
+  const int n = 5;  // vertices per axis at resolution 4
+  for (int z = 0; z < n; ++z) {
+    for (int y = 0; y < n; ++y) {
+      for (int x = 0; x < n; ++x) params[x + n * (y + n * z)] = 0.5 + 1.0 * x - 2.0 * y + 0.25 * z;
+    }
+  }
+  const float p[3] = {0.33f, 0.71f, 0.05f};
+  double value;
+  grid.EncodeOne(params.data(), p, &value);
+  EXPECT_NEAR(value, 0.5 + 4 * (1.0 * p[0] - 2.0 * p[1] + 0.25 * p[2]), 1e-5);
+}
+
+TEST(HashGrid, BackwardMatchesJetsAndSplitsByLevel) {
+  const HashGrid grid(SmallGrid());
+  const int n = 6, dims = grid.config().output_dims();
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> uniform(0, 1);
+  std::vector<float> positions(3 * n);
+  for (float& p : positions) p = uniform(rng);
+  std::vector<double> params(grid.n_params()), g(dims * n);
+  for (double& v : params) v = uniform(rng) - 0.5;
+  for (double& v : g) v = uniform(rng) - 0.5;
+
+  std::vector<double> grads(grid.n_params(), 0.0), split(grid.n_params(), 0.0);
+  grid.Backward(positions.data(), n, g.data(), grads.data(), 0, 1);
+  grid.Backward(positions.data(), n, g.data(), split.data(), 0, 2);
+  grid.Backward(positions.data(), n, g.data(), split.data(), 1, 2);
+  EXPECT_EQ(grads, split);
+
+  constexpr int kChunk = 64;
+  using Jet = ceres::Jet<double, kChunk>;
+  std::vector<Jet> jet_params(params.size()), features(dims * n);
+  for (size_t first = 0; first < params.size(); first += kChunk) {
+    for (size_t k = 0; k < params.size(); ++k) {
+      jet_params[k] = Jet(params[k]);
+      if (k >= first && k < first + kChunk) jet_params[k].v[k - first] = 1.0;
+    }
+    grid.Forward(jet_params.data(), positions.data(), n, features.data());
+    Jet loss(0.0);
+    for (int k = 0; k < dims * n; ++k) loss += features[k] * g[k];
+    for (size_t k = first; k < std::min(params.size(), first + kChunk); ++k) {
+      ASSERT_NEAR(grads[k], loss.v[k - first], 1e-12 + 1e-9 * std::abs(grads[k])) << "entry " << k;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace nerf

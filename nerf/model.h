@@ -1,0 +1,35 @@
+// What the command line trains, evaluates and renders: one interface over the seed NeRF and the fast
+// field, each owning its parameters, optimiser and sampler.
+#ifndef NERF_MODEL_H_
+#define NERF_MODEL_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "nerf/checkpoint.h"
+#include "nerf/render_image.h"
+#include "nerf/scene_setup.h"
+#include "nerf/trainer.h"
+
+namespace nerf {
+
+class TrainableModel {
+ public:
+  virtual ~TrainableModel() = default;
+  // One optimisation step on the scene's training rays.
+  virtual StepStats Step() = 0;
+  virtual int64_t step() const = 0;
+  virtual RenderedImage Render(const PinholeCamera& camera,
+                               const Eigen::Matrix4d& world_from_cam) const = 0;
+  // Parameters and optimiser state (config_json is the caller's).
+  virtual void SaveState(Checkpoint* checkpoint) const = 0;
+  virtual void LoadState(const Checkpoint& checkpoint) = 0;
+  // One line for logs: parameter count, sampling state.
+  virtual std::string Describe() const = 0;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_MODEL_H_

@@ -1,0 +1,79 @@
+#include "nerf/occupancy_grid.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "util/error.h"
+
+namespace nerf {
+
+void OccupancyGridConfig::Check() const {
+  if (resolution < 1 || resolution > 512) throw InputError("occupancy grid resolution must be in [1, 512]");
+  if (!(decay > 0 && decay <= 1)) throw InputError("occupancy grid decay must be in (0, 1]");
+  if (!(opacity_threshold > 0 && opacity_threshold < 1)) {
+    throw InputError("occupancy grid opacity_threshold must be in (0, 1)");
+  }
+  if (update_interval < 1) throw InputError("occupancy grid update_interval must be >= 1");
+}
+
+OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                             const Eigen::Vector3f& box_max, float step)
+    : config_((config.Check(), config)), box_min_(box_min), box_max_(box_max) {
+  // alpha = 1 - exp(-sigma * step) > threshold  <=>  sigma > -log(1 - threshold) / step.
+  density_threshold_ = -std::log1p(-config.opacity_threshold) / step;
+  const size_t cells = static_cast<size_t>(config.resolution) * config.resolution * config.resolution;
+  density_.assign(cells, std::numeric_limits<float>::max());
+  occupied_.assign(cells, 1);
+}
+
+void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed) {
+  const int r = config_.resolution;
+  const size_t cells = density_.size();
+  const size_t batch = 1 << 14;
+  const size_t n_batches = (cells + batch - 1) / batch;
+  const float decay = config_.decay;
+#pragma omp parallel
+  {
+    std::vector<float> points(3 * batch), values(batch);
+#pragma omp for schedule(dynamic)
+    for (size_t b = 0; b < n_batches; ++b) {
+      const size_t first = b * batch;
+      const size_t count = std::min(batch, cells - first);
+      RandomStream rng(seed, b);
+      for (size_t k = 0; k < count; ++k) {
+        const size_t cell = first + k;
+        const int x = cell % r, y = (cell / r) % r, z = cell / (static_cast<size_t>(r) * r);
+        points[3 * k] = (x + rng.Uniform()) / r;
+        points[3 * k + 1] = (y + rng.Uniform()) / r;
+        points[3 * k + 2] = (z + rng.Uniform()) / r;
+      }
+      density(points.data(), count, values.data());
+      for (size_t k = 0; k < count; ++k) {
+        const size_t cell = first + k;
+        const float old = density_[cell] == std::numeric_limits<float>::max() ? 0.0f : density_[cell];
+        density_[cell] = std::max(decay * old, values[k]);
+      }
+    }
+  }
+  RefreshOccupancy();
+}
+
+void OccupancyGrid::RefreshOccupancy() {
+  // As instant-ngp: the threshold is capped by the mean density, so that an untrained field (whose
+  // densities are all small) keeps its denser half instead of emptying the whole grid.
+  double sum = 0;
+  for (float d : density_) sum += d;
+  const float threshold = std::min<double>(density_threshold_, sum / density_.size());
+  for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
+}
+
+double OccupancyGrid::OccupiedFraction() const {
+  size_t n = 0;
+  for (uint8_t o : occupied_) n += o;
+  return static_cast<double>(n) / occupied_.size();
+}
+
+}  // namespace nerf

@@ -1,0 +1,66 @@
+// Occupancy grid for empty-space skipping (Mueller et al. 2022, sec. 5.3 of instant-ngp's NeRF).
+//
+// A res^3 grid over the sampling box keeps, per cell, an exponential moving average of the field's
+// density: every update, each cell's value becomes max(decay * old, density at a random point in the
+// cell). A cell is occupied while its density could make a sample of length `step` more than
+// `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in occupied cells;
+// the grid decides which samples exist, never how a kept sample's value or gradient is computed.
+// The density threshold is capped by the grid's mean density (instant-ngp does the same).
+#ifndef NERF_OCCUPANCY_GRID_H_
+#define NERF_OCCUPANCY_GRID_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "nerf/random.h"
+
+namespace nerf {
+
+struct OccupancyGridConfig {
+  int resolution = 128;
+  double decay = 0.95;
+  double opacity_threshold = 0.01;
+  int update_interval = 16;  // training steps between updates
+  void Check() const;        // throws InputError
+};
+
+class OccupancyGrid {
+ public:
+  // Densities for n points given in [0, 1]^3 box coordinates.
+  using DensityFunction = std::function<void(const float* unit_positions, size_t n, float* density)>;
+
+  OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                const Eigen::Vector3f& box_max, float step);
+
+  const OccupancyGridConfig& config() const { return config_; }
+  // p in box coordinates [0, 1]^3.
+  bool OccupiedUnit(const float* unit) const {
+    const int r = config_.resolution;
+    int c[3];
+    for (int k = 0; k < 3; ++k) {
+      c[k] = static_cast<int>(unit[k] * r);
+      if (c[k] < 0 || c[k] >= r) return false;
+    }
+    return occupied_[(c[2] * r + c[1]) * r + c[0]] != 0;
+  }
+  // Updates every cell (density evaluated in parallel batches by `density`).
+  void Update(const DensityFunction& density, uint64_t seed);
+  double OccupiedFraction() const;
+  // Raw state, for checkpoints.
+  std::vector<float>& density() { return density_; }
+  const std::vector<float>& density() const { return density_; }
+  void RefreshOccupancy();
+
+ private:
+  OccupancyGridConfig config_;
+  Eigen::Vector3f box_min_, box_max_;
+  float density_threshold_;
+  std::vector<float> density_;
+  std::vector<uint8_t> occupied_;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_OCCUPANCY_GRID_H_

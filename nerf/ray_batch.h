@@ -1,0 +1,49 @@
+// Draws the training rays of a step with their target colours, as nerf-pytorch does:
+//   batching: rays from all training images, shuffled once per epoch and consumed in order;
+//   no_batching: one random image per step, pixels drawn without replacement, from the centre crop
+//   during the first precrop_iters steps.
+#ifndef NERF_RAY_BATCH_H_
+#define NERF_RAY_BATCH_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "nerf/random.h"
+#include "nerf/rays.h"
+#include "nerf/scene_setup.h"
+
+namespace nerf {
+
+struct RayBatchOptions {
+  bool no_batching = false;
+  int precrop_iters = 0;
+  double precrop_frac = 0.5;
+  uint64_t seed = 0;
+};
+
+struct RayBatch {
+  std::vector<Ray<float>> rays;
+  std::vector<float> targets;     // 3 per ray
+  std::vector<uint64_t> ray_ids;  // unique per ray and step: keys of the per-ray random streams
+};
+
+class RayBatchSampler {
+ public:
+  RayBatchSampler(const PreparedScene* scene, const RayBatchOptions& options);
+  void Sample(int n_rays, int64_t step, RayBatch* batch);
+
+ private:
+  void Shuffle();
+  const PreparedScene* scene_;
+  RayBatchOptions options_;
+  std::vector<int> train_views_;
+  RandomStream rng_;
+  std::vector<uint64_t> all_rays_;  // (view << 32) | pixel
+  size_t next_ray_ = 0;
+  std::vector<uint32_t> pixel_pool_;
+  uint64_t next_id_ = 0;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_RAY_BATCH_H_
