@@ -1,1 +1,3 @@
-
+# Benchmarks: run by hand (see README "Benchmarks"), never by ctest.
+add_executable(fast_profile fast_profile.cc)
+target_link_libraries(fast_profile PRIVATE nerf_core)

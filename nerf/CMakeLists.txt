@@ -1,6 +1,6 @@
 add_library(nerf_core rays.cc sampling.cc adam.cc checkpoint.cc scene_setup.cc trainer.cc
                       render_image.cc ray_batch.cc hash_grid.cc fast_field.cc occupancy_grid.cc
-                      fast_model.cc seed_model.cc)
+                      fast_model.cc seed_model.cc camera_path.cc)
 target_include_directories(nerf_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(nerf_core PUBLIC nerf_datasets Ceres::ceres Eigen3::Eigen OpenMP::OpenMP_CXX)
 

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "util/huge_page_allocator.h"
+
 namespace nerf {
 
 struct AdamOptions {
@@ -27,10 +29,10 @@ class Adam {
   void Step(double learning_rate, const float* grads, float* params);
 
   int64_t step() const { return step_; }
-  std::vector<float>& first_moment() { return m_; }
-  std::vector<float>& second_moment() { return v_; }
-  const std::vector<float>& first_moment() const { return m_; }
-  const std::vector<float>& second_moment() const { return v_; }
+  FloatBuffer& first_moment() { return m_; }
+  FloatBuffer& second_moment() { return v_; }
+  const FloatBuffer& first_moment() const { return m_; }
+  const FloatBuffer& second_moment() const { return v_; }
   void set_step(int64_t step) { step_ = step; }
   // Entries in [begin, end) whose gradient is exactly 0 are left alone (value and moments), as
   // tiny-cuda-nn does for hash tables: most entries see no sample in a step, and decaying their
@@ -42,7 +44,7 @@ class Adam {
 
  private:
   AdamOptions options_;
-  std::vector<float> m_, v_;
+  FloatBuffer m_, v_;
   int64_t step_ = 0;
   size_t sparse_begin_ = 0, sparse_end_ = 0;
 };

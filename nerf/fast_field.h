@@ -94,9 +94,16 @@ class FastField {
   void Forward(const T* params, const float* positions, const float* directions, size_t n,
                Context* ctx, T* raw) const {
     const int dims = layout_.grid().config().output_dims();
-    ctx->n = n;
     ctx->features.resize(dims, n);
     layout_.grid().Forward(params, positions, n, ctx->features.data());
+    ForwardFromFeatures(params, directions, n, ctx, raw);
+  }
+
+  // As Forward, with the grid features already in ctx->features (the caller encoded a larger batch
+  // at once, which keeps each level's table in cache longer).
+  void ForwardFromFeatures(const T* params, const float* directions, size_t n, Context* ctx,
+                           T* raw) const {
+    ctx->n = n;
     density_mlp_.Forward(params + layout_.density_offset(), ctx->features, &ctx->density_ctx,
                          &ctx->density_out);
     for (size_t s = 0; s < n; ++s) TruncatedExp()(&ctx->density_out(0, s), &raw[4 * s + 3]);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <chrono>
 #include <sstream>
 
 #include "nerf/jet_eval.h"
@@ -60,6 +61,10 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps) {
 }
 
 namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 // [t0, t1] of the ray inside the box and between its near and far; false if empty.
 bool RayBoxRange(const Ray<float>& ray, const SamplingBox& box, float* t0, float* t1) {
@@ -148,6 +153,8 @@ void FastModel::ToUnit(const float* p, float* unit) const {
 }
 
 void FastModel::UpdateOccupancy() {
+  const int stride =
+      occupancy_updates_ < config_.occupancy.warmup_updates ? 1 : config_.occupancy.update_stride;
   occupancy_.Update(
       [this](const float* unit, size_t n, float* density) {
         ThreadState& state = threads_[omp_get_thread_num()];
@@ -155,7 +162,8 @@ void FastModel::UpdateOccupancy() {
         field_.Forward(params_.data(), unit, nullptr, n, &state.ctx, state.raw.data());
         for (size_t k = 0; k < n; ++k) density[k] = state.raw[4 * k + 3];
       },
-      config_.seed * 7919 + adam_.step());
+      config_.seed * 7919 + adam_.step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
+  ++occupancy_updates_;
 }
 
 StepStats FastModel::Step() {
@@ -163,7 +171,14 @@ StepStats FastModel::Step() {
     sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
   }
   const int n_rays = batch_rays_;
+  double clock = Now();
+  auto lap = [&clock](double* stage) {
+    const double now = Now();
+    *stage += now - clock;
+    clock = now;
+  };
   sampler_->Sample(n_rays, adam_.step(), &batch_);
+  lap(&timings_.sample);
 
   // March: count, then place the samples.
   counts_.resize(n_rays);
@@ -196,6 +211,16 @@ StepStats FastModel::Step() {
     }
   }
 
+  // Hash encoding of the whole batch, level by level within each thread's half.
+  features_.resize(static_cast<size_t>(dims) * total);
+#pragma omp parallel
+  {
+    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
+    const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
+    layout_.grid().Forward(params_.data(), &positions_[3 * first], last - first, &features_[dims * first]);
+  }
+  lap(&timings_.march);
+  timings_.samples += total;
   // Chunks of whole rays with about 4096 samples each.
   std::vector<int> chunk_first = {0};
   for (int r = 0; r < n_rays; ++r) {
@@ -220,8 +245,8 @@ StepStats FastModel::Step() {
       state.raw.resize(4 * count);
       state.d_raw.assign(4 * count, 0.0f);
       if (count > 0) {
-        field_.Forward(params_.data(), &positions_[3 * s0], &directions_[3 * s0], count, &state.ctx,
-                       state.raw.data());
+        state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
+        field_.ForwardFromFeatures(params_.data(), &directions_[3 * s0], count, &state.ctx, state.raw.data());
       }
       double se = 0;
       for (int r = r0; r < r1; ++r) {
@@ -245,6 +270,7 @@ StepStats FastModel::Step() {
       }
     }
   }
+  lap(&timings_.field);
   // Hash tables: each thread scatters its own levels.
   const size_t grid_params = layout_.grid().n_params();
 #pragma omp parallel
@@ -254,10 +280,12 @@ StepStats FastModel::Step() {
     for (size_t k = 0; k < grid_params; ++k) grads_[k] = 0.0f;
     layout_.grid().Backward(positions_.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
   }
+  lap(&timings_.hash_backward);
   std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
   for (const ThreadState& state : threads_) {
     for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
   }
+  lap(&timings_.reduce);
 
   StepStats stats;
   double se = 0;
@@ -266,6 +294,7 @@ StepStats FastModel::Step() {
   stats.psnr = -10.0 * std::log10(stats.loss);
   stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step());
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
+  lap(&timings_.adam);
 
   // Rays per step follow the samples each ray needs.
   const double samples_per_ray = std::max(1.0, static_cast<double>(total) / n_rays);
@@ -273,6 +302,7 @@ StepStats FastModel::Step() {
   batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / samples_per_ray), 256,
                            config_.max_batch_rays);
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
+  lap(&timings_.occupancy);
   return stats;
 }
 
@@ -384,9 +414,9 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
 }
 
 void FastModel::SaveState(Checkpoint* checkpoint) const {
-  checkpoint->params = params_;
-  checkpoint->adam_m = adam_.first_moment();
-  checkpoint->adam_v = adam_.second_moment();
+  checkpoint->params.assign(params_.begin(), params_.end());
+  checkpoint->adam_m.assign(adam_.first_moment().begin(), adam_.first_moment().end());
+  checkpoint->adam_v.assign(adam_.second_moment().begin(), adam_.second_moment().end());
   checkpoint->step = adam_.step();
   checkpoint->extra = occupancy_.density();
 }
@@ -396,9 +426,11 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
              " parameters but the fast model configured here has ", params_.size());
   CheckInput(checkpoint.extra.size() == occupancy_.density().size(), "checkpoint",
              "occupancy grid size does not match the configuration");
-  params_ = checkpoint.params;
-  adam_.first_moment() = checkpoint.adam_m;
-  adam_.second_moment() = checkpoint.adam_v;
+  CheckInput(checkpoint.adam_m.size() == params_.size() && checkpoint.adam_v.size() == params_.size(),
+             "checkpoint", "optimiser state does not match the parameters");
+  params_.assign(checkpoint.params.begin(), checkpoint.params.end());
+  adam_.first_moment().assign(checkpoint.adam_m.begin(), checkpoint.adam_m.end());
+  adam_.second_moment().assign(checkpoint.adam_v.begin(), checkpoint.adam_v.end());
   adam_.set_step(checkpoint.step);
   occupancy_.density() = checkpoint.extra;
   occupancy_.RefreshOccupancy();

@@ -54,6 +54,12 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps);
 int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const OccupancyGrid& grid,
              int max_samples, float* t_out);
 
+// Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
+struct FastStepTimings {
+  double sample = 0, march = 0, field = 0, hash_backward = 0, reduce = 0, adam = 0, occupancy = 0;
+  double samples = 0;  // samples processed
+};
+
 class FastModel : public TrainableModel {
  public:
   // `scene` must outlive the model; its images are needed only for Step().
@@ -69,8 +75,9 @@ class FastModel : public TrainableModel {
   const FastFieldLayout& layout() const { return layout_; }
   const OccupancyGrid& occupancy() const { return occupancy_; }
   const SamplingBox& box() const { return box_; }
-  std::vector<float>& params() { return params_; }
+  FloatBuffer& params() { return params_; }
   double mean_samples_per_ray() const { return mean_samples_per_ray_; }
+  const FastStepTimings& timings() const { return timings_; }
 
  private:
   struct ThreadState {
@@ -89,17 +96,19 @@ class FastModel : public TrainableModel {
   FastField<float> field_;
   SamplingBox box_;
   OccupancyGrid occupancy_;
-  std::vector<float> params_, grads_;
+  FloatBuffer params_, grads_;
   Adam adam_;
   std::unique_ptr<RayBatchSampler> sampler_;
   RayBatch batch_;
   std::vector<ThreadState> threads_;
   int batch_rays_;
+  int occupancy_updates_ = 0;
+  FastStepTimings timings_;
   double mean_samples_per_ray_ = 0;
   // Per-step sample buffers.
   std::vector<int> counts_;
   std::vector<size_t> offsets_;
-  std::vector<float> t_, deltas_, positions_, directions_, d_features_;
+  std::vector<float> t_, deltas_, positions_, directions_, features_, d_features_;
 };
 
 }  // namespace nerf

@@ -12,6 +12,7 @@
 #ifndef NERF_HASH_GRID_H_
 #define NERF_HASH_GRID_H_
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -76,25 +77,50 @@ class HashGrid {
   }
 
   // positions: 3 x n (sample-major), features: (L * F) x n column-major.
+  // Level by level, so that one level's table stays in cache while all samples read it, and in
+  // blocks whose corner indices are computed first: the gathers that follow are independent loads
+  // the core can overlap, instead of a chain of cache misses.
   template <typename T>
   void Forward(const T* params, const float* positions, size_t n, T* features) const {
-    for (size_t s = 0; s < n; ++s) EncodeOne(params, positions + 3 * s, features + s * config_.output_dims());
+    constexpr size_t kBlock = 256;
+    const int F = config_.features;
+    const int dims = config_.output_dims();
+    uint32_t index[kBlock * 8];
+    float weight[kBlock * 8];
+    for (int l = 0; l < config_.levels; ++l) {
+      for (size_t first = 0; first < n; first += kBlock) {
+        const size_t count = std::min(kBlock, n - first);
+        for (size_t s = 0; s < count; ++s) Corners(positions + 3 * (first + s), l, &index[8 * s], &weight[8 * s]);
+        for (size_t s = 0; s < count; ++s) {
+          T* out = features + (first + s) * dims + l * F;
+          for (int f = 0; f < F; ++f) {
+            T sum = T(0);
+            for (int c = 0; c < 8; ++c) sum += T(weight[8 * s + c]) * params[index[8 * s + c] + f];
+            out[f] = sum;
+          }
+        }
+      }
+    }
   }
   // grads += (d features / d params)^T d_features, for the levels l = level_first, level_first +
   // level_stride, ... (callers give each thread its own levels).
   template <typename T>
   void Backward(const float* positions, size_t n, const T* d_features, T* grads, int level_first,
                 int level_stride) const {
+    constexpr size_t kBlock = 256;
     const int F = config_.features;
     const int dims = config_.output_dims();
-    uint32_t index[8];
-    float weight[8];
+    uint32_t index[kBlock * 8];
+    float weight[kBlock * 8];
     for (int l = level_first; l < config_.levels; l += level_stride) {
-      for (size_t s = 0; s < n; ++s) {
-        const T* d = d_features + s * dims + l * F;
-        Corners(positions + 3 * s, l, index, weight);
-        for (int c = 0; c < 8; ++c) {
-          for (int f = 0; f < F; ++f) grads[index[c] + f] += T(weight[c]) * d[f];
+      for (size_t first = 0; first < n; first += kBlock) {
+        const size_t count = std::min(kBlock, n - first);
+        for (size_t s = 0; s < count; ++s) Corners(positions + 3 * (first + s), l, &index[8 * s], &weight[8 * s]);
+        for (size_t s = 0; s < count; ++s) {
+          const T* d = d_features + (first + s) * dims + l * F;
+          for (int c = 0; c < 8; ++c) {
+            for (int f = 0; f < F; ++f) grads[index[8 * s + c] + f] += T(weight[8 * s + c]) * d[f];
+          }
         }
       }
     }

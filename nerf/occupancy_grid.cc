@@ -17,6 +17,9 @@ void OccupancyGridConfig::Check() const {
     throw InputError("occupancy grid opacity_threshold must be in (0, 1)");
   }
   if (update_interval < 1) throw InputError("occupancy grid update_interval must be >= 1");
+  if (warmup_updates < 0 || update_stride < 1) {
+    throw InputError("occupancy grid warmup_updates must be >= 0 and update_stride >= 1");
+  }
 }
 
 OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
@@ -29,9 +32,9 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
   occupied_.assign(cells, 1);
 }
 
-void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed) {
+void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
   const int r = config_.resolution;
-  const size_t cells = density_.size();
+  const size_t cells = (density_.size() - phase + stride - 1) / stride;  // cells visited
   const size_t batch = 1 << 14;
   const size_t n_batches = (cells + batch - 1) / batch;
   const float decay = config_.decay;
@@ -44,7 +47,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed) {
       const size_t count = std::min(batch, cells - first);
       RandomStream rng(seed, b);
       for (size_t k = 0; k < count; ++k) {
-        const size_t cell = first + k;
+        const size_t cell = (first + k) * stride + phase;
         const int x = cell % r, y = (cell / r) % r, z = cell / (static_cast<size_t>(r) * r);
         points[3 * k] = (x + rng.Uniform()) / r;
         points[3 * k + 1] = (y + rng.Uniform()) / r;
@@ -52,7 +55,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed) {
       }
       density(points.data(), count, values.data());
       for (size_t k = 0; k < count; ++k) {
-        const size_t cell = first + k;
+        const size_t cell = (first + k) * stride + phase;
         const float old = density_[cell] == std::numeric_limits<float>::max() ? 0.0f : density_[cell];
         density_[cell] = std::max(decay * old, values[k]);
       }

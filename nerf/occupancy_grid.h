@@ -23,6 +23,8 @@ struct OccupancyGridConfig {
   double decay = 0.95;
   double opacity_threshold = 0.01;
   int update_interval = 16;  // training steps between updates
+  int warmup_updates = 16;   // the first updates visit every cell; later ones 1 / update_stride
+  int update_stride = 8;
   void Check() const;        // throws InputError
 };
 
@@ -45,8 +47,9 @@ class OccupancyGrid {
     }
     return occupied_[(c[2] * r + c[1]) * r + c[0]] != 0;
   }
-  // Updates every cell (density evaluated in parallel batches by `density`).
-  void Update(const DensityFunction& density, uint64_t seed);
+  // Updates the cells c with c % stride == phase (all cells for stride 1), the density evaluated in
+  // parallel batches by `density`.
+  void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
   double OccupiedFraction() const;
   // Raw state, for checkpoints.
   std::vector<float>& density() { return density_; }

@@ -8,8 +8,8 @@ namespace nerf {
 
 void SeedNerfModel::SaveState(Checkpoint* checkpoint) const {
   checkpoint->params = trainer_.params();
-  checkpoint->adam_m = trainer_.adam().first_moment();
-  checkpoint->adam_v = trainer_.adam().second_moment();
+  checkpoint->adam_m.assign(trainer_.adam().first_moment().begin(), trainer_.adam().first_moment().end());
+  checkpoint->adam_v.assign(trainer_.adam().second_moment().begin(), trainer_.adam().second_moment().end());
   checkpoint->step = trainer_.step();
   checkpoint->extra.clear();
 }
@@ -19,8 +19,11 @@ void SeedNerfModel::LoadState(const Checkpoint& checkpoint) {
              checkpoint.params.size(), " parameters but the NeRF configured here has ",
              trainer_.params().size());
   trainer_.params() = checkpoint.params;
-  trainer_.adam().first_moment() = checkpoint.adam_m;
-  trainer_.adam().second_moment() = checkpoint.adam_v;
+  CheckInput(checkpoint.adam_m.size() == checkpoint.params.size() &&
+                 checkpoint.adam_v.size() == checkpoint.params.size(),
+             "checkpoint", "optimiser state does not match the parameters");
+  trainer_.adam().first_moment().assign(checkpoint.adam_m.begin(), checkpoint.adam_m.end());
+  trainer_.adam().second_moment().assign(checkpoint.adam_v.begin(), checkpoint.adam_v.end());
   trainer_.adam().set_step(checkpoint.step);
 }
 

@@ -1,1 +1,13 @@
+add_library(nerf_pipeline config.cc session.cc image_metrics.cc report.cc video.cc progress.cc
+                          train_command.cc eval_command.cc render_command.cc poses_command.cc run_command.cc)
+target_include_directories(nerf_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(nerf_pipeline PUBLIC nerf_core nerf_sfm nlohmann_json::nlohmann_json
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(nerf_pipeline PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# The executable lands at build/nerf.
+add_executable(nerf main.cc)
+target_link_libraries(nerf PRIVATE nerf_pipeline CLI11::CLI11)
+set_target_properties(nerf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+nerf_add_test(pipeline_test SOURCES config_test.cc image_metrics_test.cc LIBS nerf_pipeline)

@@ -1,0 +1,97 @@
+#include "nerf/camera_path.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+namespace nerf {
+
+Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
+                           const Eigen::Vector3d& position) {
+  const Eigen::Vector3d z = backwards.normalized();
+  const Eigen::Vector3d x = up.cross(z).normalized();
+  const Eigen::Vector3d y = z.cross(x).normalized();
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.block<3, 1>(0, 0) = x;
+  m.block<3, 1>(0, 1) = y;
+  m.block<3, 1>(0, 2) = z;
+  m.block<3, 1>(0, 3) = position;
+  return m;
+}
+
+std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames, double rotations,
+                                        double zrate) {
+  std::vector<Eigen::Matrix4d> poses;
+  for (const PreparedView& view : scene.views) poses.push_back(view.world_from_cam);
+  const Eigen::Matrix4d average = AveragePose(poses);
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const Eigen::Matrix4d& pose : poses) up += pose.block<3, 1>(0, 1);
+  up.normalize();
+  const double close_depth = 0.9 * scene.min_bound, inf_depth = 5.0 * scene.max_bound;
+  const double focal = 1.0 / (0.25 / close_depth + 0.75 / inf_depth);
+  // 90th percentile of |centre| per axis, in the average pose's frame (nerf-pytorch uses the
+  // recentred poses, whose frame this is).
+  Eigen::Vector3d radii;
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> values;
+    for (const Eigen::Matrix4d& pose : poses) {
+      values.push_back(std::abs((average.inverse() * pose)(k, 3)));
+    }
+    std::sort(values.begin(), values.end());
+    const double position = 0.9 * (values.size() - 1);
+    const size_t lo = static_cast<size_t>(std::floor(position));
+    const size_t hi = std::min(values.size() - 1, lo + 1);
+    radii[k] = values[lo] + (position - lo) * (values[hi] - values[lo]);
+  }
+  std::vector<Eigen::Matrix4d> path;
+  for (int i = 0; i < n_frames; ++i) {
+    const double theta = 2 * M_PI * rotations * i / n_frames;
+    const Eigen::Vector4d offset(std::cos(theta) * radii[0], -std::sin(theta) * radii[1],
+                                 -std::sin(theta * zrate) * radii[2], 1.0);
+    const Eigen::Vector3d centre = (average * offset).head<3>();
+    const Eigen::Vector3d target = (average * Eigen::Vector4d(0, 0, -focal, 1)).head<3>();
+    path.push_back(ViewMatrix(centre - target, up, centre));
+  }
+  return path;
+}
+
+Eigen::Vector3d FocusPoint(const PreparedScene& scene) {
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const PreparedView& view : scene.views) {
+    const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
+    const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
+    a += projector;
+    b += projector * view.world_from_cam.block<3, 1>(0, 3);
+  }
+  return a.ldlt().solve(b);
+}
+
+std::vector<Eigen::Matrix4d> CirclePath(const PreparedScene& scene, int n_frames) {
+  const Eigen::Vector3d focus = FocusPoint(scene);
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const PreparedView& view : scene.views) up += view.world_from_cam.block<3, 1>(0, 1);
+  up.normalize();
+  // Mean height above the focus along `up` and mean horizontal distance.
+  double height = 0, radius = 0;
+  for (const PreparedView& view : scene.views) {
+    const Eigen::Vector3d offset = view.world_from_cam.block<3, 1>(0, 3) - focus;
+    const double h = offset.dot(up);
+    height += h;
+    radius += (offset - h * up).norm();
+  }
+  height /= scene.views.size();
+  radius /= scene.views.size();
+  // A horizontal basis.
+  Eigen::Vector3d e1 = up.unitOrthogonal();
+  const Eigen::Vector3d e2 = up.cross(e1);
+  std::vector<Eigen::Matrix4d> path;
+  for (int i = 0; i < n_frames; ++i) {
+    const double theta = 2 * M_PI * i / n_frames;
+    const Eigen::Vector3d centre = focus + height * up + radius * (std::cos(theta) * e1 + std::sin(theta) * e2);
+    path.push_back(ViewMatrix(centre - focus, up, centre));
+  }
+  return path;
+}
+
+}  // namespace nerf

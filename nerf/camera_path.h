@@ -1,0 +1,32 @@
+// Camera paths for novel-view videos, in the normalised frame of a PreparedScene.
+//
+// Spiral (forward-facing; LLFF's render_path_spiral as nerf-pytorch uses it): around the average
+// pose, radii = 90th percentile of |camera centre| per axis, looking at the focus depth
+// 1 / (0.25 / (0.9 min_bound) + 0.75 / (5 max_bound)), `rotations` turns with z moving at zrate.
+// Circle (360 and synthetic): at the cameras' mean distance and height around the point nearest
+// to all optical axes, looking at it, up = the cameras' mean up.
+#ifndef NERF_CAMERA_PATH_H_
+#define NERF_CAMERA_PATH_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "nerf/scene_setup.h"
+
+namespace nerf {
+
+// A camera-to-world pose (our convention) as LLFF's viewmatrix builds it: z = the backwards axis,
+// x = up x z, y = z x x, centre at `position`.
+Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
+                           const Eigen::Vector3d& position);
+
+std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames = 120,
+                                        double rotations = 2, double zrate = 0.5);
+std::vector<Eigen::Matrix4d> CirclePath(const PreparedScene& scene, int n_frames = 120);
+
+// The point nearest (least squares) to every camera's optical axis.
+Eigen::Vector3d FocusPoint(const PreparedScene& scene);
+
+}  // namespace nerf
+
+#endif  // NERF_CAMERA_PATH_H_

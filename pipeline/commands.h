@@ -1,0 +1,65 @@
+// The subcommands of `nerf`, each parse-checked by main.cc and run here; each returns the exit code.
+#ifndef PIPELINE_COMMANDS_H_
+#define PIPELINE_COMMANDS_H_
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace nerf {
+
+using Clock = std::chrono::steady_clock;
+
+// Options given on the command line; empty / negative = not given (the config file or default holds).
+struct ConfigOverrides {
+  std::string config_file;
+  std::string model;
+  double minutes = -1;
+  int64_t steps = -1;
+  std::string ndc, white_background;
+  int downsample = -1;
+  bool half_res = false;
+  int64_t seed = -1;
+};
+
+struct TrainArgs {
+  std::string data_dir, out_dir;
+  ConfigOverrides overrides;
+  bool resume = false;
+};
+// Returns 0, or 130 when stopped by Ctrl-C (after saving a checkpoint).
+int RunTrain(const TrainArgs& args, Clock::time_point process_start);
+
+struct EvalArgs {
+  std::string checkpoint, data_dir, split = "test", out_dir;
+  bool json = false;
+};
+int RunEval(const EvalArgs& args);
+
+struct RenderArgs {
+  std::string checkpoint, data_dir, path = "auto", out_dir;
+  int frames = 120;
+  double scale = 1.0;
+  bool png = false;
+};
+int RunRender(const RenderArgs& args);
+
+struct PosesArgs {
+  std::string images_dir, scene_dir;
+  int sift_size = 1600;
+  int max_features = 8192;
+  std::string matcher = "auto";
+};
+int RunPoses(const PosesArgs& args);
+
+struct RunArgs {
+  std::string images_dir, out_dir;
+  PosesArgs poses;
+  ConfigOverrides overrides;  // minutes: the training budget (default 8)
+  int frames = 120;
+};
+int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
+
+}  // namespace nerf
+
+#endif  // PIPELINE_COMMANDS_H_

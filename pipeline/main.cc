@@ -1,0 +1,103 @@
+// `nerf`: photos in, novel-view video out. Thin over the libraries: parse, check, call, exit code.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "pipeline/commands.h"
+#include "util/error.h"
+
+namespace {
+
+void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget) {
+  app->add_option("--config", o->config_file, "JSON file setting any option (see README)")->check(CLI::ExistingFile);
+  app->add_option("--model", o->model, "fast (hash grid, default) or nerf (the paper's MLP)")
+      ->check(CLI::IsMember({"fast", "nerf"}));
+  if (with_budget) {
+    auto* minutes = app->add_option("--minutes", o->minutes, "wall-clock budget from process start (default 10)");
+    auto* steps = app->add_option("--steps", o->steps, "number of training steps instead of a time budget");
+    minutes->excludes(steps);
+    steps->excludes(minutes);
+  }
+  app->add_option("--ndc", o->ndc, "NDC rays: auto (forward-facing scenes), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  app->add_option("--white-bkgd", o->white_background, "white background: auto (RGBA data), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  app->add_option("--downsample", o->downsample, "LLFF: read images_N (default 8 where present)")
+      ->check(CLI::Range(1, 64));
+  app->add_flag("--half-res", o->half_res, "Blender: train at half resolution");
+  app->add_option("--seed", o->seed, "random seed (default 0)")->check(CLI::NonNegativeNumber);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const auto process_start = nerf::Clock::now();
+  CLI::App app{"nerf: a CPU NeRF. Photos in, novel-view video out."};
+  app.require_subcommand(1);
+
+  nerf::RunArgs run;
+  auto* run_cmd = app.add_subcommand("run", "poses -> scene setup -> training -> spiral video, end to end");
+  run_cmd->add_option("images", run.images_dir, "folder of photos")->required()->check(CLI::ExistingDirectory);
+  run_cmd->add_option("-o,--out", run.out_dir, "output folder")->required();
+  run_cmd->add_option("--frames", run.frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
+  AddConfigOptions(run_cmd, &run.overrides, true);
+
+  nerf::PosesArgs poses;
+  auto* poses_cmd = app.add_subcommand("poses", "recover camera poses with COLMAP; write a scene folder");
+  poses_cmd->add_option("images", poses.images_dir, "folder of photos")->required()->check(CLI::ExistingDirectory);
+  poses_cmd->add_option("-o,--out", poses.scene_dir, "scene folder to write")->required();
+  for (CLI::App* cmd : {poses_cmd, run_cmd}) {
+    nerf::PosesArgs* target = cmd == poses_cmd ? &poses : &run.poses;
+    cmd->add_option("--sift-size", target->sift_size, "longest image side for SIFT (default 1600)")
+        ->check(CLI::Range(100, 10000));
+    cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 8192)")
+        ->check(CLI::Range(100, 100000));
+    cmd->add_option("--matcher", target->matcher, "auto, exhaustive or sequential")
+        ->check(CLI::IsMember({"auto", "exhaustive", "sequential"}));
+  }
+
+  nerf::TrainArgs train;
+  auto* train_cmd = app.add_subcommand("train", "train on a scene folder (LLFF or Blender)");
+  train_cmd->add_option("--data", train.data_dir, "scene folder")->required()->check(CLI::ExistingDirectory);
+  train_cmd->add_option("-o,--out", train.out_dir, "output folder")->required();
+  train_cmd->add_flag("--resume", train.resume, "continue from OUT/last.ckpt");
+  AddConfigOptions(train_cmd, &train.overrides, true);
+
+  nerf::EvalArgs eval;
+  auto* eval_cmd = app.add_subcommand("eval", "PSNR and SSIM of a checkpoint on held-out views");
+  eval_cmd->add_option("--checkpoint", eval.checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  eval_cmd->add_option("--data", eval.data_dir, "scene folder (default: the one trained on)");
+  eval_cmd->add_option("--split", eval.split, "test (default), train or val")
+      ->check(CLI::IsMember({"test", "train", "val"}));
+  eval_cmd->add_flag("--json", eval.json, "print one JSON object");
+  eval_cmd->add_option("--out", eval.out_dir, "also write the rendered views here");
+
+  nerf::RenderArgs render;
+  auto* render_cmd = app.add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
+  render_cmd->add_option("--checkpoint", render.checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  render_cmd->add_option("--path", render.path, "auto (spiral for forward-facing, else circle), spiral, circle, test")
+      ->check(CLI::IsMember({"auto", "spiral", "circle", "test"}));
+  render_cmd->add_option("-o,--out", render.out_dir, "output folder")->required();
+  render_cmd->add_option("--frames", render.frames, "frames on the path (default 120)")->check(CLI::Range(1, 10000));
+  render_cmd->add_option("--scale", render.scale, "resolution relative to training (default 1)");
+  render_cmd->add_flag("--png", render.png, "also write PNG frames");
+  render_cmd->add_option("--data", render.data_dir, "scene folder (default: the one trained on)");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*run_cmd) {
+      return nerf::RunEndToEnd(run, process_start);
+    }
+    if (*poses_cmd) return nerf::RunPoses(poses);
+    if (*train_cmd) return nerf::RunTrain(train, process_start);
+    if (*eval_cmd) return nerf::RunEval(eval);
+    if (*render_cmd) return nerf::RunRender(render);
+  } catch (const nerf::InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "internal error: %s\n", e.what());
+    return 3;
+  }
+  return 2;
+}

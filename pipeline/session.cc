@@ -1,0 +1,136 @@
+#include "pipeline/session.h"
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "nerf/fast_model.h"
+#include "nerf/seed_model.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+LoadedScene LoadSceneForTraining(const std::string& data_dir, const PipelineConfig& config, bool load_images) {
+  LoadedScene loaded;
+  CheckInput(fs::is_directory(data_dir), data_dir, "scene folder not found");
+  loaded.data_dir = fs::absolute(data_dir).lexically_normal().string();
+  loaded.format = DetectSceneFormat(loaded.data_dir);
+  SceneLoadOptions options;
+  options.llff.load_images = load_images;
+  options.blender.load_images = load_images;
+  options.blender.half_res = config.blender_half_res;
+  options.blender.test_skip = config.blender_test_skip;
+  if (loaded.format == SceneFormat::kLlff) {
+    loaded.llff_downsample = config.llff_downsample;
+    if (loaded.llff_downsample == 0) {
+      loaded.llff_downsample = fs::is_directory(fs::path(loaded.data_dir) / "images_8") ? 8 : 1;
+    }
+    options.llff.downsample = loaded.llff_downsample;
+  }
+  loaded.scene = LoadScene(loaded.data_dir, options);
+  SceneSetupOptions setup;
+  setup.ndc = ParseToggle(config.ndc, "ndc");
+  setup.white_background = ParseToggle(config.white_background, "white_background");
+  setup.bd_factor = config.bd_factor;
+  loaded.prepared = PrepareScene(loaded.scene, setup);
+  return loaded;
+}
+
+std::unique_ptr<TrainableModel> MakeModel(const PipelineConfig& config, const PreparedScene* scene) {
+  if (config.model == "fast") return std::make_unique<FastModel>(config.fast, scene);
+  NerfModelConfig model = config.nerf;
+  model.white_background = scene->white_background;
+  return std::make_unique<SeedNerfModel>(model, config.nerf_train, scene);
+}
+
+std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& loaded) {
+  json meta;
+  meta["config"] = ConfigToJson(config);
+  meta["data"] = loaded.data_dir;
+  meta["format"] = loaded.format == SceneFormat::kLlff ? "llff" : "blender";
+  meta["llff_downsample"] = loaded.llff_downsample;
+  return meta.dump(2);
+}
+
+CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
+  json meta;
+  try {
+    meta = json::parse(checkpoint.config_json);
+  } catch (const json::exception& e) {
+    throw InputError(StrCat(path, ": checkpoint configuration is not valid JSON"));
+  }
+  CheckInput(meta.is_object() && meta.contains("config") && meta.contains("data"), path,
+             "checkpoint configuration lacks 'config' or 'data'");
+  CheckpointInfo info;
+  ApplyConfigJson(meta["config"], StrCat(path, " config"), &info.config);
+  info.data_dir = meta["data"].get<std::string>();
+  if (meta.contains("llff_downsample")) info.config.llff_downsample = meta["llff_downsample"].get<int>();
+  return info;
+}
+
+void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir) {
+  const PreparedScene& p = loaded.prepared;
+  json setup;
+  setup["data"] = loaded.data_dir;
+  setup["format"] = loaded.format == SceneFormat::kLlff ? "llff" : "blender";
+  setup["scene_kind"] = SceneKindName(p.kind);
+  setup["model"] = config.model;
+  setup["views"] = {{"train", p.ViewsInSplit(Split::kTrain).size()}, {"test", p.ViewsInSplit(Split::kTest).size()}};
+  const PinholeCamera& camera = p.views.front().camera;
+  setup["resolution"] = {camera.width, camera.height};
+  std::vector<SetupChoice> choices = p.choices;
+  if (loaded.format == SceneFormat::kLlff) {
+    choices.push_back({"images", StrCat("images_", loaded.llff_downsample),
+                       config.llff_downsample == 0 ? "default: the 1/8 set NeRF evaluates LLFF at, when present"
+                                                   : "set by option"});
+  }
+  if (config.model == "fast") {
+    choices.push_back({"empty_space", "occupancy grid",
+                       StrCat(config.fast.occupancy.resolution, "^3 cells skip samples where the density is low")});
+  } else {
+    choices.push_back({"empty_space", "hierarchical sampling",
+                       "the seed model places its fine samples by the coarse weights"});
+  }
+  json table = json::array();
+  std::printf("Scene setup (%s, %s, %dx%d, %zu train / %zu test views):\n", SceneKindName(p.kind),
+              loaded.format == SceneFormat::kLlff ? "LLFF" : "Blender", camera.width, camera.height,
+              p.ViewsInSplit(Split::kTrain).size(), p.ViewsInSplit(Split::kTest).size());
+  for (const SetupChoice& choice : choices) {
+    std::printf("  %-18s %-24s %s\n", choice.name.c_str(), choice.value.c_str(), choice.reason.c_str());
+    table.push_back({{"name", choice.name}, {"value", choice.value}, {"reason", choice.reason}});
+  }
+  std::fflush(stdout);
+  setup["choices"] = table;
+  WriteStringAtomically((fs::path(out_dir) / "setup.json").string(), setup.dump(2) + "\n");
+}
+
+std::atomic<bool>& StopRequested() {
+  static std::atomic<bool> stop{false};
+  return stop;
+}
+
+void InstallStopHandler() {
+  auto handler = [](int) { StopRequested().store(true); };
+  std::signal(SIGINT, handler);
+  std::signal(SIGTERM, handler);
+}
+
+void EnsureWritableFolder(const std::string& dir) {
+  std::error_code error;
+  fs::create_directories(dir, error);
+  CheckInput(!error && fs::is_directory(dir), dir, "cannot create output folder",
+             error ? StrCat(" (", error.message(), ")") : "");
+  const fs::path probe = fs::path(dir) / ".write_test";
+  {
+    std::ofstream out(probe);
+    CheckInput(static_cast<bool>(out << "x"), dir, "output folder is not writable");
+  }
+  fs::remove(probe, error);
+}
+
+}  // namespace nerf

@@ -1,0 +1,52 @@
+// The pieces the subcommands share: loading a scene folder the way a configuration asks, building
+// the configured model, checkpoints that carry their configuration, and stop requests (Ctrl-C).
+#ifndef PIPELINE_SESSION_H_
+#define PIPELINE_SESSION_H_
+
+#include <atomic>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "datasets/scene_loader.h"
+#include "nerf/model.h"
+#include "nerf/scene_setup.h"
+#include "pipeline/config.h"
+
+namespace nerf {
+
+struct LoadedScene {
+  std::string data_dir;  // absolute
+  SceneFormat format = SceneFormat::kLlff;
+  int llff_downsample = 1;  // the image folder used (LLFF)
+  Scene scene;
+  PreparedScene prepared;
+};
+
+// Loads and prepares `data_dir` as `config` says (resolving llff_downsample 0 to a folder).
+LoadedScene LoadSceneForTraining(const std::string& data_dir, const PipelineConfig& config, bool load_images);
+
+std::unique_ptr<TrainableModel> MakeModel(const PipelineConfig& config, const PreparedScene* scene);
+
+// What a checkpoint's config_json holds: the effective config and where the data came from.
+std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& loaded);
+struct CheckpointInfo {
+  PipelineConfig config;
+  std::string data_dir;
+};
+CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path);
+
+// The setup choices as a table (stdout) and as OUT/setup.json.
+void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir);
+
+// Set by SIGINT / SIGTERM; long loops poll it, save and exit cleanly.
+std::atomic<bool>& StopRequested();
+void InstallStopHandler();
+
+// Fails with a clear message if `dir` cannot be created or written.
+void EnsureWritableFolder(const std::string& dir);
+
+}  // namespace nerf
+
+#endif  // PIPELINE_SESSION_H_

@@ -1,0 +1,129 @@
+#include "sfm/colmap_runner.h"
+
+#include <sys/wait.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <thread>
+#include <unistd.h>
+
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+
+void ColmapOptions::Check() const {
+  if (max_image_size < 100) throw InputError("colmap max_image_size must be >= 100");
+  if (max_num_features < 100) throw InputError("colmap max_num_features must be >= 100");
+  if (matcher != "auto" && matcher != "exhaustive" && matcher != "sequential") {
+    throw InputError(StrCat("colmap matcher: expected auto, exhaustive or sequential, got '", matcher, "'"));
+  }
+}
+
+std::string ColmapOptions::ChosenMatcher(size_t n_images) const {
+  if (matcher != "auto") return matcher;
+  return n_images <= 100 ? "exhaustive" : "sequential";
+}
+
+void CheckColmapAvailable(const std::string& executable) {
+  const std::string command = StrCat(executable, " help > /dev/null 2>&1");
+  const int status = std::system(command.c_str());
+  if (status != 0) {
+    throw InputError(StrCat("'", executable, "' does not run: install COLMAP with: apt-get install colmap"));
+  }
+}
+
+namespace {
+
+std::string Quote(const std::string& s) { return "'" + std::regex_replace(s, std::regex("'"), "'\\''") + "'"; }
+
+// Runs `command` (stdout and stderr to `log_path`), printing progress from lines matching `pattern`
+// ((done)/(total) as groups 1 and 2).
+void RunStage(const std::string& name, const std::string& command, const std::string& log_path,
+              const std::regex& pattern, size_t total_hint) {
+  const std::string full = StrCat("QT_QPA_PLATFORM=offscreen ", command, " > ", Quote(log_path), " 2>&1");
+  const auto start = std::chrono::steady_clock::now();
+  FILE* pipe = popen(StrCat("(", full, "); echo $?").c_str(), "r");
+  CheckInput(pipe != nullptr, name, "cannot start colmap");
+  // Follow the log while the stage runs.
+  std::string status_text;
+  std::thread follower;
+  std::atomic<bool> done{false};
+  follower = std::thread([&] {
+    size_t offset = 0;
+    std::string last;
+    while (!done) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      std::ifstream log(log_path);
+      if (!log) continue;
+      log.seekg(offset);
+      std::string line;
+      while (std::getline(log, line)) {
+        offset += line.size() + 1;
+        std::smatch match;
+        if (std::regex_search(line, match, pattern)) last = StrCat(match[1].str(), "/", match.size() > 2 && match[2].matched ? match[2].str() : std::to_string(total_hint));
+      }
+      if (!last.empty()) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::fprintf(stderr, "%s[colmap %s] %s  %.0f s%s", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str(),
+                     last.c_str(), elapsed, isatty(STDERR_FILENO) ? "" : "\n");
+      }
+    }
+  });
+  char buffer[256];
+  while (fgets(buffer, sizeof(buffer), pipe)) status_text += buffer;
+  pclose(pipe);
+  done = true;
+  follower.join();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr, "%s[colmap %s] done in %.1f s\n", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str(), elapsed);
+  if (std::stoi(status_text.empty() ? "1" : status_text) != 0) {
+    throw InputError(StrCat("COLMAP ", name, " failed; see ", log_path));
+  }
+}
+
+}  // namespace
+
+std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_images,
+                                         const std::string& work_dir, const ColmapOptions& options) {
+  options.Check();
+  CheckColmapAvailable(options.executable);
+  fs::create_directories(work_dir);
+  const std::string database = (fs::path(work_dir) / "database.db").string();
+  const std::string sparse = (fs::path(work_dir) / "sparse").string();
+  fs::remove(database);
+  fs::remove_all(sparse);
+  fs::create_directories(sparse);
+  const int threads = options.num_threads > 0 ? options.num_threads : static_cast<int>(std::thread::hardware_concurrency());
+  const std::string exe = Quote(options.executable);
+  std::vector<ColmapStageReport> reports;
+  auto timed = [&](const std::string& name, const std::string& command, const std::regex& pattern) {
+    const auto start = std::chrono::steady_clock::now();
+    RunStage(name, command, (fs::path(work_dir) / (name + ".log")).string(), pattern, n_images);
+    reports.push_back({name, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+  };
+  timed("feature_extractor",
+        StrCat(exe, " feature_extractor --database_path ", Quote(database), " --image_path ", Quote(image_dir),
+               " --ImageReader.single_camera 1 --ImageReader.camera_model ", options.camera_model,
+               " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads ", threads,
+               " --SiftExtraction.max_image_size ", options.max_image_size,
+               " --SiftExtraction.max_num_features ", options.max_num_features),
+        std::regex(R"(Processed file \[(\d+)/(\d+)\])"));
+  const std::string matcher = options.ChosenMatcher(n_images);
+  timed(matcher + "_matcher",
+        StrCat(exe, " ", matcher, "_matcher --database_path ", Quote(database),
+               " --SiftMatching.use_gpu 0 --SiftMatching.num_threads ", threads),
+        std::regex(R"(Matching (?:block|image) \[(\d+)/(\d+))"));
+  timed("mapper",
+        StrCat(exe, " mapper --database_path ", Quote(database), " --image_path ", Quote(image_dir),
+               " --output_path ", Quote(sparse), " --Mapper.num_threads ", threads,
+               " --Mapper.init_min_tri_angle 4 --Mapper.extract_colors 0"),
+        std::regex(R"(Registering image #\d+ \((\d+)\))"));
+  return reports;
+}
+
+}  // namespace nerf

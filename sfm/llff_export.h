@@ -1,0 +1,32 @@
+// From a COLMAP model to the scene folder `nerf train` reads: LLFF's poses_bounds.npy (exactly as
+// LLFF's imgs2poses writes it) and an instant-ngp / nerfstudio style transforms.json.
+//
+// poses_bounds rows follow sorted image names; each is [R | c | hwf] with rotation columns [down,
+// right, backwards] (converted through datasets/camera_conventions.h), hwf of the input images, then
+// near / far = the 0.1 and 99.9 percentiles of the depths of the points the camera sees.
+#ifndef SFM_LLFF_EXPORT_H_
+#define SFM_LLFF_EXPORT_H_
+
+#include <string>
+#include <vector>
+
+#include "datasets/llff_loader.h"
+#include "sfm/colmap_model.h"
+
+namespace nerf {
+
+struct ExportedPoses {
+  std::vector<std::string> names;  // sorted, registered images only
+  LlffPosesBounds poses_bounds;
+};
+
+// Throws InputError when a registered image sees no 3D point (no bounds can be given).
+ExportedPoses ExportLlffPoses(const ColmapModel& model);
+
+// transforms.json: fl_x, fl_y, cx, cy, w, h, camera_angle_x and per frame "images/NAME" with the
+// 4x4 camera-to-world in OpenGL axes.
+std::string TransformsJson(const ColmapModel& model, const ExportedPoses& poses);
+
+}  // namespace nerf
+
+#endif  // SFM_LLFF_EXPORT_H_
