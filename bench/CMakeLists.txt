@@ -1,3 +1,5 @@
 # Benchmarks: run by hand (see README "Benchmarks"), never by ctest.
 add_executable(fast_profile fast_profile.cc)
 target_link_libraries(fast_profile PRIVATE nerf_core)
+add_executable(nerf_mlp_bench nerf_mlp_bench.cc)
+target_link_libraries(nerf_mlp_bench PRIVATE nerf_core)

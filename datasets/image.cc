@@ -94,25 +94,37 @@ void WriteImage(const std::string& path, const Image& image) {
   });
 }
 
-void ResizeImageFile(const std::string& input_path, const std::string& output_path, int out_width,
-                     int out_height) {
-  const OIIO::ImageBuf source = ReadOriented(input_path);
+namespace {
+
+void WriteResized(const OIIO::ImageBuf& source, const std::string& input_path, const ResizeTarget& target) {
   OIIO::ImageSpec spec = source.spec();
-  spec.width = spec.full_width = out_width;
-  spec.height = spec.full_height = out_height;
+  spec.width = spec.full_width = target.width;
+  spec.height = spec.full_height = target.height;
   spec.attribute("Orientation", 1);  // pixels are upright now
   OIIO::ImageBuf resized(spec);
   // A box filter as wide as the scale factor averages the covered source area.
-  const float filter_width = std::max(1.0f, static_cast<float>(source.spec().width) / out_width);
+  const float filter_width = std::max(1.0f, static_cast<float>(source.spec().width) / target.width);
   if (!OIIO::ImageBufAlgo::resize(resized, source, "box", filter_width)) {
     throw InputError(StrCat(input_path, ": resize failed (", resized.geterror(), ")"));
   }
   resized.specmod().attribute("CompressionQuality", 92);
-  WriteFileAtomically(output_path, [&](const std::string& temp_path) {
+  WriteFileAtomically(target.path, [&](const std::string& temp_path) {
     if (!resized.write(temp_path, OIIO::TypeDesc::UINT8)) {
-      throw InputError(StrCat(output_path, ": cannot write image (", resized.geterror(), ")"));
+      throw InputError(StrCat(target.path, ": cannot write image (", resized.geterror(), ")"));
     }
   });
+}
+
+}  // namespace
+
+void ResizeImageFile(const std::string& input_path, const std::string& output_path, int out_width,
+                     int out_height) {
+  ResizeImageFileTo(input_path, {{output_path, out_width, out_height}});
+}
+
+void ResizeImageFileTo(const std::string& input_path, const std::vector<ResizeTarget>& targets) {
+  const OIIO::ImageBuf source = ReadOriented(input_path);
+  for (const ResizeTarget& target : targets) WriteResized(source, input_path, target);
 }
 
 }  // namespace nerf

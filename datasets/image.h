@@ -50,6 +50,14 @@ void WriteImage(const std::string& path, const Image& image);
 void ResizeImageFile(const std::string& input_path, const std::string& output_path, int out_width,
                      int out_height);
 
+struct ResizeTarget {
+  std::string path;
+  int width = 0;
+  int height = 0;
+};
+// As ResizeImageFile for several sizes, decoding the input once.
+void ResizeImageFileTo(const std::string& input_path, const std::vector<ResizeTarget>& targets);
+
 }  // namespace nerf
 
 #endif  // DATASETS_IMAGE_H_

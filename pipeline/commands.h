@@ -47,7 +47,7 @@ int RunRender(const RenderArgs& args);
 struct PosesArgs {
   std::string images_dir, scene_dir;
   int sift_size = 1600;
-  int max_features = 8192;
+  int max_features = 4096;
   std::string matcher = "auto";
 };
 int RunPoses(const PosesArgs& args);

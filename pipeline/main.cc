@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     nerf::PosesArgs* target = cmd == poses_cmd ? &poses : &run.poses;
     cmd->add_option("--sift-size", target->sift_size, "longest image side for SIFT (default 1600)")
         ->check(CLI::Range(100, 10000));
-    cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 8192)")
+    cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 4096)")
         ->check(CLI::Range(100, 100000));
     cmd->add_option("--matcher", target->matcher, "auto, exhaustive or sequential")
         ->check(CLI::IsMember({"auto", "exhaustive", "sequential"}));

@@ -35,7 +35,7 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, int fps
   const std::string quality = codec_ == "libx264" ? "-crf 18 -preset medium" : "-q:v 3";
   const std::string command =
       StrCat("ffmpeg -hide_banner -loglevel error -y -f rawvideo -pix_fmt rgb24 -s ", width, "x", height,
-             " -r ", fps, " -i - -vf pad=ceil(iw/2)*2:ceil(ih/2)*2 -c:v ", codec_, " ", quality,
+             " -r ", fps, " -i - -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' -c:v ", codec_, " ", quality,
              " -pix_fmt yuv420p -movflags +faststart '", temp_path_, "'");
   pipe_ = popen(command.c_str(), "w");
   if (!pipe_) throw InputError(StrCat(path, ": cannot start ffmpeg"));

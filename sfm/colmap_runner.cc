@@ -55,7 +55,8 @@ void RunStage(const std::string& name, const std::string& command, const std::st
   std::atomic<bool> done{false};
   follower = std::thread([&] {
     size_t offset = 0;
-    std::string last;
+    std::string last, printed;
+    const bool tty = isatty(STDERR_FILENO);
     while (!done) {
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
       std::ifstream log(log_path);
@@ -67,7 +68,8 @@ void RunStage(const std::string& name, const std::string& command, const std::st
         std::smatch match;
         if (std::regex_search(line, match, pattern)) last = StrCat(match[1].str(), "/", match.size() > 2 && match[2].matched ? match[2].str() : std::to_string(total_hint));
       }
-      if (!last.empty()) {
+      if (!last.empty() && (tty || last != printed)) {
+        printed = last;
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         std::fprintf(stderr, "%s[colmap %s] %s  %.0f s%s", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str(),
                      last.c_str(), elapsed, isatty(STDERR_FILENO) ? "" : "\n");

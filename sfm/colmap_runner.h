@@ -16,7 +16,9 @@ struct ColmapOptions {
   // extraction on 12-megapixel photos several times slower for no gain in pose accuracy on
   // NeRF-style captures.
   int max_image_size = 1600;
-  int max_num_features = 8192;      // COLMAP default
+  // COLMAP default 8192 (about 12k with second orientations): matching 20 photos then takes 2.5 min
+  // on 2 cores; 4096 keeps fern within the accuracy goals in well under half the time.
+  int max_num_features = 4096;
   std::string matcher = "auto";     // exhaustive | sequential | auto (exhaustive up to 100 images)
   std::string camera_model = "SIMPLE_RADIAL";
   int num_threads = 0;              // 0: all cores

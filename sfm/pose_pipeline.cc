@@ -164,16 +164,32 @@ PosePipelineReport RecoverPoses(const std::string& images_dir, const std::string
     if (registered.count(photo.filename().string())) kept.push_back(photo);
   }
   StageImages(kept, scene / "images");
+  std::vector<int> factors;
   for (int factor : options.downscale_factors) {
-    const int width = first.width / factor, height = first.height / factor;
     const fs::path folder = scene / StrCat("images_", factor);
     fs::remove_all(folder);
-    if (width < 64) continue;
+    if (first.width / factor < 64) continue;
     fs::create_directories(folder);
-    for (const fs::path& photo : kept) {
-      const fs::path out = folder / (photo.stem().string() + ".png");
-      ResizeImageFile(photo.string(), out.string(), width, height);
+    factors.push_back(factor);
+  }
+  std::fprintf(stderr, "[poses] writing downscaled images (%zu photos x %zu sizes)\n", kept.size(), factors.size());
+  // Each photo is decoded once for all its sizes; photos in parallel.
+  std::vector<std::string> errors(kept.size());
+#pragma omp parallel for schedule(dynamic)
+  for (size_t k = 0; k < kept.size(); ++k) {
+    std::vector<ResizeTarget> targets;
+    for (int factor : factors) {
+      targets.push_back({(scene / StrCat("images_", factor) / (kept[k].stem().string() + ".png")).string(),
+                         first.width / factor, first.height / factor});
     }
+    try {
+      ResizeImageFileTo(kept[k].string(), targets);
+    } catch (const std::exception& e) {
+      errors[k] = e.what();
+    }
+  }
+  for (const std::string& error : errors) {
+    if (!error.empty()) throw InputError(error);
   }
   const ExportedPoses poses = ExportLlffPoses(model);
   WriteStringAtomically((scene / "transforms.json").string(), TransformsJson(model, poses));

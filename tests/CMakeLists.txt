@@ -1,1 +1,5 @@
-
+# End-to-end tests of the `nerf` executable on the embedded scenes.
+nerf_add_test(cli_test SOURCES cli_test.cc LIBS nerf_util nlohmann_json::nlohmann_json)
+nerf_add_test(cli_run_test SOURCES cli_run_test.cc LIBS nerf_util nlohmann_json::nlohmann_json)
+add_dependencies(cli_test nerf)
+add_dependencies(cli_run_test nerf)

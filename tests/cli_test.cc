@@ -1,0 +1,99 @@
+// `nerf train` + `nerf eval` + `nerf render` on the embedded lego, and the command line's answers to
+// bad input: a clear message, a non-zero exit, and no half-written outputs.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tests/cli_helpers.h"
+#include "util/atomic_file.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+namespace fs = std::filesystem;
+
+const std::string kLego = std::string(NERF_DATASETS_DIR) + "/lego_small";
+
+// One test, since each ctest entry is its own process: train once, then evaluate and render.
+TEST(CliLego, TrainEvalRender) {
+  const fs::path dir = fs::temp_directory_path() / "nerf_cli_test_lego";
+  fs::remove_all(dir);
+  const CommandResult train =
+      RunCommand(NerfBinary() + " train --data " + kLego + " -o " + dir.string() + " --steps 300 --seed 1");
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  EXPECT_TRUE(fs::exists(dir / "final.ckpt"));
+  EXPECT_TRUE(fs::exists(dir / "config.json"));
+  EXPECT_TRUE(fs::exists(dir / "report" / "psnr_vs_time.png"));
+  const std::string csv = ReadFileToString((dir / "report" / "metrics.csv").string());
+  EXPECT_EQ(csv.rfind("step,wall_seconds,train_psnr,heldout_psnr\n", 0), 0u);
+  const auto setup = nlohmann::json::parse(ReadFileToString((dir / "setup.json").string()));
+  EXPECT_EQ(setup["scene_kind"], "synthetic");
+  // The setup says what it chose and why.
+  EXPECT_NE(train.output.find("white_background   on"), std::string::npos) << train.output;
+  EXPECT_NE(train.output.find("ndc                off"), std::string::npos) << train.output;
+
+  const CommandResult eval = RunCommand(NerfBinary() + " eval --checkpoint " + (dir / "final.ckpt").string() + " --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  const auto json = nlohmann::json::parse(eval.output.substr(eval.output.find('{')));
+  EXPECT_EQ(json["views"].size(), 25u);
+  // 300 fast-field steps on the 100x100 lego measure ~29 dB; 22 dB leaves room for platforms, not
+  // for a broken model (an untrained one scores ~9 dB).
+  EXPECT_GT(json["psnr"].get<double>(), 22.0);
+  EXPECT_GT(json["ssim"].get<double>(), 0.7);
+
+  const fs::path out = dir / "video";
+  const CommandResult render = RunCommand(NerfBinary() + " render --checkpoint " + (dir / "final.ckpt").string() +
+                                          " --path circle --frames 8 -o " + out.string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  const CommandResult probe = RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                                         "stream=width,height,nb_read_frames -of csv=p=0 " +
+                                         (out / "video_rgb.mp4").string());
+  EXPECT_EQ(probe.output, "100,100,8\n");
+  EXPECT_TRUE(fs::exists(out / "video_disparity.mp4"));
+}
+
+TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
+  const fs::path dir = MakeTestTempDir();
+  auto expect = [](const std::string& args, const std::string& text) {
+    const CommandResult r = RunCommand(NerfBinary() + " " + args);
+    EXPECT_NE(r.exit_code, 0) << args;
+    EXPECT_NE(r.output.find(text), std::string::npos) << args << "\n" << r.output;
+  };
+  expect("train --data /no/such/folder -o " + (dir / "a").string(), "/no/such/folder");
+  fs::create_directories(dir / "empty");
+  expect("train --data " + (dir / "empty").string() + " -o " + (dir / "b").string(), "not a scene folder");
+  expect("poses " + (dir / "empty").string() + " -o " + (dir / "c").string(), "contains no images");
+  std::ofstream(dir / "empty" / "readme.txt") << "hello";
+  expect("run " + (dir / "empty").string() + " -o " + (dir / "d").string(), "contains no images");
+  expect("train --data " + kLego + " -o " + (dir / "e").string() + " --minutes 1 --steps 5", "excludes");
+  // Corrupt and truncated checkpoints.
+  std::ofstream(dir / "bad.ckpt") << "definitely not a checkpoint";
+  expect("eval --checkpoint " + (dir / "bad.ckpt").string(), "not a checkpoint");
+  expect("render --checkpoint " + (dir / "bad.ckpt").string() + " -o " + (dir / "f").string(), "not a checkpoint");
+  // An output folder that cannot be created.
+  std::ofstream(dir / "file") << "x";
+  expect("train --data " + kLego + " -o " + (dir / "file" / "sub").string() + " --steps 1", "cannot create output folder");
+  // Out-of-range and unknown config values.
+  std::ofstream(dir / "config.json") << R"({"fast": {"learning_rate": -1}})";
+  expect("train --data " + kLego + " -o " + (dir / "g").string() + " --config " + (dir / "config.json").string(),
+         "fast.learning_rate: -1 is out of range");
+  std::ofstream(dir / "config2.json") << R"({"leraning_rate": 1})";
+  expect("train --data " + kLego + " -o " + (dir / "h").string() + " --config " + (dir / "config2.json").string(),
+         "unknown option 'leraning_rate'");
+  // Nothing half-written.
+  EXPECT_FALSE(fs::exists(dir / "g" / "final.ckpt"));
+  EXPECT_FALSE(fs::exists(dir / "f" / "video_rgb.mp4"));
+}
+
+TEST(Cli, HelpListsTheSubcommands) {
+  const CommandResult r = RunCommand(NerfBinary() + " --help");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* name : {"run", "poses", "train", "eval", "render"}) {
+    EXPECT_NE(r.output.find(std::string("  ") + name + " "), std::string::npos) << name;
+  }
+}
+
+}  // namespace
+}  // namespace nerf
