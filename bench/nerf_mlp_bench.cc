@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   const int reps = 5;
   {
     std::vector<std::vector<float>> grads(threads, std::vector<float>(layout.n_params(), 0.0f));
-    const double start = Now();
+    double start = 0;
 #pragma omp parallel
     {
       const int t = omp_get_thread_num();
@@ -67,6 +67,12 @@ int main(int argc, char** argv) {
       nerf::NerfMlp<float>::Context ctx;
       const Eigen::MatrixXf pts = Eigen::MatrixXf::Random(63, columns), views = Eigen::MatrixXf::Random(27, columns);
       Eigen::MatrixXf raw, d_raw = Eigen::MatrixXf::Random(4, columns);
+      // Warm-up: the context's matrices are allocated by the first pass.
+      mlp.Forward(params.data(), pts, views, &ctx, &raw);
+      mlp.Backward(params.data(), &ctx, d_raw, grads[t].data());
+#pragma omp barrier
+#pragma omp single
+      start = Now();
       for (int r = 0; r < reps; ++r) {
         mlp.Forward(params.data(), pts, views, &ctx, &raw);
         mlp.Backward(params.data(), &ctx, d_raw, grads[t].data());
@@ -95,9 +101,9 @@ int main(int argc, char** argv) {
   for (int s = 0; s < steps; ++s) trainer.Step();
   const double per_step = (Now() - start) / steps;
   const double samples = 1024.0 * (64 + 192);
-  std::printf("training step (1024 rays, 64 + 128 samples, lego 400x400): %.2f s/step, %.0f samples/s, "
-              "MLP share at the GEMM-bound rate %.0f%%\n",
-              per_step, samples / per_step,
-              100.0 * (3.0 * layout.flops_per_sample() * samples / (mlp_gflops * 1e9)) / per_step);
+  const double step_flops = 3.0 * layout.flops_per_sample() * samples;
+  std::printf("training step (1024 rays, 64 + 128 samples, lego 400x400): %.2f s/step, %.0f samples/s; "
+              "MLP FLOPs / step time = %.1f GFLOP/s = %.0f%% of GEMM (all other work included)\n",
+              per_step, samples / per_step, step_flops / per_step / 1e9, 100.0 * step_flops / per_step / 1e9 / gemm_gflops);
   return 0;
 }

@@ -7,7 +7,7 @@ target_link_libraries(nerf_core PUBLIC nerf_datasets Ceres::ceres Eigen3::Eigen 
 nerf_add_test(nerf_core_test
   SOURCES kernels_test.cc positional_encoding_test.cc nerf_mlp_test.cc sampling_test.cc
           volume_rendering_test.cc nerf_renderer_test.cc adam_test.cc checkpoint_test.cc
-          rays_test.cc
+          rays_test.cc camera_path_test.cc
   LIBS nerf_core)
 nerf_add_test(nerf_fast_test SOURCES hash_grid_test.cc fast_field_test.cc LIBS nerf_core)
 nerf_add_test(nerf_training_test SOURCES training_test.cc fast_training_test.cc LIBS nerf_core)

@@ -6,19 +6,6 @@
 
 namespace nerf {
 
-Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
-                           const Eigen::Vector3d& position) {
-  const Eigen::Vector3d z = backwards.normalized();
-  const Eigen::Vector3d x = up.cross(z).normalized();
-  const Eigen::Vector3d y = z.cross(x).normalized();
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.block<3, 1>(0, 0) = x;
-  m.block<3, 1>(0, 1) = y;
-  m.block<3, 1>(0, 2) = z;
-  m.block<3, 1>(0, 3) = position;
-  return m;
-}
-
 std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames, double rotations,
                                         double zrate) {
   std::vector<Eigen::Matrix4d> poses;
@@ -53,18 +40,6 @@ std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames
     path.push_back(ViewMatrix(centre - target, up, centre));
   }
   return path;
-}
-
-Eigen::Vector3d FocusPoint(const PreparedScene& scene) {
-  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const PreparedView& view : scene.views) {
-    const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
-    const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
-    a += projector;
-    b += projector * view.world_from_cam.block<3, 1>(0, 3);
-  }
-  return a.ldlt().solve(b);
 }
 
 std::vector<Eigen::Matrix4d> CirclePath(const PreparedScene& scene, int n_frames) {

@@ -15,17 +15,9 @@
 
 namespace nerf {
 
-// A camera-to-world pose (our convention) as LLFF's viewmatrix builds it: z = the backwards axis,
-// x = up x z, y = z x x, centre at `position`.
-Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
-                           const Eigen::Vector3d& position);
-
 std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames = 120,
                                         double rotations = 2, double zrate = 0.5);
 std::vector<Eigen::Matrix4d> CirclePath(const PreparedScene& scene, int n_frames = 120);
-
-// The point nearest (least squares) to every camera's optical axis.
-Eigen::Vector3d FocusPoint(const PreparedScene& scene);
 
 }  // namespace nerf
 

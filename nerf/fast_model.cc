@@ -35,17 +35,7 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps) {
     box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
     box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
   } else {
-    // Least-squares point nearest to every optical axis: sum (I - f f^T) (p - c) = 0.
-    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
-    for (const PreparedView& view : scene.views) {
-      const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
-      const Eigen::Vector3d centre = view.world_from_cam.block<3, 1>(0, 3);
-      const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
-      a += projector;
-      b += projector * centre;
-    }
-    const Eigen::Vector3d focus = a.ldlt().solve(b);
+    const Eigen::Vector3d focus = FocusPoint(scene);
     double distance = 0;
     for (const PreparedView& view : scene.views) {
       distance += (view.world_from_cam.block<3, 1>(0, 3) - focus).norm();
@@ -308,11 +298,7 @@ StepStats FastModel::Step() {
 
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const {
   const int n_pixels = camera.width * camera.height;
-  RenderedImage out;
-  out.rgb = Image(camera.width, camera.height, 3);
-  out.depth.resize(n_pixels);
-  out.disparity.resize(n_pixels);
-  out.opacity.resize(n_pixels);
+  RenderedImage out(camera.width, camera.height);
   const int chunk_rays = 2048;
   const int n_chunks = (n_pixels + chunk_rays - 1) / chunk_rays;
   const bool white = scene_->white_background;

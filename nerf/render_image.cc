@@ -8,15 +8,17 @@
 
 namespace nerf {
 
+RenderedImage::RenderedImage(int width, int height)
+    : rgb(width, height, 3),
+      depth(static_cast<size_t>(width) * height),
+      disparity(static_cast<size_t>(width) * height),
+      opacity(static_cast<size_t>(width) * height) {}
+
 RenderedImage RenderImage(const NerfRenderer<float>& renderer, const float* params,
                           const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                           const RaySpace& space, int chunk_rays) {
   const int n_pixels = camera.width * camera.height;
-  RenderedImage out;
-  out.rgb = Image(camera.width, camera.height, 3);
-  out.depth.resize(n_pixels);
-  out.disparity.resize(n_pixels);
-  out.opacity.resize(n_pixels);
+  RenderedImage out(camera.width, camera.height);
   const int n_chunks = (n_pixels + chunk_rays - 1) / chunk_rays;
 #pragma omp parallel
   {

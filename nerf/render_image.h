@@ -11,6 +11,8 @@
 namespace nerf {
 
 struct RenderedImage {
+  RenderedImage() = default;
+  RenderedImage(int width, int height);  // zero-filled, all channels
   Image rgb;                  // 3 channels, clamped to [0, 1]
   std::vector<float> depth;   // per pixel (in ray-space depth: NDC depth for NDC scenes)
   std::vector<float> disparity;

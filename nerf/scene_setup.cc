@@ -1,5 +1,6 @@
 #include "nerf/scene_setup.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <limits>
 
@@ -44,15 +45,32 @@ Eigen::Matrix4d AveragePose(const std::vector<Eigen::Matrix4d>& world_from_cams)
     up += pose.block<3, 1>(0, 1);
   }
   centre /= static_cast<double>(world_from_cams.size());
+  return ViewMatrix(backwards, up, centre);
+}
+
+Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
+                           const Eigen::Vector3d& position) {
   const Eigen::Vector3d z = backwards.normalized();
   const Eigen::Vector3d x = up.cross(z).normalized();
   const Eigen::Vector3d y = z.cross(x).normalized();
-  Eigen::Matrix4d average = Eigen::Matrix4d::Identity();
-  average.block<3, 1>(0, 0) = x;
-  average.block<3, 1>(0, 1) = y;
-  average.block<3, 1>(0, 2) = z;
-  average.block<3, 1>(0, 3) = centre;
-  return average;
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.block<3, 1>(0, 0) = x;
+  m.block<3, 1>(0, 1) = y;
+  m.block<3, 1>(0, 2) = z;
+  m.block<3, 1>(0, 3) = position;
+  return m;
+}
+
+Eigen::Vector3d FocusPoint(const PreparedScene& scene) {
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const PreparedView& view : scene.views) {
+    const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
+    const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
+    a += projector;
+    b += projector * view.world_from_cam.block<3, 1>(0, 3);
+  }
+  return a.ldlt().solve(b);
 }
 
 PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options) {

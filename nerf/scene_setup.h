@@ -58,10 +58,18 @@ struct PreparedScene {
   std::vector<int> ViewsInSplit(Split split) const;
 };
 
+// A camera-to-world pose (our convention) as LLFF's viewmatrix builds it: z = the backwards axis,
+// x = up x z, y = z x x, centre at `position`.
+Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector3d& up,
+                           const Eigen::Vector3d& position);
+
 // The average camera (nerf-pytorch's poses_avg): mean centre, mean backwards axis, mean up axis.
 Eigen::Matrix4d AveragePose(const std::vector<Eigen::Matrix4d>& world_from_cams);
 
 PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options);
+
+// The point nearest (least squares) to every camera's optical axis: what the cameras look at.
+Eigen::Vector3d FocusPoint(const PreparedScene& scene);
 
 }  // namespace nerf
 

@@ -55,8 +55,9 @@ int RunPoses(const PosesArgs& args);
 struct RunArgs {
   std::string images_dir, out_dir;
   PosesArgs poses;
-  ConfigOverrides overrides;  // minutes: the training budget (default 8)
+  ConfigOverrides overrides;  // minutes: the training budget (default 7)
   int frames = 120;
+  double video_scale = 0.5;   // video resolution relative to training
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
 

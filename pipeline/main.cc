@@ -13,7 +13,7 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
   app->add_option("--model", o->model, "fast (hash grid, default) or nerf (the paper's MLP)")
       ->check(CLI::IsMember({"fast", "nerf"}));
   if (with_budget) {
-    auto* minutes = app->add_option("--minutes", o->minutes, "wall-clock budget from process start (default 10)");
+    auto* minutes = app->add_option("--minutes", o->minutes, "wall-clock budget from process start (default: train 10, run 7)");
     auto* steps = app->add_option("--steps", o->steps, "number of training steps instead of a time budget");
     minutes->excludes(steps);
     steps->excludes(minutes);
@@ -40,6 +40,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("images", run.images_dir, "folder of photos")->required()->check(CLI::ExistingDirectory);
   run_cmd->add_option("-o,--out", run.out_dir, "output folder")->required();
   run_cmd->add_option("--frames", run.frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
+  run_cmd->add_option("--video-scale", run.video_scale, "video resolution relative to training (default 0.5)")
+      ->check(CLI::Range(0.05, 4.0));
   AddConfigOptions(run_cmd, &run.overrides, true);
 
   nerf::PosesArgs poses;

@@ -106,10 +106,11 @@ void WritePsnrPlot(const std::string& path, const std::vector<MetricsRow>& rows,
   if (train.size() > 1) cv::polylines(canvas, train, false, train_colour, 1, cv::LINE_AA);
   if (heldout.size() > 1) cv::polylines(canvas, heldout, false, heldout_colour, 2, cv::LINE_AA);
   for (const cv::Point& p : heldout) cv::circle(canvas, p, 3, heldout_colour, cv::FILLED);
-  cv::putText(canvas, "train (batch)", cv::Point(width - 230, top + 25), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              train_colour, 1, cv::LINE_AA);
-  cv::putText(canvas, "held-out views", cv::Point(width - 230, top + 45), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              heldout_colour, 2, cv::LINE_AA);
+  // Legend in the lower right, where PSNR curves (which rise) leave room.
+  cv::putText(canvas, "train (batch)", cv::Point(width - 200, height - bottom - 40), cv::FONT_HERSHEY_SIMPLEX,
+              0.5, train_colour, 1, cv::LINE_AA);
+  cv::putText(canvas, "held-out views", cv::Point(width - 200, height - bottom - 18), cv::FONT_HERSHEY_SIMPLEX,
+              0.5, heldout_colour, 2, cv::LINE_AA);
   WriteFileAtomically(path, [&](const std::string& temp) {
     if (!cv::imwrite(temp, canvas)) throw InputError(StrCat(path, ": cannot write plot"));
   });

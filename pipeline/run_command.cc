@@ -48,7 +48,8 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   train.data_dir = scene_dir;
   train.out_dir = train_dir;
   train.overrides = args.overrides;
-  if (train.overrides.minutes < 0 && train.overrides.steps < 0) train.overrides.minutes = 8;
+  // 7 minutes of training leave room for poses (~1.5 min) and the video (~4 min) in 15 minutes.
+  if (train.overrides.minutes < 0 && train.overrides.steps < 0) train.overrides.minutes = 7;
   if (train.overrides.downsample < 0) train.overrides.downsample = ChooseDownsample(scene_dir);
   // The training budget counts from the start of training, not of the whole run.
   const int trained = RunTrain(train, Clock::now());
@@ -59,6 +60,7 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   render.checkpoint = (fs::path(train_dir) / "final.ckpt").string();
   render.out_dir = args.out_dir;
   render.frames = args.frames;
+  render.scale = args.video_scale;
   const int rendered = RunRender(render);
   if (rendered != 0) return rendered;
   const double minutes = std::chrono::duration<double>(Clock::now() - process_start).count() / 60.0;

@@ -1,3 +1,6 @@
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -55,13 +58,34 @@ PipelineConfig BuildConfig(const ConfigOverrides& o, SceneKind kind) {
   return config;
 }
 
+// Held-out PSNR during training on every k-th pixel of each row and column (k keeps ~200 px per side):
+// the camera scaled by 1/k shoots exactly the rays of pixels (k i, k j), so this is an unbiased
+// estimate of the full-image PSNR at 1/k^2 of the cost. `nerf eval` reports the full images.
 double HeldOutPsnr(const TrainableModel& model, const PreparedScene& scene, const std::vector<int>& views) {
-  double mse = 0;
+  double se = 0;
+  size_t count = 0;
   for (int v : views) {
     const PreparedView& view = scene.views[v];
-    mse += MeanSquaredError(model.Render(view.camera, view.world_from_cam).rgb, view.rgb);
+    const int k = std::max(1, view.camera.width / 200);
+    PinholeCamera camera = view.camera;
+    camera.width = (view.camera.width + k - 1) / k;
+    camera.height = (view.camera.height + k - 1) / k;
+    camera.fx /= k;
+    camera.fy /= k;
+    camera.cx /= k;
+    camera.cy /= k;
+    const Image rendered = model.Render(camera, view.world_from_cam).rgb;
+    for (int y = 0; y < camera.height; ++y) {
+      for (int x = 0; x < camera.width; ++x) {
+        for (int c = 0; c < 3; ++c) {
+          const double d = rendered.at(x, y, c) - view.rgb.at(x * k, y * k, c);
+          se += d * d;
+          ++count;
+        }
+      }
+    }
   }
-  return Psnr(mse / views.size());
+  return Psnr(se / count);
 }
 
 }  // namespace
@@ -124,16 +148,20 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
   double recent_psnr_sum = 0;
   int recent_count = 0;
   bool stopped = false;
+  double last_step_seconds = 0;
   InstallStopHandler();
   while (true) {
     if (target_steps > 0 && model->step() >= target_steps) break;
-    // Leave time for the final evaluation inside a minutes budget (one held-out render).
-    if (budget_seconds > 0 && Seconds(process_start) >= budget_seconds) break;
+    // Inside a minutes budget, stop when one more step (at the recent rate) and the checkpoint
+    // would not fit: the final checkpoint is what the budget measures.
+    if (budget_seconds > 0 && Seconds(process_start) + last_step_seconds + 1.0 >= budget_seconds) break;
     if (StopRequested()) {
       stopped = true;
       break;
     }
+    const double step_start = Seconds(process_start);
     const StepStats stats = model->Step();
+    last_step_seconds = Seconds(process_start) - step_start;
     if (std::isfinite(stats.psnr)) {
       recent_psnr_sum += stats.psnr;
       ++recent_count;
@@ -195,6 +223,9 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
   report.Write();
   std::printf("Trained %lld steps in %.1f s; held-out PSNR %.2f dB on %zu view(s)\n",
               static_cast<long long>(model->step()), checkpoint_seconds, row.heldout_psnr, eval_views.size());
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  std::printf("Peak memory: %.2f GiB\n", usage.ru_maxrss / 1048576.0);
   std::printf("Final checkpoint: %s\nReport: %s\n", final_path.c_str(),
               (fs::path(args.out_dir) / "report" / "psnr_vs_time.png").string().c_str());
   return 0;

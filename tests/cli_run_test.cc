@@ -14,7 +14,7 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
   const fs::path out = fs::temp_directory_path() / "nerf_cli_run_test";
   fs::remove_all(out);
   const CommandResult r = RunCommand(NerfBinary() + " run " + std::string(NERF_DATASETS_DIR) + "/fern/images -o " +
-                                     out.string() + " --minutes 1 --frames 6 --sift-size 640 --max-features 2048");
+                                     out.string() + " --minutes 1 --frames 6 --video-scale 1 --sift-size 640 --max-features 2048");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("Video: " + (out / "video_rgb.mp4").string()), std::string::npos) << r.output;
   const CommandResult probe = RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
