@@ -9,5 +9,5 @@ nerf_add_test(nerf_core_test
           volume_rendering_test.cc nerf_renderer_test.cc adam_test.cc checkpoint_test.cc
           rays_test.cc camera_path_test.cc
   LIBS nerf_core)
-nerf_add_test(nerf_fast_test SOURCES hash_grid_test.cc fast_field_test.cc LIBS nerf_core)
+nerf_add_test(nerf_fast_test SOURCES hash_grid_test.cc fast_field_test.cc fast_render_test.cc LIBS nerf_core)
 nerf_add_test(nerf_training_test SOURCES training_test.cc fast_training_test.cc LIBS nerf_core)

@@ -3,6 +3,7 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "nerf/fast_model.h"
@@ -140,7 +141,7 @@ TEST(OccupancyGrid, KeepsSamplesOnTheRayLatticeAndTheirGradients) {
   ASSERT_GT(n_sparse, 0);
   // Sparse samples are the tail of the full lattice (x >= 0).
   for (int s = 0; s < n_sparse; ++s) {
-    EXPECT_NEAR(t_sparse[s], t_full[n_full - n_sparse + s], 1e-5f * t_full[n_full - 1]) << s;
+    EXPECT_EQ(t_sparse[s], t_full[n_full - n_sparse + s]) << s;
     EXPECT_GE(ray.origin[0] + t_sparse[s] * ray.direction[0], -1e-5f);
   }
   // Compositing: skipped samples of zero density leave the kept samples' gradients unchanged, up to
@@ -168,6 +169,81 @@ TEST(OccupancyGrid, KeepsSamplesOnTheRayLatticeAndTheirGradients) {
   for (int k = 0; k < 4 * n_sparse; ++k) {
     EXPECT_NEAR(d_sparse[k], d_full[4 * skipped + k], tolerance * (1 + std::abs(d_sparse[k]))) << k;
   }
+}
+
+// MarchRay keeps exactly the ray's lattice points that lie in occupied cells, however large the
+// empty blocks it jumps over (empty macro blocks of 8^3 cells, or single empty cells): the
+// reference is every lattice point in the box (an all-occupied grid), filtered cell by cell.
+TEST(MarchRay, KeepsExactlyTheLatticePointsInOccupiedCells) {
+  OccupancyGridConfig config;
+  config.resolution = 64;
+  SamplingBox box;
+  box.step = 0.004f;
+  OccupancyGrid all(config, box.min, box.max, box.step);
+  OccupancyGrid sparse(config, box.min, box.max, box.step);
+  ASSERT_EQ(sparse.macro_size(), 8);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> cell(0, 63), radius(0, 4);
+  std::fill(sparse.density().begin(), sparse.density().end(), 0.0f);
+  std::vector<Eigen::Vector3f> centres;
+  for (int blob = 0; blob < 12; ++blob) {
+    const int cx = cell(rng), cy = cell(rng), cz = cell(rng), r = radius(rng);
+    centres.push_back(Eigen::Vector3f(cx + 0.5f, cy + 0.5f, cz + 0.5f) / 32.0f - Eigen::Vector3f::Ones());
+    for (int z = std::max(0, cz - r); z <= std::min(63, cz + r); ++z)
+      for (int y = std::max(0, cy - r); y <= std::min(63, cy + r); ++y)
+        for (int x = std::max(0, cx - r); x <= std::min(63, cx + r); ++x) sparse.density()[(z * 64 + y) * 64 + x] = 1e6f;
+  }
+  sparse.RefreshOccupancy();
+  ASSERT_LT(sparse.OccupiedFraction(), 0.05);
+  std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
+  int kept = 0, missed_at_boundaries = 0, reference_total = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Ray<float> ray;
+    // Half the rays aim at a blob, the others anywhere.
+    const Eigen::Vector3f& target = centres[trial % centres.size()];
+    for (int k = 0; k < 3; ++k) {
+      ray.origin[k] = 1.6f * uniform(rng);
+      ray.direction[k] = trial % 2 ? uniform(rng) : target[k] - ray.origin[k];
+      ray.viewdir[k] = ray.direction[k];
+    }
+    ray.near = 0.0f;
+    ray.far = 10.0f;
+    const float jitter = 0.5f * (uniform(rng) + 1.0f);
+    std::vector<float> t_all(4096), t_sparse(4096);
+    const int n_all = MarchRay(ray, jitter, box, all, 4096, t_all.data());
+    const int n_sparse = MarchRay(ray, jitter, box, sparse, 4096, t_sparse.data());
+    std::vector<float> expected;
+    for (int s = 0; s < n_all; ++s) {
+      const float t = t_all[s];
+      int c[3];
+      bool inside = true;
+      for (int k = 0; k < 3; ++k) {
+        c[k] = static_cast<int>((ray.origin[k] + t * ray.direction[k] - box.min[k]) / (box.max[k] - box.min[k]) * 64);
+        inside = inside && c[k] >= 0 && c[k] < 64;
+      }
+      if (inside && sparse.OccupiedCell(c[0], c[1], c[2])) expected.push_back(t);
+    }
+    reference_total += expected.size();
+    // Every kept sample is a reference sample.
+    for (int s = 0; s < n_sparse; ++s) {
+      EXPECT_TRUE(std::binary_search(expected.begin(), expected.end(), t_sparse[s])) << trial << " " << s;
+    }
+    kept += n_sparse;
+    // A reference sample may be missed only where float rounding puts it on a cell boundary.
+    for (float t : expected) {
+      if (std::binary_search(t_sparse.begin(), t_sparse.begin() + n_sparse, t)) continue;
+      float nearest = 1;
+      for (int k = 0; k < 3; ++k) {
+        const float u = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / (box.max[k] - box.min[k]) * 64;
+        nearest = std::min(nearest, std::abs(u - std::round(u)));
+      }
+      EXPECT_LT(nearest, 1e-3f) << "trial " << trial << " t " << t;
+      ++missed_at_boundaries;
+    }
+  }
+  EXPECT_GT(reference_total, 1000);
+  EXPECT_LE(missed_at_boundaries, reference_total / 1000);
+  EXPECT_EQ(kept + missed_at_boundaries, reference_total);
 }
 
 }  // namespace

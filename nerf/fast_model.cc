@@ -20,20 +20,23 @@ void FastModelConfig::Check() const {
   field.Check();
   occupancy.Check();
   if (marching_steps < 16) throw InputError("marching_steps must be >= 16");
+  if (ndc_depth_steps < 16) throw InputError("ndc_depth_steps must be >= 16");
   if (max_samples_per_ray < 1) throw InputError("max_samples_per_ray must be >= 1");
   if (batch_samples < 1024) throw InputError("batch_samples must be >= 1024");
   if (initial_batch_rays < 1 || max_batch_rays < initial_batch_rays) {
     throw InputError("need 1 <= initial_batch_rays <= max_batch_rays");
   }
   if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
+  if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
   if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
 }
 
-SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps) {
+SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
   SamplingBox box;
   if (scene.space.ndc) {
     box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
     box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
+    box.step = 2.0f / config.ndc_depth_steps;
   } else {
     const Eigen::Vector3d focus = FocusPoint(scene);
     double distance = 0;
@@ -45,8 +48,8 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps) {
     const double half = distance * 0.5 * camera.width / camera.fx;
     box.min = (focus.array() - half).cast<float>();
     box.max = (focus.array() + half).cast<float>();
+    box.step = (box.max - box.min).norm() / config.marching_steps;
   }
-  box.step = (box.max - box.min).norm() / marching_steps;
   return box;
 }
 
@@ -80,33 +83,45 @@ float DirectionNorm(const Ray<float>& ray) {
                    ray.direction[2] * ray.direction[2]);
 }
 
-// Marches from *t (advancing it) to t_end with stride dt, writing occupied sample positions.
-int MarchSegment(const Ray<float>& ray, float* t, float t_end, float dt, const SamplingBox& box,
-                 const OccupancyGrid& grid, int max_samples, float* t_out) {
+// Marches the ray's lattice points t = t_first + i dt for i = *index, *index + 1, ... while t < t_end,
+// writing the t of those in occupied cells (at most max_samples) and advancing *index. Lattice
+// points are computed from their index, never accumulated, so skipping changes no kept sample's t.
+int MarchSegment(const Ray<float>& ray, float t_first, float dt, int* index, float t_end,
+                 const SamplingBox& box, const OccupancyGrid& grid, int max_samples, float* t_out) {
   const Eigen::Vector3f extent = box.max - box.min;
   const int res = grid.config().resolution;
-  int n = 0;
-  while (*t < t_end && n < max_samples) {
+  int n = 0, i = *index;
+  while (n < max_samples) {
+    const float t = t_first + static_cast<float>(i) * dt;
+    if (!(t < t_end)) break;
     float unit[3];
-    for (int k = 0; k < 3; ++k) unit[k] = (ray.origin[k] + *t * ray.direction[k] - box.min[k]) / extent[k];
-    if (grid.OccupiedUnit(unit)) {
-      if (t_out) t_out[n] = *t;
+    int cell[3];
+    bool inside = true;
+    for (int k = 0; k < 3; ++k) {
+      unit[k] = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / extent[k];
+      cell[k] = static_cast<int>(unit[k] * res);
+      inside = inside && cell[k] >= 0 && cell[k] < res;
+    }
+    if (inside && grid.OccupiedCell(cell[0], cell[1], cell[2])) {
+      if (t_out) t_out[n] = t;
       ++n;
-      *t += dt;
+      ++i;
       continue;
     }
-    // Empty cell: jump (in whole strides, so samples stay on the ray's lattice) past its exit.
+    // Empty: jump past the exit of the empty block (a whole macro block where it is empty, else
+    // this cell), in whole strides so that samples stay on the lattice.
+    const int size = inside && grid.MacroEmpty(cell[0], cell[1], cell[2]) ? grid.macro_size() : 1;
     float t_exit = t_end;
     for (int k = 0; k < 3; ++k) {
       const float d = ray.direction[k];
       if (std::abs(d) < 1e-12f) continue;
-      const float cell = std::floor(std::clamp(unit[k], 0.0f, 1.0f) * res);
-      const float boundary = box.min[k] + (d > 0 ? cell + 1 : cell) / res * extent[k];
+      const int c = static_cast<int>(std::floor(std::clamp(unit[k], 0.0f, 1.0f) * res)) / size * size;
+      const float boundary = box.min[k] + static_cast<float>(d > 0 ? c + size : c) / res * extent[k];
       t_exit = std::min(t_exit, (boundary - ray.origin[k]) / d);
     }
-    const float strides = std::max(1.0f, std::ceil((t_exit - *t) / dt));
-    *t += strides * dt;
+    i += std::max(1, static_cast<int>(std::ceil((t_exit - t) / dt)));
   }
+  *index = i;
   return n;
 }
 
@@ -117,8 +132,8 @@ int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const 
   float t0, t1;
   if (!RayBoxRange(ray, box, &t0, &t1)) return 0;
   const float dt = box.step / DirectionNorm(ray);
-  float t = t0 + jitter * dt;
-  return MarchSegment(ray, &t, t1, dt, box, grid, max_samples, t_out);
+  int index = 0;
+  return MarchSegment(ray, t0 + jitter * dt, dt, &index, t1, box, grid, max_samples, t_out);
 }
 
 FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
@@ -126,7 +141,7 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       scene_(scene),
       layout_(config.field),
       field_(layout_),
-      box_(MakeSamplingBox(*scene, config.marching_steps)),
+      box_(MakeSamplingBox(*scene, config)),
       occupancy_(config.occupancy, box_.min, box_.max, box_.step),
       params_(layout_.n_params()),
       grads_(layout_.n_params()),
@@ -282,7 +297,8 @@ StepStats FastModel::Step() {
   for (double v : chunk_se) se += v;
   stats.loss = se * inv_count;
   stats.psnr = -10.0 * std::log10(stats.loss);
-  stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step());
+  stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
+                        std::pow(config_.budget_decay, run_progress_);
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
   lap(&timings_.adam);
 
@@ -296,7 +312,8 @@ StepStats FastModel::Step() {
   return stats;
 }
 
-RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const {
+RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
+                                FastRenderStats* stats) const {
   const int n_pixels = camera.width * camera.height;
   RenderedImage out(camera.width, camera.height);
   const int chunk_rays = 2048;
@@ -307,10 +324,18 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
   {
     FastField<float>::Context ctx;
     std::vector<Ray<float>> rays(chunk_rays);
-    std::vector<float> cursor(chunk_rays), t_end(chunk_rays), dt(chunk_rays), transmittance(chunk_rays);
+    std::vector<float> t_first(chunk_rays), t_end(chunk_rays), dt(chunk_rays), transmittance(chunk_rays);
+    std::vector<int> next_index(chunk_rays);
     std::vector<float> rgb(3 * chunk_rays), depth(chunk_rays), acc(chunk_rays);
     std::vector<int> alive, sample_ray, sample_count;
     std::vector<float> sample_t, positions, directions, raw;
+    FastRenderStats local;
+    double clock = Now();
+    auto lap = [&clock](double* stage) {
+      const double now = Now();
+      *stage += now - clock;
+      clock = now;
+    };
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
       const int first = c * chunk_rays;
@@ -325,11 +350,13 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         float t0, t1;
         if (RayBoxRange(rays[k], box_, &t0, &t1)) {
           dt[k] = box_.step / DirectionNorm(rays[k]);
-          cursor[k] = t0 + 0.5f * dt[k];
+          t_first[k] = t0 + 0.5f * dt[k];
+          next_index[k] = 0;
           t_end[k] = t1;
           alive.push_back(k);
         }
       }
+      local.rays += alive.size();
       // Waves: each live ray marches a few samples, the field runs on all of them at once, then
       // each ray composites its samples front to back and stops when it is opaque.
       while (!alive.empty()) {
@@ -339,8 +366,8 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         size_t n_samples = 0;
         for (size_t a = 0; a < alive.size(); ++a) {
           const int k = alive[a];
-          sample_count[a] = MarchSegment(rays[k], &cursor[k], t_end[k], dt[k], box_, occupancy_, per_ray,
-                                         &sample_t[n_samples]);
+          sample_count[a] = MarchSegment(rays[k], t_first[k], dt[k], &next_index[k], t_end[k], box_, occupancy_,
+                                         per_ray, &sample_t[n_samples]);
           n_samples += sample_count[a];
         }
         positions.resize(3 * n_samples);
@@ -357,7 +384,10 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
             for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
           }
         }
+        lap(&local.march_seconds);
         if (n_samples > 0) field_.Forward(params_.data(), positions.data(), directions.data(), n_samples, &ctx, raw.data());
+        local.samples += n_samples;
+        lap(&local.field_seconds);
         size_t next_alive = 0;
         i = 0;
         for (size_t a = 0; a < alive.size(); ++a) {
@@ -383,6 +413,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
           if (!done) alive[next_alive++] = k;
         }
         alive.resize(next_alive);
+        lap(&local.composite_seconds);
       }
       for (int k = 0; k < count; ++k) {
         const int p = first + k;
@@ -393,6 +424,16 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         out.depth[p] = depth[k];
         out.opacity[p] = acc[k];
         out.disparity[p] = acc[k] > 0 ? 1.0f / std::max(1e-10f, depth[k] / acc[k]) : 0.0f;
+      }
+    }
+    if (stats) {
+#pragma omp critical
+      {
+        stats->march_seconds += local.march_seconds;
+        stats->field_seconds += local.field_seconds;
+        stats->composite_seconds += local.composite_seconds;
+        stats->samples += local.samples;
+        stats->rays += local.rays;
       }
     }
   }

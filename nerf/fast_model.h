@@ -11,6 +11,7 @@
 #define NERF_FAST_MODEL_H_
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -25,13 +26,19 @@ namespace nerf {
 struct FastModelConfig {
   FastFieldConfig field;
   OccupancyGridConfig occupancy;
-  int marching_steps = 1024;       // samples along the sampling box's diagonal
+  int marching_steps = 1024;       // samples along the sampling box's diagonal (box scenes)
+  // NDC scenes: samples across the depth range z in [-1, 1]. 440 is 1024 along the NDC box's
+  // diagonal; 256 rendered fern 1.6x faster but scored 0.8 dB lower after 15 minutes.
+  int ndc_depth_steps = 440;
   int max_samples_per_ray = 1024;
   int batch_samples = 1 << 18;     // target samples per training step
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
   double learning_rate = 1e-2;
   double lrate_decay = 20;         // thousands of steps for a 10x decay
+  // The learning rate also falls exponentially over the run's budget, to this fraction of its start
+  // at the end (1: off). Annealing the step size to the budget is what lets a run of minutes settle.
+  double budget_decay = 0.1;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   double min_transmittance = 1e-4;  // early termination when rendering
   uint64_t seed = 0;
@@ -44,10 +51,11 @@ struct SamplingBox {
   float step = 0.01f;  // ray-space distance between samples
 };
 
-// NDC scenes: x, y in [-1.5, 1.5] (other views see past the reference frame), z in [-1, 1]. Others:
-// a cube around the point nearest to all optical axes, its half-size the mean camera distance
-// times tan(half the horizontal field of view): what a camera sees at the centre's depth.
-SamplingBox MakeSamplingBox(const PreparedScene& scene, int marching_steps);
+// NDC scenes: x, y in [-1.5, 1.5] (other views see past the reference frame), z in [-1, 1], step
+// 2 / ndc_depth_steps. Others: a cube around the point nearest to all optical axes, its half-size the
+// mean camera distance times tan(half the horizontal field of view) - what a camera sees at the
+// centre's depth - and step diagonal / marching_steps.
+SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config);
 
 // Ray parameters of the samples of one ray: fixed steps of box.step from the entry point (shifted by
 // jitter in [0, 1) steps), kept where the grid is occupied, at most max_samples. Returns the count.
@@ -60,6 +68,13 @@ struct FastStepTimings {
   double samples = 0;  // samples processed
 };
 
+// What one rendered image cost (summed over both cores' threads for the seconds).
+struct FastRenderStats {
+  double march_seconds = 0, field_seconds = 0, composite_seconds = 0;
+  double samples = 0;  // field evaluations
+  double rays = 0;     // rays that entered the sampling box
+};
+
 class FastModel : public TrainableModel {
  public:
   // `scene` must outlive the model; its images are needed only for Step().
@@ -67,7 +82,13 @@ class FastModel : public TrainableModel {
 
   StepStats Step() override;
   int64_t step() const override { return adam_.step(); }
-  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override;
+  void SetRunProgress(double fraction) override { run_progress_ = std::clamp(fraction, 0.0, 1.0); }
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override {
+    return Render(camera, world_from_cam, nullptr);
+  }
+  // As Render, adding what it cost to *stats (if not null).
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
+                       FastRenderStats* stats) const;
   void SaveState(Checkpoint* checkpoint) const override;
   void LoadState(const Checkpoint& checkpoint) override;
   std::string Describe() const override;
@@ -105,6 +126,7 @@ class FastModel : public TrainableModel {
   int occupancy_updates_ = 0;
   FastStepTimings timings_;
   double mean_samples_per_ray_ = 0;
+  double run_progress_ = 0;
   // Per-step sample buffers.
   std::vector<int> counts_;
   std::vector<size_t> offsets_;

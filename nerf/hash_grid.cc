@@ -80,4 +80,57 @@ void HashGrid::Corners(const float* position, int level, uint32_t* index, float*
   }
 }
 
+void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,
+                            float* weight) const {
+  const float scale = static_cast<float>(scales_[level]);
+  alignas(64) uint32_t cell[3][kBlock];
+  alignas(64) float frac[3][kBlock];
+  for (size_t s = 0; s < count; ++s) {
+    for (int k = 0; k < 3; ++k) {
+      const float p = std::clamp(positions[3 * s + k], 0.0f, 1.0f) * scale;
+      const float floor_p = std::floor(p);
+      cell[k][s] = static_cast<uint32_t>(floor_p);
+      frac[k][s] = p - floor_p;
+    }
+  }
+  // Same products, in the same order, as TrilinearWeights.
+  for (int c = 0; c < 8; ++c) {
+    float* w = weight + c * kBlock;
+    const bool ux = c & 1, uy = (c >> 1) & 1, uz = (c >> 2) & 1;
+    for (size_t s = 0; s < count; ++s) {
+      const float wx = ux ? frac[0][s] : 1.0f - frac[0][s];
+      const float wy = uy ? frac[1][s] : 1.0f - frac[1][s];
+      const float wz = uz ? frac[2][s] : 1.0f - frac[2][s];
+      w[s] = wx * wy * wz;
+    }
+  }
+  const uint32_t base = static_cast<uint32_t>(level_offsets_[level]);
+  const uint32_t F = config_.features;
+  if (dense_[level]) {
+    const uint32_t n = vertices_per_axis_[level];
+    for (int c = 0; c < 8; ++c) {
+      uint32_t* out = index + c * kBlock;
+      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      for (size_t s = 0; s < count; ++s) {
+        const uint32_t x = std::min(cell[0][s] + dx, n - 1);
+        const uint32_t y = std::min(cell[1][s] + dy, n - 1);
+        const uint32_t z = std::min(cell[2][s] + dz, n - 1);
+        out[s] = base + (x + n * (y + n * z)) * F;
+      }
+    }
+  } else {
+    const uint32_t mask = static_cast<uint32_t>(level_sizes_[level] - 1);
+    for (int c = 0; c < 8; ++c) {
+      uint32_t* out = index + c * kBlock;
+      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      for (size_t s = 0; s < count; ++s) {
+        const uint32_t x = cell[0][s] + dx;
+        const uint32_t y = (cell[1][s] + dy) * 2654435761u;
+        const uint32_t z = (cell[2][s] + dz) * 805459861u;
+        out[s] = base + ((x ^ y ^ z) & mask) * F;
+      }
+    }
+  }
+}
+
 }  // namespace nerf

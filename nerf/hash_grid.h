@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace nerf {
@@ -76,27 +77,48 @@ class HashGrid {
     }
   }
 
+  // Block versions of Corners for up to kBlock positions at one level, corner-major
+  // (index[c * kBlock + s]), written as loops over the samples so that the compiler vectorises them.
+  // They give exactly Corners' indices and weights.
+  static constexpr size_t kBlock = 256;
+  void BlockCorners(const float* positions, size_t count, int level, uint32_t* index, float* weight) const;
+
   // positions: 3 x n (sample-major), features: (L * F) x n column-major.
   // Level by level, so that one level's table stays in cache while all samples read it, and in
   // blocks whose corner indices are computed first: the gathers that follow are independent loads
   // the core can overlap, instead of a chain of cache misses.
   template <typename T>
   void Forward(const T* params, const float* positions, size_t n, T* features) const {
-    constexpr size_t kBlock = 256;
     const int F = config_.features;
     const int dims = config_.output_dims();
-    uint32_t index[kBlock * 8];
-    float weight[kBlock * 8];
+    alignas(64) uint32_t index[kBlock * 8];
+    alignas(64) float weight[kBlock * 8];
     for (int l = 0; l < config_.levels; ++l) {
       for (size_t first = 0; first < n; first += kBlock) {
         const size_t count = std::min(kBlock, n - first);
-        for (size_t s = 0; s < count; ++s) Corners(positions + 3 * (first + s), l, &index[8 * s], &weight[8 * s]);
+        BlockCorners(positions + 3 * first, count, l, index, weight);
+        T* out = features + first * dims + l * F;
+        if constexpr (std::is_same_v<T, float>) {
+          if (F == 2) {  // the default: both features of a corner in one 8-byte load
+            for (size_t s = 0; s < count; ++s) {
+              float sum0 = 0.0f, sum1 = 0.0f;
+              for (int c = 0; c < 8; ++c) {
+                const float w = weight[c * kBlock + s];
+                const float* entry = params + index[c * kBlock + s];
+                sum0 += w * entry[0];
+                sum1 += w * entry[1];
+              }
+              out[s * dims] = sum0;
+              out[s * dims + 1] = sum1;
+            }
+            continue;
+          }
+        }
         for (size_t s = 0; s < count; ++s) {
-          T* out = features + (first + s) * dims + l * F;
           for (int f = 0; f < F; ++f) {
             T sum = T(0);
-            for (int c = 0; c < 8; ++c) sum += T(weight[8 * s + c]) * params[index[8 * s + c] + f];
-            out[f] = sum;
+            for (int c = 0; c < 8; ++c) sum += T(weight[c * kBlock + s]) * params[index[c * kBlock + s] + f];
+            out[s * dims + f] = sum;
           }
         }
       }
@@ -107,19 +129,18 @@ class HashGrid {
   template <typename T>
   void Backward(const float* positions, size_t n, const T* d_features, T* grads, int level_first,
                 int level_stride) const {
-    constexpr size_t kBlock = 256;
     const int F = config_.features;
     const int dims = config_.output_dims();
-    uint32_t index[kBlock * 8];
-    float weight[kBlock * 8];
+    alignas(64) uint32_t index[kBlock * 8];
+    alignas(64) float weight[kBlock * 8];
     for (int l = level_first; l < config_.levels; l += level_stride) {
       for (size_t first = 0; first < n; first += kBlock) {
         const size_t count = std::min(kBlock, n - first);
-        for (size_t s = 0; s < count; ++s) Corners(positions + 3 * (first + s), l, &index[8 * s], &weight[8 * s]);
+        BlockCorners(positions + 3 * first, count, l, index, weight);
         for (size_t s = 0; s < count; ++s) {
           const T* d = d_features + (first + s) * dims + l * F;
           for (int c = 0; c < 8; ++c) {
-            for (int f = 0; f < F; ++f) grads[index[8 * s + c] + f] += T(weight[8 * s + c]) * d[f];
+            for (int f = 0; f < F; ++f) grads[index[c * kBlock + s] + f] += T(weight[c * kBlock + s]) * d[f];
           }
         }
       }

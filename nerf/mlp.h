@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "nerf/dense_layer.h"
 #include "nerf/jet_eval.h"
 #include "nerf/kernels.h"
 
@@ -24,6 +25,7 @@ class MlpLayout {
   int n_layers() const { return static_cast<int>(widths_.size()) - 1; }
   size_t n_params() const { return offsets_.back(); }
   size_t offset(int layer) const { return offsets_[layer]; }
+  DenseLayerShape shape(int layer) const { return {widths_[layer], widths_[layer + 1], offsets_[layer]}; }
   size_t flops_per_sample() const;
 
  private:
@@ -63,12 +65,8 @@ class Mlp {
     ctx->activations[0] = input;
     for (int l = 0; l < n; ++l) {
       Matrix& y = l + 1 < n ? ctx->activations[l + 1] : *output;
-      y.noalias() = Weight(params, l) * ctx->activations[l];
-      y.colwise() += Bias(params, l);
-      if (l + 1 < n) {
-        T* data = y.data();
-        for (Eigen::Index k = 0; k < y.size(); ++k) Relu()(&data[k], &data[k]);
-      }
+      Layer::Forward(params, layout_.shape(l), ctx->activations[l], y);
+      if (l + 1 < n) Layer::ReluInPlace(y);
     }
   }
 
@@ -79,33 +77,17 @@ class Mlp {
     const Matrix* d_y = &d_output;
     for (int l = n - 1; l >= 0; --l) {
       const Matrix& x = ctx->activations[l];
-      const int in = layout_.widths()[l], out = layout_.widths()[l + 1];
-      Eigen::Map<Matrix>(grads + layout_.offset(l), out, in).noalias() += *d_y * x.transpose();
-      Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, 1>>(grads + layout_.offset(l) + in * out, out) +=
-          d_y->rowwise().sum();
+      Layer::AccumulateParamGrad(layout_.shape(l), x, *d_y, grads);
       if (l == 0 && d_input == nullptr) break;
       Matrix& d_x = l == 0 ? *d_input : (d_y == &ctx->d_a ? ctx->d_b : ctx->d_a);
-      d_x.noalias() = Weight(params, l).transpose() * *d_y;
-      if (l > 0) {
-        // relu'(relu(x)) = relu'(x), from the functor on Jets.
-        T* d = d_x.data();
-        const T* post = x.data();
-        for (Eigen::Index k = 0; k < d_x.size(); ++k) d[k] *= Derivative1(Relu(), post[k]);
-      }
+      Layer::InputGrad(params, layout_.shape(l), *d_y, d_x);
+      if (l > 0) Layer::ReluBackwardInPlace(x, d_x);
       d_y = &d_x;
     }
   }
 
  private:
-  Eigen::Map<const Matrix> Weight(const T* params, int l) const {
-    return Eigen::Map<const Matrix>(params + layout_.offset(l), layout_.widths()[l + 1],
-                                    layout_.widths()[l]);
-  }
-  Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>> Bias(const T* params, int l) const {
-    const int in = layout_.widths()[l], out = layout_.widths()[l + 1];
-    return Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>>(params + layout_.offset(l) + in * out,
-                                                                 out);
-  }
+  using Layer = DenseLayer<T>;
   MlpLayout layout_;
 };
 

@@ -21,6 +21,9 @@ class TrainableModel {
   // One optimisation step on the scene's training rays.
   virtual StepStats Step() = 0;
   virtual int64_t step() const = 0;
+  // The fraction of the run's budget (wall clock or steps) spent so far, in [0, 1], given before
+  // each Step(); models whose schedule anneals over the budget read it, others ignore it.
+  virtual void SetRunProgress(double /*fraction*/) {}
   virtual RenderedImage Render(const PinholeCamera& camera,
                                const Eigen::Matrix4d& world_from_cam) const = 0;
   // Parameters and optimiser state (config_json is the caller's).

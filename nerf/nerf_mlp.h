@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "nerf/dense_layer.h"
 #include "nerf/jet_eval.h"
 #include "nerf/kernels.h"
 
@@ -38,13 +39,6 @@ struct NerfMlpConfig {
   int input_view_dims = 27;  // view-direction encoding size (L = 4)
 
   void Check() const;  // throws std::invalid_argument
-};
-
-struct DenseLayerShape {
-  int in = 0;
-  int out = 0;
-  size_t offset = 0;  // into the flat parameter buffer
-  size_t n_params() const { return static_cast<size_t>(in) * out + out; }
 };
 
 // Layer shapes and parameter offsets; independent of the scalar type.
@@ -99,40 +93,20 @@ class NerfMlp {
   void Backward(const T* params, Context* ctx, const Matrix& d_raw, T* grads) const;
 
  private:
-  static ConstMatrixMap Weight(const T* params, const DenseLayerShape& s) {
-    return ConstMatrixMap(params + s.offset, s.out, s.in);
-  }
-  static Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>> Bias(const T* params,
-                                                                    const DenseLayerShape& s) {
-    return Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>>(params + s.offset + s.in * s.out,
-                                                                 s.out);
-  }
-  // y = W x + b.
+  using Layer = DenseLayer<T>;
+  static ConstMatrixMap Weight(const T* params, const DenseLayerShape& s) { return Layer::Weight(params, s); }
   template <typename In, typename Out>
   static void Dense(const T* params, const DenseLayerShape& s, const In& x, Out&& y) {
-    y.noalias() = Weight(params, s) * x;
-    y.colwise() += Bias(params, s);
+    Layer::Forward(params, s, x, y);
   }
-  // grads_W += d_y x^T, grads_b += rowsum(d_y).
   template <typename In, typename DOut>
   static void DenseParamGrad(const DenseLayerShape& s, const In& x, const DOut& d_y, T* grads) {
-    MatrixMap(grads + s.offset, s.out, s.in).noalias() += d_y * x.transpose();
-    Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, 1>>(grads + s.offset + s.in * s.out, s.out) +=
-        d_y.rowwise().sum();
+    Layer::AccumulateParamGrad(s, x, d_y, grads);
   }
   template <typename M>
-  static void ReluInPlace(M&& m) {
-    for (Eigen::Index j = 0; j < m.cols(); ++j) {
-      for (Eigen::Index i = 0; i < m.rows(); ++i) Relu()(&m(i, j), &m(i, j));
-    }
-  }
-  // d *= relu'(y) where y is the post-ReLU value: relu'(relu(x)) = relu'(x) with relu'(0) = 0.
+  static void ReluInPlace(M&& m) { Layer::ReluInPlace(m); }
   template <typename P, typename D>
-  static void ReluBackwardInPlace(const P& post, D&& d) {
-    for (Eigen::Index j = 0; j < d.cols(); ++j) {
-      for (Eigen::Index i = 0; i < d.rows(); ++i) d(i, j) *= Derivative1(Relu(), post(i, j));
-    }
-  }
+  static void ReluBackwardInPlace(const P& post, D&& d) { Layer::ReluBackwardInPlace(post, d); }
 
   NerfMlpLayout layout_;
 };

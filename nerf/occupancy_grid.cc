@@ -30,6 +30,8 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
   const size_t cells = static_cast<size_t>(config.resolution) * config.resolution * config.resolution;
   density_.assign(cells, std::numeric_limits<float>::max());
   occupied_.assign(cells, 1);
+  macro_size_ = config.resolution % 8 == 0 ? 8 : 1;
+  RefreshOccupancy();
 }
 
 void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
@@ -71,6 +73,17 @@ void OccupancyGrid::RefreshOccupancy() {
   for (float d : density_) sum += d;
   const float threshold = std::min<double>(density_threshold_, sum / density_.size());
   for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
+  const int r = config_.resolution, m = r / macro_size_;
+  macro_occupied_.assign(static_cast<size_t>(m) * m * m, 0);
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        if (OccupiedCell(x, y, z)) {
+          macro_occupied_[(static_cast<size_t>(z / macro_size_) * m + y / macro_size_) * m + x / macro_size_] = 1;
+        }
+      }
+    }
+  }
 }
 
 double OccupancyGrid::OccupiedFraction() const {

@@ -47,6 +47,21 @@ class OccupancyGrid {
     }
     return occupied_[(c[2] * r + c[1]) * r + c[0]] != 0;
   }
+  // Cell (x, y, z), each in [0, resolution).
+  bool OccupiedCell(int x, int y, int z) const {
+    const int r = config_.resolution;
+    return occupied_[(static_cast<size_t>(z) * r + y) * r + x] != 0;
+  }
+  // Blocks of macro_size()^3 cells, for skipping large empty regions at once: true if no cell of the
+  // block that holds cell (x, y, z) is occupied.
+  int macro_size() const { return macro_size_; }
+  bool MacroEmpty(int x, int y, int z) const {
+    const int m = config_.resolution / macro_size_;
+    x /= macro_size_;
+    y /= macro_size_;
+    z /= macro_size_;
+    return macro_occupied_[(static_cast<size_t>(z) * m + y) * m + x] == 0;
+  }
   // Updates the cells c with c % stride == phase (all cells for stride 1), the density evaluated in
   // parallel batches by `density`.
   void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
@@ -62,6 +77,8 @@ class OccupancyGrid {
   float density_threshold_;
   std::vector<float> density_;
   std::vector<uint8_t> occupied_;
+  int macro_size_ = 1;
+  std::vector<uint8_t> macro_occupied_;
 };
 
 }  // namespace nerf

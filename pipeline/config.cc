@@ -50,12 +50,14 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
       o("update_stride", &m.occupancy.update_stride, 1, 1024);
     });
     f("marching_steps", &m.marching_steps, 16, 1 << 16);
+    f("ndc_depth_steps", &m.ndc_depth_steps, 16, 1 << 16);
     f("max_samples_per_ray", &m.max_samples_per_ray, 1, 1 << 16);
     f("batch_samples", &m.batch_samples, 1024, 1 << 24);
     f("initial_batch_rays", &m.initial_batch_rays, 1, 1 << 20);
     f("max_batch_rays", &m.max_batch_rays, 1, 1 << 22);
     f("learning_rate", &m.learning_rate, 0, 10);
     f("lrate_decay", &m.lrate_decay, 1e-6, 1e9);
+    f("budget_decay", &m.budget_decay, 1e-6, 1);
     f("adam_beta1", &m.adam_beta1, 0, 1);
     f("adam_beta2", &m.adam_beta2, 0, 1);
     f("adam_epsilon", &m.adam_epsilon, 0, 1);

@@ -160,6 +160,9 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
       break;
     }
     const double step_start = Seconds(process_start);
+    model->SetRunProgress(budget_seconds > 0  ? step_start / budget_seconds
+                          : target_steps > 0 ? static_cast<double>(model->step()) / target_steps
+                                             : 0.0);
     const StepStats stats = model->Step();
     last_step_seconds = Seconds(process_start) - step_start;
     if (std::isfinite(stats.psnr)) {

@@ -19,6 +19,10 @@ namespace fs = std::filesystem;
 void ColmapOptions::Check() const {
   if (max_image_size < 100) throw InputError("colmap max_image_size must be >= 100");
   if (max_num_features < 100) throw InputError("colmap max_num_features must be >= 100");
+  if (first_octave < -1 || first_octave > 2) throw InputError("colmap first_octave must be in [-1, 2]");
+  if (max_num_orientations < 1 || max_num_orientations > 4) {
+    throw InputError("colmap max_num_orientations must be in [1, 4]");
+  }
   if (matcher != "auto" && matcher != "exhaustive" && matcher != "sequential") {
     throw InputError(StrCat("colmap matcher: expected auto, exhaustive or sequential, got '", matcher, "'"));
   }
@@ -113,7 +117,9 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
                " --ImageReader.single_camera 1 --ImageReader.camera_model ", options.camera_model,
                " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads ", threads,
                " --SiftExtraction.max_image_size ", options.max_image_size,
-               " --SiftExtraction.max_num_features ", options.max_num_features),
+               " --SiftExtraction.max_num_features ", options.max_num_features,
+               " --SiftExtraction.first_octave ", options.first_octave,
+               " --SiftExtraction.max_num_orientations ", options.max_num_orientations),
         std::regex(R"(Processed file \[(\d+)/(\d+)\])"));
   const std::string matcher = options.ChosenMatcher(n_images);
   timed(matcher + "_matcher",

@@ -19,6 +19,13 @@ struct ColmapOptions {
   // COLMAP default 8192 (about 12k with second orientations): matching 20 photos then takes 2.5 min
   // on 2 cores; 4096 keeps fern within the accuracy goals in well under half the time.
   int max_num_features = 4096;
+  // COLMAP's default -1 doubles the image before the first octave: 4x the pixels of the SIFT image,
+  // most of the extraction time, for the finest-scale features - the ones COLMAP drops first when
+  // an image has more than max_num_features.
+  int first_octave = 0;
+  // COLMAP default 2: a second descriptor for keypoints with two dominant orientations, ~1.5x the
+  // descriptors to match. One is enough for photos taken upright, as NeRF captures are.
+  int max_num_orientations = 1;
   std::string matcher = "auto";     // exhaustive | sequential | auto (exhaustive up to 100 images)
   std::string camera_model = "SIMPLE_RADIAL";
   int num_threads = 0;              // 0: all cores

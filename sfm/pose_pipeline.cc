@@ -56,6 +56,8 @@ json Fingerprint(const std::vector<fs::path>& photos, const PosePipelineOptions&
   }
   f["max_image_size"] = options.colmap.max_image_size;
   f["max_num_features"] = options.colmap.max_num_features;
+  f["first_octave"] = options.colmap.first_octave;
+  f["max_num_orientations"] = options.colmap.max_num_orientations;
   f["matcher"] = options.colmap.ChosenMatcher(photos.size());
   f["camera_model"] = options.colmap.camera_model;
   return f;
@@ -128,9 +130,11 @@ PosePipelineReport RecoverPoses(const std::string& images_dir, const std::string
     fs::remove(scene / "poses_bounds.npy");
     fs::remove(fingerprint_path);
     StageImages(photos, work / "input_images");
-    std::fprintf(stderr, "[poses] %zu photos %dx%d; SIFT at <= %d px, %d features, %s matching\n", photos.size(),
-                 first.width, first.height, options.colmap.max_image_size, options.colmap.max_num_features,
-                 report.matcher.c_str());
+    std::fprintf(stderr,
+                 "[poses] %zu photos %dx%d; SIFT at <= %d px from octave %d, %d features with %d orientation(s), "
+                 "%s matching\n",
+                 photos.size(), first.width, first.height, options.colmap.max_image_size, options.colmap.first_octave,
+                 options.colmap.max_num_features, options.colmap.max_num_orientations, report.matcher.c_str());
     report.stages = RunColmap((work / "input_images").string(), photos.size(), work.string(), options.colmap);
     model_dir = LargestModel(work / "sparse", &report);
     CheckInput(!model_dir.empty(), images_dir, "COLMAP registered no images: the photos share too few features. ",
@@ -203,6 +207,8 @@ PosePipelineReport RecoverPoses(const std::string& images_dir, const std::string
   summary["matcher"] = report.matcher;
   summary["max_image_size"] = options.colmap.max_image_size;
   summary["max_num_features"] = options.colmap.max_num_features;
+  summary["first_octave"] = options.colmap.first_octave;
+  summary["max_num_orientations"] = options.colmap.max_num_orientations;
   summary["warnings"] = report.warnings;
   WriteStringAtomically((work / "report.json").string(), summary.dump(2) + "\n");
   WriteLlffPosesBounds((scene / "poses_bounds.npy").string(), poses.poses_bounds);

@@ -2,9 +2,15 @@
 // bad input: a clear message, a non-zero exit, and no half-written outputs.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tests/cli_helpers.h"
 #include "util/atomic_file.h"
@@ -85,6 +91,49 @@ TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
   // Nothing half-written.
   EXPECT_FALSE(fs::exists(dir / "g" / "final.ckpt"));
   EXPECT_FALSE(fs::exists(dir / "f" / "video_rgb.mp4"));
+}
+
+// Ctrl-C (SIGINT) during training saves OUT/last.ckpt and exits with 130 and no final.ckpt; --resume
+// continues from the saved step to the requested total.
+TEST(CliLego, CtrlCSavesACheckpointAndResumeContinues) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path out = dir / "train", log = dir / "train.log";
+  const std::string command = "exec " + NerfBinary() + " train --data " + kLego + " -o " + out.string() +
+                              " --minutes 10 --seed 1 > " + log.string() + " 2>&1";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // The first metrics row is written ~10 s into training, after the stop handler is installed.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(out / "report" / "metrics.csv") && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  ASSERT_TRUE(fs::exists(out / "report" / "metrics.csv")) << ReadFileToString(log.string());
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  const std::string output = ReadFileToString(log.string());
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 130) << output;
+  EXPECT_TRUE(fs::exists(out / "last.ckpt")) << output;
+  EXPECT_FALSE(fs::exists(out / "final.ckpt")) << output;
+  const size_t at = output.find("Stopped at step ");
+  ASSERT_NE(at, std::string::npos) << output;
+  const int stopped_step = std::stoi(output.substr(at + 16));
+  EXPECT_GT(stopped_step, 0);
+
+  const int total = stopped_step + 20;
+  const CommandResult resumed = RunCommand(NerfBinary() + " train --data " + kLego + " -o " + out.string() +
+                                           " --resume --steps " + std::to_string(total));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const CommandResult eval =
+      RunCommand(NerfBinary() + " eval --checkpoint " + (out / "final.ckpt").string() + " --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  const auto json = nlohmann::json::parse(eval.output.substr(eval.output.find('{')));
+  EXPECT_EQ(json["step"].get<int>(), total);
 }
 
 TEST(Cli, HelpListsTheSubcommands) {

@@ -1,0 +1,93 @@
+// Profiles fast-model rendering from a checkpoint: seconds per frame, field evaluations per ray,
+// and where a frame's time goes. Usage:
+//   render_profile CHECKPOINT [n_views] [data_dir]
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "nerf/fast_model.h"
+#include "nerf/render_image.h"
+#include "pipeline/session.h"
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: render_profile CHECKPOINT [n_views] [data_dir]\n";
+    return 2;
+  }
+  const nerf::Checkpoint checkpoint = nerf::LoadCheckpoint(argv[1]);
+  const nerf::CheckpointInfo info = nerf::ParseCheckpointMetadata(checkpoint, argv[1]);
+  const int n_views = argc > 2 ? std::stoi(argv[2]) : 3;
+  const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
+  const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
+  nerf::PipelineConfig config = info.config;
+  // Experiments: MIN_T overrides the early-termination transmittance, PRUNE_ALPHA empties the
+  // occupancy cells whose density gives a step less opacity than that.
+  if (const char* v = std::getenv("MIN_T")) config.fast.min_transmittance = std::stod(v);
+  std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
+  nerf::Checkpoint pruned = checkpoint;
+  if (const char* v = std::getenv("PRUNE_ALPHA")) {
+    const double step = dynamic_cast<const nerf::FastModel&>(*model).box().step;
+    const double threshold = -std::log1p(-std::stod(v)) / step;
+    for (float& d : pruned.extra) d = d > threshold ? d : 0.0f;
+  }
+  model->LoadState(pruned);
+  const auto* fast = dynamic_cast<const nerf::FastModel*>(model.get());
+  if (!fast) {
+    std::cerr << "render_profile: not a fast-model checkpoint\n";
+    return 2;
+  }
+  std::printf("%s\n", fast->Describe().c_str());
+  {
+    const std::vector<float>& density = checkpoint.extra;
+    double mean = 0;
+    for (float d : density) mean += d;
+    mean /= density.size();
+    const double step = fast->box().step;
+    std::printf("occupancy densities: mean %.3g; cells with alpha(step) above", mean);
+    for (double alpha : {1e-4, 1e-3, 1e-2, 3e-2, 1e-1}) {
+      const double threshold = -std::log1p(-alpha) / step;
+      size_t n = 0;
+      for (float d : density) n += d > threshold;
+      std::printf("  %.0e: %.2f%%", alpha, 100.0 * n / density.size());
+    }
+    std::printf("\n");
+    const int r = static_cast<int>(std::lround(std::cbrt(static_cast<double>(density.size()))));
+    const double threshold = -std::log1p(-0.01) / step;
+    std::printf("cells above alpha 0.01 by z slab (of 8):");
+    for (int slab = 0; slab < 8; ++slab) {
+      size_t n = 0, total = 0;
+      for (int z = slab * r / 8; z < (slab + 1) * r / 8; ++z) {
+        for (size_t k = 0; k < static_cast<size_t>(r) * r; ++k, ++total) n += density[z * r * r + k] > threshold;
+      }
+      std::printf(" %.1f%%", 100.0 * n / total);
+    }
+    std::printf("\n");
+  }
+  const std::vector<int> views = loaded.prepared.ViewsInSplit(nerf::Split::kTest);
+  double mse = 0, seconds = 0;
+  nerf::FastRenderStats stats;
+  int n = 0;
+  for (; n < n_views && n < static_cast<int>(views.size()); ++n) {
+    const nerf::PreparedView& view = loaded.prepared.views[views[n]];
+    const auto start = std::chrono::steady_clock::now();
+    const nerf::RenderedImage image = fast->Render(view.camera, view.world_from_cam, &stats);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    mse += nerf::MeanSquaredError(image.rgb, view.rgb);
+    double acc = 0;
+    size_t opaque = 0;
+    for (float a : image.opacity) {
+      acc += a;
+      opaque += a > 0.99f;
+    }
+    std::printf("view %d: mean opacity %.3f, %.1f%% of pixels above 0.99\n", n, acc / image.opacity.size(),
+                100.0 * opaque / image.opacity.size());
+  }
+  std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
+              "(%.2f M per frame); thread-seconds per frame: march %.3f field %.3f composite %.3f\n",
+              n, nerf::Psnr(mse / n), seconds / n, stats.samples / stats.rays, stats.samples / n / 1e6,
+              stats.march_seconds / n, stats.field_seconds / n, stats.composite_seconds / n);
+  return 0;
+}

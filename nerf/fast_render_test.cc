@@ -1,0 +1,75 @@
+// Known answers for the fast model's renderer: a field of constant density sigma and constant colour
+// c seen through the sampling box. Along a ray with N lattice samples in the box, each sample has
+// opacity alpha = 1 - exp(-sigma * step), so the pixel's opacity is 1 - (1 - alpha)^N (up to the
+// 1e-10 that compositing adds per sample, and early termination once below 1e-4) and its colour
+// c * opacity + (1 - opacity) on the white background.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "datasets/blender_loader.h"
+#include "nerf/fast_model.h"
+#include "nerf/rays.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+// Zero tables and weights; the density head's bias makes the density sigma, the colour head's
+// biases the colour.
+void MakeConstantField(const FastFieldLayout& layout, double sigma, const double colour[3], float* params) {
+  std::fill(params, params + layout.n_params(), 0.0f);
+  const DenseLayerShape density_out = layout.density().shape(layout.density().n_layers() - 1);
+  params[layout.density_offset() + density_out.offset + density_out.in * density_out.out] =
+      static_cast<float>(std::log(sigma));
+  const DenseLayerShape colour_out = layout.colour().shape(layout.colour().n_layers() - 1);
+  for (int ch = 0; ch < 3; ++ch) {
+    params[layout.colour_offset() + colour_out.offset + colour_out.in * colour_out.out + ch] =
+        static_cast<float>(std::log(colour[ch] / (1 - colour[ch])));
+  }
+}
+
+class ConstantFieldRender : public ::testing::TestWithParam<double> {};
+
+TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  ASSERT_TRUE(scene.white_background);
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  FastModel model(config, &scene);
+  const double sigma_step = GetParam();  // sigma * step: the optical thickness of one sample
+  const double sigma = sigma_step / model.box().step;
+  const double colour[3] = {0.2, 0.5, 0.9};
+  MakeConstantField(model.layout(), sigma, colour, model.params().data());
+
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
+  const double alpha = -std::expm1(-sigma_step);
+  int checked = 0;
+  for (int y = 0; y < view.camera.height; y += 7) {
+    for (int x = 0; x < view.camera.width; x += 7) {
+      const Ray<float> ray = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene.space));
+      std::vector<float> t(config.max_samples_per_ray);
+      const int n = MarchRay(ray, 0.5f, model.box(), model.occupancy(), config.max_samples_per_ray, t.data());
+      if (n == 0) continue;
+      const double transmitted = std::pow(1 - alpha, n);
+      const size_t p = static_cast<size_t>(y) * view.camera.width + x;
+      // Early termination stops below transmittance 1e-4; otherwise float sums over n samples.
+      const double tolerance = transmitted < 1e-4 ? 1.1e-4 : 1e-6 * n + 1e-5;
+      EXPECT_NEAR(image.opacity[p], 1 - transmitted, tolerance) << x << "," << y << " n " << n;
+      for (int ch = 0; ch < 3; ++ch) {
+        const double expected = colour[ch] * (1 - transmitted) + transmitted;
+        EXPECT_NEAR(image.rgb.pixels[3 * p + ch], expected, tolerance + 1e-5) << x << "," << y;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+// Thin (the ray stays partly transparent), medium, and opaque within a few samples.
+INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender, ::testing::Values(1e-3, 1e-2, 0.5));
+
+}  // namespace
+}  // namespace nerf
