@@ -94,19 +94,6 @@ class NerfMlp {
 
  private:
   using Layer = DenseLayer<T>;
-  static ConstMatrixMap Weight(const T* params, const DenseLayerShape& s) { return Layer::Weight(params, s); }
-  template <typename In, typename Out>
-  static void Dense(const T* params, const DenseLayerShape& s, const In& x, Out&& y) {
-    Layer::Forward(params, s, x, y);
-  }
-  template <typename In, typename DOut>
-  static void DenseParamGrad(const DenseLayerShape& s, const In& x, const DOut& d_y, T* grads) {
-    Layer::AccumulateParamGrad(s, x, d_y, grads);
-  }
-  template <typename M>
-  static void ReluInPlace(M&& m) { Layer::ReluInPlace(m); }
-  template <typename P, typename D>
-  static void ReluBackwardInPlace(const P& post, D&& d) { Layer::ReluBackwardInPlace(post, d); }
 
   NerfMlpLayout layout_;
 };
@@ -200,25 +187,25 @@ void NerfMlp<T>::Forward(const T* params, const Matrix& pts, const Matrix& views
     const bool skip = layout_.IsSkip(i);
     next.resize(skip ? W + config.input_dims : W, batch);
     auto y = next.bottomRows(W);
-    Dense(params, layout_.trunk[i], x, y);
-    ReluInPlace(y);
+    Layer::Forward(params, layout_.trunk[i], x, y);
+    Layer::ReluInPlace(y);
     if (skip) next.topRows(config.input_dims) = pts;
   }
   const Matrix& h = ctx->activations[config.depth];
   raw->resize(4, batch);
   if (!config.use_viewdirs) {
-    Dense(params, layout_.output, h, *raw);
+    Layer::Forward(params, layout_.output, h, *raw);
     return;
   }
   ctx->views = views;
   ctx->feature_views.resize(W + config.input_view_dims, batch);
-  Dense(params, layout_.feature, h, ctx->feature_views.topRows(W));
+  Layer::Forward(params, layout_.feature, h, ctx->feature_views.topRows(W));
   ctx->feature_views.bottomRows(config.input_view_dims) = views;
   ctx->view_hidden.resize(W / 2, batch);
-  Dense(params, layout_.views, ctx->feature_views, ctx->view_hidden);
-  ReluInPlace(ctx->view_hidden);
-  Dense(params, layout_.rgb, ctx->view_hidden, raw->topRows(3));
-  Dense(params, layout_.alpha, h, raw->bottomRows(1));
+  Layer::Forward(params, layout_.views, ctx->feature_views, ctx->view_hidden);
+  Layer::ReluInPlace(ctx->view_hidden);
+  Layer::Forward(params, layout_.rgb, ctx->view_hidden, raw->topRows(3));
+  Layer::Forward(params, layout_.alpha, h, raw->bottomRows(1));
 }
 
 template <typename T>
@@ -228,36 +215,36 @@ void NerfMlp<T>::Backward(const T* params, Context* ctx, const Matrix& d_raw, T*
   const Matrix& h = ctx->activations[config.depth];
   Matrix& d_h = ctx->d_h;  // d loss / d trunk output
   if (!config.use_viewdirs) {
-    DenseParamGrad(layout_.output, h, d_raw, grads);
-    d_h.noalias() = Weight(params, layout_.output).transpose() * d_raw;
+    Layer::AccumulateParamGrad(layout_.output, h, d_raw, grads);
+    d_h.noalias() = Layer::Weight(params, layout_.output).transpose() * d_raw;
   } else {
     // rgb <- view_hidden
     const auto d_rgb = d_raw.topRows(3);
-    DenseParamGrad(layout_.rgb, ctx->view_hidden, d_rgb, grads);
+    Layer::AccumulateParamGrad(layout_.rgb, ctx->view_hidden, d_rgb, grads);
     Matrix& d_view_hidden = ctx->d_small;
-    d_view_hidden.noalias() = Weight(params, layout_.rgb).transpose() * d_rgb;
-    ReluBackwardInPlace(ctx->view_hidden, d_view_hidden);
+    d_view_hidden.noalias() = Layer::Weight(params, layout_.rgb).transpose() * d_rgb;
+    Layer::ReluBackwardInPlace(ctx->view_hidden, d_view_hidden);
     // view_hidden <- [feature; views]
-    DenseParamGrad(layout_.views, ctx->feature_views, d_view_hidden, grads);
+    Layer::AccumulateParamGrad(layout_.views, ctx->feature_views, d_view_hidden, grads);
     Matrix& d_feature_views = ctx->d_pre;
-    d_feature_views.noalias() = Weight(params, layout_.views).transpose() * d_view_hidden;
+    d_feature_views.noalias() = Layer::Weight(params, layout_.views).transpose() * d_view_hidden;
     const auto d_feature = d_feature_views.topRows(W);
     // feature <- h, sigma <- h
-    DenseParamGrad(layout_.feature, h, d_feature, grads);
-    d_h.noalias() = Weight(params, layout_.feature).transpose() * d_feature;
+    Layer::AccumulateParamGrad(layout_.feature, h, d_feature, grads);
+    d_h.noalias() = Layer::Weight(params, layout_.feature).transpose() * d_feature;
     const auto d_sigma = d_raw.bottomRows(1);
-    DenseParamGrad(layout_.alpha, h, d_sigma, grads);
-    d_h.noalias() += Weight(params, layout_.alpha).transpose() * d_sigma;
+    Layer::AccumulateParamGrad(layout_.alpha, h, d_sigma, grads);
+    d_h.noalias() += Layer::Weight(params, layout_.alpha).transpose() * d_sigma;
   }
   // Trunk, from the last layer down. d_h holds d loss / d activations[i + 1].
   for (int i = config.depth - 1; i >= 0; --i) {
     const Matrix& next = ctx->activations[i + 1];
     Matrix& d_pre = ctx->d_pre;
     d_pre = d_h.bottomRows(W);  // the layer's own output (the skip's copy of pts comes first)
-    ReluBackwardInPlace(next.bottomRows(W), d_pre);
-    DenseParamGrad(layout_.trunk[i], ctx->activations[i], d_pre, grads);
+    Layer::ReluBackwardInPlace(next.bottomRows(W), d_pre);
+    Layer::AccumulateParamGrad(layout_.trunk[i], ctx->activations[i], d_pre, grads);
     if (i > 0) {
-      ctx->d_next.noalias() = Weight(params, layout_.trunk[i]).transpose() * d_pre;
+      ctx->d_next.noalias() = Layer::Weight(params, layout_.trunk[i]).transpose() * d_pre;
       d_h.swap(ctx->d_next);
     }
   }
