@@ -48,38 +48,6 @@ void HashGrid::Initialize(uint64_t seed, float* params) const {
   for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
 }
 
-void HashGrid::Corners(const float* position, int level, uint32_t* index, float* weight) const {
-  const float scale = static_cast<float>(scales_[level]);
-  uint32_t cell[3];
-  float frac[3];
-  for (int k = 0; k < 3; ++k) {
-    const float p = std::clamp(position[k], 0.0f, 1.0f) * scale;
-    const float floor_p = std::floor(p);
-    cell[k] = static_cast<uint32_t>(floor_p);
-    frac[k] = p - floor_p;
-  }
-  TrilinearWeights()(frac, weight);
-  const uint32_t base = static_cast<uint32_t>(level_offsets_[level]);
-  const uint32_t F = config_.features;
-  if (dense_[level]) {
-    const uint32_t n = vertices_per_axis_[level];
-    for (int c = 0; c < 8; ++c) {
-      const uint32_t x = std::min(cell[0] + (c & 1), n - 1);
-      const uint32_t y = std::min(cell[1] + ((c >> 1) & 1), n - 1);
-      const uint32_t z = std::min(cell[2] + ((c >> 2) & 1), n - 1);
-      index[c] = base + (x + n * (y + n * z)) * F;
-    }
-  } else {
-    const uint32_t mask = static_cast<uint32_t>(level_sizes_[level] - 1);
-    for (int c = 0; c < 8; ++c) {
-      const uint32_t x = cell[0] + (c & 1);
-      const uint32_t y = (cell[1] + ((c >> 1) & 1)) * 2654435761u;
-      const uint32_t z = (cell[2] + ((c >> 2) & 1)) * 805459861u;
-      index[c] = base + ((x ^ y ^ z) & mask) * F;
-    }
-  }
-}
-
 void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,
                             float* weight) const {
   const float scale = static_cast<float>(scales_[level]);

@@ -57,29 +57,9 @@ class HashGrid {
   // U(-1e-4, 1e-4), as instant-ngp.
   void Initialize(uint64_t seed, float* params) const;
 
-  // For one position and level: the 8 table entries (indices into params, already times F) and
-  // their trilinear weights.
-  void Corners(const float* position, int level, uint32_t* index, float* weight) const;
-
-  // One position, all levels: out[L * F]. Templated on the table scalar (Jet tests).
-  template <typename T>
-  void EncodeOne(const T* params, const float* position, T* out) const {
-    uint32_t index[8];
-    float weight[8];
-    const int F = config_.features;
-    for (int l = 0; l < config_.levels; ++l) {
-      Corners(position, l, index, weight);
-      for (int f = 0; f < F; ++f) {
-        T sum = T(0);
-        for (int c = 0; c < 8; ++c) sum += T(weight[c]) * params[index[c] + f];
-        out[l * F + f] = sum;
-      }
-    }
-  }
-
-  // Block versions of Corners for up to kBlock positions at one level, corner-major
+  // For up to kBlock positions at one level: the 8 cell corners' table entries (indices into params,
+  // already times F) and their trilinear weights (the products TrilinearWeights forms), corner-major
   // (index[c * kBlock + s]), written as loops over the samples so that the compiler vectorises them.
-  // They give exactly Corners' indices and weights.
   static constexpr size_t kBlock = 256;
   void BlockCorners(const float* positions, size_t count, int level, uint32_t* index, float* weight) const;
 

@@ -54,7 +54,7 @@ TEST(HashGrid, InterpolatesALinearFieldExactlyOnDenseLevels) {
   }
   const float p[3] = {0.33f, 0.71f, 0.05f};
   double value;
-  grid.EncodeOne(params.data(), p, &value);
+  grid.Forward(params.data(), p, 1, &value);
   EXPECT_NEAR(value, 0.5 + 4 * (1.0 * p[0] - 2.0 * p[1] + 0.25 * p[2]), 1e-5);
 }
 

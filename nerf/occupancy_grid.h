@@ -37,16 +37,6 @@ class OccupancyGrid {
                 const Eigen::Vector3f& box_max, float step);
 
   const OccupancyGridConfig& config() const { return config_; }
-  // p in box coordinates [0, 1]^3.
-  bool OccupiedUnit(const float* unit) const {
-    const int r = config_.resolution;
-    int c[3];
-    for (int k = 0; k < 3; ++k) {
-      c[k] = static_cast<int>(unit[k] * r);
-      if (c[k] < 0 || c[k] >= r) return false;
-    }
-    return occupied_[(c[2] * r + c[1]) * r + c[0]] != 0;
-  }
   // Cell (x, y, z), each in [0, resolution).
   bool OccupiedCell(int x, int y, int z) const {
     const int r = config_.resolution;
