@@ -9,8 +9,10 @@
 
 #include "datasets/scene_loader.h"
 #include "nerf/fast_model.h"
+#include "util/huge_page_malloc.h"
 
 int main(int argc, char** argv) {
+  nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
   if (argc < 3) {
     std::cerr << "usage: fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]\n";
     return 2;

@@ -11,8 +11,10 @@
 #include "nerf/fast_model.h"
 #include "nerf/render_image.h"
 #include "pipeline/session.h"
+#include "util/huge_page_malloc.h"
 
 int main(int argc, char** argv) {
+  nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
   if (argc < 2) {
     std::cerr << "usage: render_profile CHECKPOINT [n_views] [data_dir]\n";
     return 2;

@@ -2,7 +2,7 @@ add_library(nerf_datasets
   npy.cc image.cc camera_conventions.cc scene.cc llff_loader.cc blender_loader.cc scene_loader.cc)
 target_include_directories(nerf_datasets PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(nerf_datasets PUBLIC nerf_util Eigen3::Eigen
-                      PRIVATE OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json)
+                      PRIVATE OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json Threads::Threads)
 
 # Builds the small embedded scenes from ../shared/data (run by scripts/make-embedded-data.sh).
 add_executable(make_embedded_data tools/make_embedded_data.cc)

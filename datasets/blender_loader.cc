@@ -68,6 +68,7 @@ void LoadSplit(const std::string& scene_dir, Split split, const BlenderOptions& 
 
   const int skip = split == Split::kTrain ? 1 : options.test_skip;
   const json& frames = root["frames"];
+  std::vector<View> views;
   for (size_t i = 0; i < frames.size(); i += skip) {
     const json& frame = frames[i];
     const std::string where = StrCat(path, " frame ", i);
@@ -81,10 +82,19 @@ void LoadSplit(const std::string& scene_dir, Split split, const BlenderOptions& 
     view.name = fs::path(file).filename().string();
     view.world_from_cam = WorldFromCamFromOpenGl(ParseMatrix(frame["transform_matrix"], where));
     view.split = split;
+    views.push_back(std::move(view));
+  }
+  if (options.load_images) {
+    std::vector<std::string> paths;
+    for (const View& view : views) paths.push_back(view.image_path);
+    std::function<Image(Image)> halve;
+    if (options.half_res) halve = [](Image image) { return HalveResolution(image); };
+    std::vector<Image> images = ReadImages(paths, halve);
+    for (size_t i = 0; i < views.size(); ++i) views[i].image = std::move(images[i]);
+  }
+  for (View& view : views) {
     ImageSize size;
     if (options.load_images) {
-      view.image = ReadImage(view.image_path);
-      if (options.half_res) view.image = HalveResolution(view.image);
       size = {view.image.width, view.image.height, view.image.channels};
     } else {
       size = ReadImageSize(view.image_path);

@@ -5,8 +5,11 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <exception>
 #include <filesystem>
+#include <thread>
 
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -65,6 +68,33 @@ Image ReadImage(const std::string& path) {
     for (int c = 0; c < channels; ++c) dst[c] = std::clamp(dst[c], 0.0f, 1.0f);
   }
   return image;
+}
+
+std::vector<Image> ReadImages(const std::vector<std::string>& paths,
+                              const std::function<Image(Image)>& transform) {
+  std::vector<Image> images(paths.size());
+  std::vector<std::exception_ptr> errors(paths.size());
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i = next++; i < paths.size(); i = next++) {
+      try {
+        images[i] = ReadImage(paths[i]);
+        if (transform) images[i] = transform(std::move(images[i]));
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  const size_t n_threads =
+      std::clamp<size_t>(std::thread::hardware_concurrency(), 1, std::max<size_t>(1, paths.size()));
+  std::vector<std::thread> threads;
+  for (size_t t = 1; t < n_threads; ++t) threads.emplace_back(work);
+  work();
+  for (std::thread& thread : threads) thread.join();
+  for (const std::exception_ptr& error : errors) {
+    if (error) std::rethrow_exception(error);
+  }
+  return images;
 }
 
 ImageSize ReadImageSize(const std::string& path) {

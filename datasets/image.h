@@ -5,6 +5,7 @@
 #ifndef DATASETS_IMAGE_H_
 #define DATASETS_IMAGE_H_
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,11 @@ bool HasImageExtension(const std::string& path);
 // Reads an image, applying its EXIF orientation. Throws InputError naming the file if it is missing or
 // cannot be decoded.
 Image ReadImage(const std::string& path);
+// ReadImage on each path, one thread per core (decoding 100 800x800 PNGs takes seconds), then
+// `transform` (if given) on each image in the same thread. The first failing path's error (in path
+// order) is rethrown.
+std::vector<Image> ReadImages(const std::vector<std::string>& paths,
+                              const std::function<Image(Image)>& transform = nullptr);
 // Size after EXIF orientation, from the header only (no pixel decoding).
 ImageSize ReadImageSize(const std::string& path);
 

@@ -80,13 +80,15 @@ Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options) {
   scene.far = 0.0;
   std::vector<Eigen::Matrix4d> poses;
   ImageSize first_size;
+  std::vector<Image> images;
+  if (options.load_images) images = ReadImages(files);
   for (size_t i = 0; i < files.size(); ++i) {
     View view;
     view.image_path = files[i];
     view.name = fs::path(files[i]).filename().string();
     ImageSize size;
     if (options.load_images) {
-      view.image = ReadImage(files[i]);
+      view.image = std::move(images[i]);
       size = {view.image.width, view.image.height, view.image.channels};
     } else {
       size = ReadImageSize(files[i]);

@@ -108,6 +108,20 @@ TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
     const double numeric = (loss_of(field, plus, &c) - loss_of(field, minus, &c)) / (2 * h);
     EXPECT_LT(RelativeError(grads[k], numeric, 1e-4), 1e-5) << "parameter " << k;
   }
+  // The float path that training and rendering run (nerf/dense_kernels.h) against the checked
+  // double one, to float precision.
+  const std::vector<float> params_f(params.begin(), params.end()), g_f(g.begin(), g.end());
+  FastField<float> field_f(layout);
+  FastField<float>::Context ctx_f;
+  std::vector<float> raw_f(4 * n), grads_f(params.size(), 0.0f);
+  field_f.Forward(params_f.data(), positions.data(), directions.data(), n, &ctx_f, raw_f.data());
+  for (int k = 0; k < 4 * n; ++k) EXPECT_LT(RelativeError(raw_f[k], raw[k], 1e-3), 1e-5) << "output " << k;
+  FastField<float>::Matrix d_features_f;
+  field_f.Backward(params_f.data(), &ctx_f, g_f.data(), grads_f.data(), &d_features_f);
+  layout.grid().Backward(positions.data(), n, d_features_f.data(), grads_f.data(), 0, 1);
+  for (size_t k = 0; k < params.size(); ++k) {
+    EXPECT_LT(RelativeError(grads_f[k], grads[k], 1e-3), 1e-4) << "parameter " << k;
+  }
 }
 
 // The occupancy grid only removes samples from the ray's fixed lattice: the kept samples have the

@@ -175,7 +175,7 @@ StepStats FastModel::Step() {
   if (!sampler_) {
     sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
   }
-  const int n_rays = batch_rays_;
+  int n_rays = batch_rays_;
   double clock = Now();
   auto lap = [&clock](double* stage) {
     const double now = Now();
@@ -188,11 +188,32 @@ StepStats FastModel::Step() {
   // March: count, then place the samples.
   counts_.resize(n_rays);
   std::vector<float> jitter(n_rays);
-  for (int r = 0; r < n_rays; ++r) jitter[r] = RandomStream(config_.seed, batch_.ray_ids[r]).Uniform();
+  const bool white = scene_->white_background;
+  // Per ray: the background it is composited on, and its target seen on that background (the target
+  // pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
+  const bool random_background = white && config_.random_background && scene_->has_alpha;
+  backgrounds_.resize(3 * n_rays);
+  targets_.assign(batch_.targets.begin(), batch_.targets.end());
+  for (int r = 0; r < n_rays; ++r) {
+    RandomStream random(config_.seed, batch_.ray_ids[r]);
+    jitter[r] = random.Uniform();
+    for (int c = 0; c < 3; ++c) {
+      backgrounds_[3 * r + c] = random_background ? static_cast<float>(random.Uniform()) : 1.0f;
+      targets_[3 * r + c] += (backgrounds_[3 * r + c] - 1.0f) * (1.0f - batch_.alphas[r]);
+    }
+  }
 #pragma omp parallel for schedule(dynamic, 64)
   for (int r = 0; r < n_rays; ++r) {
     counts_[r] = MarchRay(batch_.rays[r], jitter[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
   }
+  // At most about twice batch_samples per step: the first steps, while the grid is still fully
+  // occupied, would otherwise march ten times that through the initial ray count.
+  size_t kept_samples = 0;
+  int kept_rays = 0;
+  while (kept_rays < n_rays && kept_samples < 2 * static_cast<size_t>(config_.batch_samples)) {
+    kept_samples += counts_[kept_rays++];
+  }
+  n_rays = kept_rays;
   offsets_.resize(n_rays + 1);
   offsets_[0] = 0;
   for (int r = 0; r < n_rays; ++r) offsets_[r + 1] = offsets_[r] + counts_[r];
@@ -235,7 +256,6 @@ StepStats FastModel::Step() {
   const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
   std::vector<double> chunk_se(n_chunks, 0.0);
   const float inv_count = 1.0f / (3.0f * n_rays);
-  const bool white = scene_->white_background;
   const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
 
 #pragma omp parallel
@@ -257,16 +277,17 @@ StepStats FastModel::Step() {
       for (int r = r0; r < r1; ++r) {
         const size_t local = offsets_[r] - s0;
         RayRenderOutput<float> out;
+        const float* background = white ? &backgrounds_[3 * r] : nullptr;
         CompositeRayWithDeltas(state.raw.data() + 4 * local, &t_[offsets_[r]], deltas.data(), counts_[r],
-                               static_cast<const float*>(nullptr), white, &state.composite, &out);
+                               static_cast<const float*>(nullptr), background, &state.composite, &out);
         float d_rgb[3];
         for (int ch = 0; ch < 3; ++ch) {
           float value;
-          d_rgb[ch] = Derivative1(SquaredError{batch_.targets[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
+          d_rgb[ch] = Derivative1(SquaredError{targets_[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
           se += value;
         }
-        CompositeRayBackward(state.raw.data() + 4 * local, static_cast<const float*>(nullptr), counts_[r], white,
-                             state.composite, d_rgb, state.d_raw.data() + 4 * local);
+        CompositeRayBackward(state.raw.data() + 4 * local, static_cast<const float*>(nullptr), counts_[r],
+                             background, state.composite, d_rgb, state.d_raw.data() + 4 * local);
       }
       chunk_se[c] = se;
       if (count > 0) {
@@ -468,6 +489,9 @@ std::string FastModel::Describe() const {
   out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
       << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
       << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
+  if (scene_->white_background && scene_->has_alpha && config_.random_background) {
+    out << ", trained on random backgrounds";
+  }
   return out.str();
 }
 

@@ -40,7 +40,13 @@ struct FastModelConfig {
   // at the end (1: off). Annealing the step size to the budget is what lets a run of minutes settle.
   double budget_decay = 0.1;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
-  double min_transmittance = 1e-4;  // early termination when rendering
+  // Early ray termination when rendering. instant-ngp stops at 1e-4; 1e-3 took 8 % fewer samples on
+  // a 10-minute lego model with the same PSNR to 0.01 dB (build/bench/render_profile, MIN_T).
+  double min_transmittance = 1e-3;
+  // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
+  // (instant-ngp does the same), so the field must learn transparency instead of painting white
+  // where the object is not. Rendering still composites on white.
+  bool random_background = true;
   uint64_t seed = 0;
   void Check() const;  // throws InputError
 };
@@ -131,6 +137,7 @@ class FastModel : public TrainableModel {
   std::vector<int> counts_;
   std::vector<size_t> offsets_;
   std::vector<float> t_, deltas_, positions_, directions_, features_, d_features_;
+  std::vector<float> backgrounds_, targets_;  // 3 per ray
 };
 
 }  // namespace nerf

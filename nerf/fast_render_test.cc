@@ -1,8 +1,8 @@
 // Known answers for the fast model's renderer: a field of constant density sigma and constant colour
 // c seen through the sampling box. Along a ray with N lattice samples in the box, each sample has
 // opacity alpha = 1 - exp(-sigma * step), so the pixel's opacity is 1 - (1 - alpha)^N (up to the
-// 1e-10 that compositing adds per sample, and early termination once below 1e-4) and its colour
-// c * opacity + (1 - opacity) on the white background.
+// 1e-10 that compositing adds per sample, and early termination once below min_transmittance) and
+// its colour c * opacity + (1 - opacity) on the white background.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -55,8 +55,10 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
       if (n == 0) continue;
       const double transmitted = std::pow(1 - alpha, n);
       const size_t p = static_cast<size_t>(y) * view.camera.width + x;
-      // Early termination stops below transmittance 1e-4; otherwise float sums over n samples.
-      const double tolerance = transmitted < 1e-4 ? 1.1e-4 : 1e-6 * n + 1e-5;
+      // Early termination stops below min_transmittance, leaving at most that much light unseen;
+      // otherwise float sums over n samples.
+      const double min_transmittance = config.min_transmittance;
+      const double tolerance = transmitted < min_transmittance ? 1.1 * min_transmittance : 1e-6 * n + 1e-5;
       EXPECT_NEAR(image.opacity[p], 1 - transmitted, tolerance) << x << "," << y << " n " << n;
       for (int ch = 0; ch < 3; ++ch) {
         const double expected = colour[ch] * (1 - transmitted) + transmitted;

@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <random>
 
+#ifdef __SSE2__
+#include <immintrin.h>
+#endif
+
 #include "util/error.h"
 
 namespace nerf {
@@ -46,6 +50,28 @@ void HashGrid::Initialize(uint64_t seed, float* params) const {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> dist(-1e-4f, 1e-4f);
   for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
+}
+
+void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
+                            int d_stride, float* grads) {
+  for (size_t s = 0; s < count; ++s) {
+#ifdef __SSE2__
+    // Both features of an entry in one 64-bit load, multiply-add and store.
+    const __m128 d01 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(d + s * d_stride)));
+    for (int c = 0; c < 8; ++c) {
+      double* entry = reinterpret_cast<double*>(grads + index[c * kBlock + s]);
+      const __m128 g = _mm_castpd_ps(_mm_load_sd(entry));
+      const __m128 updated = _mm_add_ps(g, _mm_mul_ps(_mm_set1_ps(weight[c * kBlock + s]), d01));
+      _mm_store_sd(entry, _mm_castps_pd(updated));
+    }
+#else
+    for (int c = 0; c < 8; ++c) {
+      float* entry = grads + index[c * kBlock + s];
+      entry[0] += weight[c * kBlock + s] * d[s * d_stride];
+      entry[1] += weight[c * kBlock + s] * d[s * d_stride + 1];
+    }
+#endif
+  }
 }
 
 void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,

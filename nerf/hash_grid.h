@@ -117,6 +117,12 @@ class HashGrid {
       for (size_t first = 0; first < n; first += kBlock) {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight);
+        if constexpr (std::is_same_v<T, float>) {
+          if (F == 2) {  // the default: one 8-byte read-modify-write per corner
+            ScatterPairs(index, weight, count, d_features + first * dims + l * F, dims, grads);
+            continue;
+          }
+        }
         for (size_t s = 0; s < count; ++s) {
           const T* d = d_features + (first + s) * dims + l * F;
           for (int c = 0; c < 8; ++c) {
@@ -128,6 +134,10 @@ class HashGrid {
   }
 
  private:
+  // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).
+  static void ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
+                           int d_stride, float* grads);
+
   HashGridConfig config_;
   std::vector<double> scales_;
   std::vector<uint32_t> vertices_per_axis_;

@@ -21,7 +21,9 @@ HashGridConfig SmallGrid() {
 }
 
 TEST(HashGrid, PaperConfigurationLayout) {
-  const HashGrid grid{HashGridConfig()};
+  HashGridConfig paper;
+  paper.log2_table_size = 19;
+  const HashGrid grid{paper};
   EXPECT_DOUBLE_EQ(grid.resolution(0), 16.0);
   EXPECT_NEAR(grid.resolution(15), 2048.0, 1e-9);
   EXPECT_EQ(grid.level_entries(0), 17u * 17 * 17);  // dense

@@ -1,5 +1,7 @@
 // A plain fully connected network: ReLU on hidden layers, linear output, forward() filling a context
-// that backward() takes. Batches are column-major (one sample per column) so each layer is one GEMM.
+// that backward() takes. Batches are column-major (one sample per column) so each layer is one GEMM:
+// DenseLayer's Eigen expressions for double and Jets, the register-tiled kernels of
+// nerf/dense_kernels.h for float (the fast field's training and rendering path).
 // Parameters and gradients live in caller-owned flat buffers: per layer, weight (out x in,
 // column-major) then bias. Templated on the scalar for Jet tests.
 #ifndef NERF_MLP_H_
@@ -9,8 +11,10 @@
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
+#include "nerf/dense_kernels.h"
 #include "nerf/dense_layer.h"
 #include "nerf/jet_eval.h"
 #include "nerf/kernels.h"
@@ -65,8 +69,17 @@ class Mlp {
     ctx->activations[0] = input;
     for (int l = 0; l < n; ++l) {
       Matrix& y = l + 1 < n ? ctx->activations[l + 1] : *output;
-      Layer::Forward(params, layout_.shape(l), ctx->activations[l], y);
-      if (l + 1 < n) Layer::ReluInPlace(y);
+      const Matrix& x = ctx->activations[l];
+      const DenseLayerShape s = layout_.shape(l);
+      if constexpr (std::is_same_v<T, float>) {
+        y.resize(s.out, x.cols());
+        DenseApply(params + s.offset, params + s.offset + static_cast<size_t>(s.in) * s.out, s.out, s.in,
+                   x.data(), x.cols(), l + 1 < n ? DenseEpilogue::kRelu : DenseEpilogue::kNone, nullptr,
+                   y.data());
+      } else {
+        Layer::Forward(params, s, x, y);
+        if (l + 1 < n) Layer::ReluInPlace(y);
+      }
     }
   }
 
@@ -77,11 +90,23 @@ class Mlp {
     const Matrix* d_y = &d_output;
     for (int l = n - 1; l >= 0; --l) {
       const Matrix& x = ctx->activations[l];
-      Layer::AccumulateParamGrad(layout_.shape(l), x, *d_y, grads);
+      const DenseLayerShape s = layout_.shape(l);
+      if constexpr (std::is_same_v<T, float>) {
+        DenseAccumulateParamGrad(d_y->data(), s.out, x.data(), s.in, x.cols(), grads + s.offset,
+                                 grads + s.offset + static_cast<size_t>(s.in) * s.out);
+      } else {
+        Layer::AccumulateParamGrad(s, x, *d_y, grads);
+      }
       if (l == 0 && d_input == nullptr) break;
       Matrix& d_x = l == 0 ? *d_input : (d_y == &ctx->d_a ? ctx->d_b : ctx->d_a);
-      Layer::InputGrad(params, layout_.shape(l), *d_y, d_x);
-      if (l > 0) Layer::ReluBackwardInPlace(x, d_x);
+      if constexpr (std::is_same_v<T, float>) {
+        d_x.resize(s.in, x.cols());
+        DenseInputGrad(params + s.offset, s.out, s.in, d_y->data(), x.cols(), l > 0 ? x.data() : nullptr,
+                       d_x.data());
+      } else {
+        Layer::InputGrad(params, s, *d_y, d_x);
+        if (l > 0) Layer::ReluBackwardInPlace(x, d_x);
+      }
       d_y = &d_x;
     }
   }

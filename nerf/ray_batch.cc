@@ -16,32 +16,44 @@ RayBatchSampler::RayBatchSampler(const PreparedScene* scene, const RayBatchOptio
   }
 }
 
-void RayBatchSampler::Shuffle() {
+uint64_t RayBatchSampler::NextShuffledRay() {
   if (all_rays_.empty()) {
+    size_t total = 0;
+    for (int v : train_views_) {
+      total += static_cast<size_t>(scene_->views[v].camera.width) * scene_->views[v].camera.height;
+    }
+    all_rays_.reserve(total);
     for (size_t k = 0; k < train_views_.size(); ++k) {
       const PinholeCamera& camera = scene_->views[train_views_[k]].camera;
       const uint64_t n = static_cast<uint64_t>(camera.width) * camera.height;
       for (uint64_t p = 0; p < n; ++p) all_rays_.push_back((static_cast<uint64_t>(k) << 32) | p);
     }
   }
-  for (size_t i = all_rays_.size() - 1; i > 0; --i) std::swap(all_rays_[i], all_rays_[rng_.Below(i + 1)]);
-  next_ray_ = 0;
+  if (next_ray_ >= all_rays_.size()) next_ray_ = 0;
+  // Fisher-Yates one draw at a time: position i takes a uniform pick of the rays not yet drawn this
+  // epoch. The epoch's order is a uniform permutation, as with a shuffle up front, without the
+  // seconds a 64 M-ray shuffle takes before the first step.
+  const size_t i = next_ray_++;
+  std::swap(all_rays_[i], all_rays_[i + rng_.Below(all_rays_.size() - i)]);
+  return all_rays_[i];
 }
 
 void RayBatchSampler::Sample(int n, int64_t step, RayBatch* batch) {
   batch->rays.resize(n);
   batch->targets.resize(3 * n);
+  batch->alphas.resize(n);
   batch->ray_ids.resize(n);
   auto add = [&](int slot, int view_index, int x, int y) {
     const PreparedView& view = scene_->views[view_index];
     batch->rays[slot] = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene_->space));
     for (int c = 0; c < 3; ++c) batch->targets[3 * slot + c] = view.rgb.at(x, y, c);
+    const size_t pixel = static_cast<size_t>(y) * view.camera.width + x;
+    batch->alphas[slot] = view.alpha.empty() ? 1.0f : view.alpha[pixel];
     batch->ray_ids[slot] = next_id_++;
   };
   if (!options_.no_batching) {
     for (int k = 0; k < n; ++k) {
-      if (next_ray_ >= all_rays_.size()) Shuffle();
-      const uint64_t code = all_rays_[next_ray_++];
+      const uint64_t code = NextShuffledRay();
       const int view_index = train_views_[code >> 32];
       const int width = scene_->views[view_index].camera.width;
       const uint32_t pixel = static_cast<uint32_t>(code & 0xFFFFFFFFu);

@@ -1,5 +1,5 @@
 // Draws the training rays of a step with their target colours, as nerf-pytorch does:
-//   batching: rays from all training images, shuffled once per epoch and consumed in order;
+//   batching: rays from all training images in a fresh random order each epoch;
 //   no_batching: one random image per step, pixels drawn without replacement, from the centre crop
 //   during the first precrop_iters steps.
 #ifndef NERF_RAY_BATCH_H_
@@ -24,6 +24,7 @@ struct RayBatchOptions {
 struct RayBatch {
   std::vector<Ray<float>> rays;
   std::vector<float> targets;     // 3 per ray
+  std::vector<float> alphas;      // 1 per ray: the target pixel's alpha (1 where the data has none)
   std::vector<uint64_t> ray_ids;  // unique per ray and step: keys of the per-ray random streams
 };
 
@@ -33,7 +34,7 @@ class RayBatchSampler {
   void Sample(int n_rays, int64_t step, RayBatch* batch);
 
  private:
-  void Shuffle();
+  uint64_t NextShuffledRay();
   const PreparedScene* scene_;
   RayBatchOptions options_;
   std::vector<int> train_views_;

@@ -81,6 +81,7 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
   const bool synthetic = scene.kind == SceneKind::kSynthetic;
 
   // Background.
+  prepared.has_alpha = scene.has_alpha;
   prepared.white_background = options.white_background == Toggle::kAuto
                                   ? scene.has_alpha
                                   : options.white_background == Toggle::kOn;
@@ -154,8 +155,10 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
       const Image& image = view.image;
       out.rgb = Image(image.width, image.height, 3);
       const size_t n = static_cast<size_t>(image.width) * image.height;
+      if (image.channels == 4) out.alpha.resize(n);
       for (size_t p = 0; p < n; ++p) {
         const float alpha = image.channels == 4 ? image.pixels[4 * p + 3] : 1.0f;
+        if (image.channels == 4) out.alpha[p] = alpha;
         for (int c = 0; c < 3; ++c) {
           const float colour = image.pixels[image.channels * p + c];
           out.rgb.pixels[3 * p + c] =

@@ -36,6 +36,7 @@ struct PreparedView {
   PinholeCamera camera;
   Eigen::Matrix4d world_from_cam;  // normalised
   Image rgb;                       // 3 channels, background applied
+  std::vector<float> alpha;        // per pixel for RGBA data (empty otherwise)
 };
 
 struct SetupChoice {
@@ -48,6 +49,7 @@ struct PreparedScene {
   SceneKind kind = SceneKind::kForwardFacing;
   RaySpace space;
   bool white_background = false;
+  bool has_alpha = false;  // RGBA images: PreparedView::alpha holds each pixel's alpha
   // x_normalised = scale * (normalised_from_world * x_world): what the normalisation did.
   Eigen::Matrix4d normalized_from_world = Eigen::Matrix4d::Identity();
   double scale = 1.0;

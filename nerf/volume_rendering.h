@@ -6,7 +6,7 @@
 //   w_i = T_i * alpha_i,  T_{i+1} = T_i * (1 - alpha_i + 1e-10),  T_0 = 1  CompositeStep
 //   rgb = sum w_i sigmoid(logits_i), depth = sum w_i z_i, acc = sum w_i
 //   disp = 1 / max(1e-10, depth / acc)  (0 where acc = 0: nothing on the ray, infinitely far)
-//   white background: rgb += 1 - acc.
+//   background colour b (white: b = 1): rgb += b (1 - acc).
 // The backward walks the chain of compositing steps from the far end: linear in n, no division by
 // (1 - alpha) (which is 0 for opaque samples). Each step's local derivative is its functor on Jets.
 #ifndef NERF_VOLUME_RENDERING_H_
@@ -41,9 +41,10 @@ struct CompositeContext {
 
 // raw: 4 values per sample (sample-major). z: n depths. deltas: n distances to the next sample (the
 // quantity alpha uses). noise: n values or nullptr.
+// background: an rgb colour seen through what the ray leaves transparent, or nullptr (black).
 template <typename T>
 void CompositeRayWithDeltas(const T* raw, const T* z, const double* deltas, int n, const T* noise,
-                            bool white_background, CompositeContext<T>* ctx,
+                            const float* background, CompositeContext<T>* ctx,
                             RayRenderOutput<T>* out) {
   ctx->transmittance.resize(n + 1);
   ctx->alpha.resize(n);
@@ -68,32 +69,52 @@ void CompositeRayWithDeltas(const T* raw, const T* z, const double* deltas, int 
     depth += ctx->weight[i] * z[i];
     acc += ctx->weight[i];
   }
-  for (int c = 0; c < 3; ++c) out->rgb[c] = white_background ? rgb[c] + (T(1) - acc) : rgb[c];
+  for (int c = 0; c < 3; ++c) out->rgb[c] = background ? rgb[c] + T(background[c]) * (T(1) - acc) : rgb[c];
   out->depth = depth;
   out->acc = acc;
   using std::max;
   out->disp = ValueOf(acc) > 0 ? T(1) / max(T(1e-10), depth / acc) : T(0);
 }
 
+inline const float* WhiteOrNone(bool white_background) {
+  static const float kWhite[3] = {1.0f, 1.0f, 1.0f};
+  return white_background ? kWhite : nullptr;
+}
+
+template <typename T>
+void CompositeRayWithDeltas(const T* raw, const T* z, const double* deltas, int n, const T* noise,
+                            bool white_background, CompositeContext<T>* ctx,
+                            RayRenderOutput<T>* out) {
+  CompositeRayWithDeltas(raw, z, deltas, n, noise, WhiteOrNone(white_background), ctx, out);
+}
+
 // As nerf-pytorch: deltas from the depth gaps (1e10 past the last sample), times |d|.
 template <typename T>
 void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const T* noise,
-                  bool white_background, CompositeContext<T>* ctx, RayRenderOutput<T>* out) {
+                  const float* background, CompositeContext<T>* ctx, RayRenderOutput<T>* out) {
   thread_local std::vector<double> deltas;
   deltas.resize(n);
   for (int i = 0; i < n; ++i) {
     const double gap = i + 1 < n ? ValueOf(z[i + 1]) - ValueOf(z[i]) : 1e10;
     deltas[i] = gap * direction_norm;
   }
-  CompositeRayWithDeltas(raw, z, deltas.data(), n, noise, white_background, ctx, out);
+  CompositeRayWithDeltas(raw, z, deltas.data(), n, noise, background, ctx, out);
+}
+
+template <typename T>
+void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const T* noise,
+                  bool white_background, CompositeContext<T>* ctx, RayRenderOutput<T>* out) {
+  CompositeRay(raw, z, n, direction_norm, noise, WhiteOrNone(white_background), ctx, out);
 }
 
 // d_raw (4 per sample) from d loss / d rgb (the loss uses colour only, as in nerf-pytorch).
 template <typename T>
-void CompositeRayBackward(const T* raw, const T* noise, int n, bool white_background,
+void CompositeRayBackward(const T* raw, const T* noise, int n, const float* background,
                           const CompositeContext<T>& ctx, const T* d_rgb, T* d_raw) {
-  // rgb_out = sum w_i c_i (+ 1 - sum w_i): d w_i = d_rgb . c_i (- sum d_rgb).
-  const T d_acc = white_background ? -(d_rgb[0] + d_rgb[1] + d_rgb[2]) : T(0);
+  // rgb_out = sum w_i c_i (+ b (1 - sum w_i)): d w_i = d_rgb . c_i (- d_rgb . b).
+  const T d_acc = background ? -(d_rgb[0] * T(background[0]) + d_rgb[1] * T(background[1]) +
+                                 d_rgb[2] * T(background[2]))
+                             : T(0);
   T d_transmittance_next = T(0);  // d loss / d T_{i+1}; T_n feeds nothing
   for (int i = n - 1; i >= 0; --i) {
     T d_weight = d_acc;
@@ -110,6 +131,12 @@ void CompositeRayBackward(const T* raw, const T* noise, int n, bool white_backgr
     const T sigma = noise ? raw[4 * i + 3] + noise[i] : raw[4 * i + 3];
     d_raw[4 * i + 3] = step_d_in[1] * Derivative1(AlphaFromDensity{ctx.delta[i]}, sigma);
   }
+}
+
+template <typename T>
+void CompositeRayBackward(const T* raw, const T* noise, int n, bool white_background,
+                          const CompositeContext<T>& ctx, const T* d_rgb, T* d_raw) {
+  CompositeRayBackward(raw, noise, n, WhiteOrNone(white_background), ctx, d_rgb, d_raw);
 }
 
 }  // namespace nerf

@@ -100,12 +100,13 @@ TEST(VolumeRendering, BackwardMatchesJetsAndFiniteDifferences) {
     noise[i] = 0.1 * normal(rng);
   }
   const double g[3] = {0.7, -0.4, 1.3};
-  for (bool white : {false, true}) {
+  const float grey_green[3] = {0.2f, 0.9f, 0.5f};  // random-background training composites on such colours
+  for (const float* background : {WhiteOrNone(false), WhiteOrNone(true), grey_green}) {
     CompositeContext<double> ctx;
     RayRenderOutput<double> out;
-    CompositeRay(raw.data(), z.data(), n, 1.3, noise.data(), white, &ctx, &out);
+    CompositeRay(raw.data(), z.data(), n, 1.3, noise.data(), background, &ctx, &out);
     std::vector<double> d_raw(4 * n);
-    CompositeRayBackward(raw.data(), noise.data(), n, white, ctx, g, d_raw.data());
+    CompositeRayBackward(raw.data(), noise.data(), n, background, ctx, g, d_raw.data());
 
     using Jet = ceres::Jet<double, 4 * n>;
     std::vector<Jet> jet_raw(4 * n), jet_z(n), jet_noise(n);
@@ -116,7 +117,7 @@ TEST(VolumeRendering, BackwardMatchesJetsAndFiniteDifferences) {
     }
     CompositeContext<Jet> jet_ctx;
     RayRenderOutput<Jet> jet_out;
-    CompositeRay(jet_raw.data(), jet_z.data(), n, 1.3, jet_noise.data(), white, &jet_ctx, &jet_out);
+    CompositeRay(jet_raw.data(), jet_z.data(), n, 1.3, jet_noise.data(), background, &jet_ctx, &jet_out);
     const Jet loss = jet_out.rgb[0] * g[0] + jet_out.rgb[1] * g[1] + jet_out.rgb[2] * g[2];
     for (int k = 0; k < 4 * n; ++k) {
       EXPECT_LT(RelativeError(d_raw[k], loss.v[k], 1e-12), 1e-9) << "raw " << k;
@@ -125,7 +126,7 @@ TEST(VolumeRendering, BackwardMatchesJetsAndFiniteDifferences) {
         r[k] = value;
         CompositeContext<double> c;
         RayRenderOutput<double> o;
-        CompositeRay(r.data(), z.data(), n, 1.3, noise.data(), white, &c, &o);
+        CompositeRay(r.data(), z.data(), n, 1.3, noise.data(), background, &c, &o);
         return o.rgb[0] * g[0] + o.rgb[1] * g[1] + o.rgb[2] * g[2];
       };
       const double h = 1e-6;

@@ -62,6 +62,7 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     f("adam_beta2", &m.adam_beta2, 0, 1);
     f("adam_epsilon", &m.adam_epsilon, 0, 1);
     f("min_transmittance", &m.min_transmittance, 0, 1);
+    f("random_background", &m.random_background);
   });
   v.Object("nerf", [&](Visitor& n) {
     NerfModelConfig& m = c->nerf;

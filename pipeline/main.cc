@@ -5,6 +5,7 @@
 
 #include "pipeline/commands.h"
 #include "util/error.h"
+#include "util/huge_page_malloc.h"
 
 namespace {
 
@@ -31,6 +32,7 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
 }  // namespace
 
 int main(int argc, char** argv) {
+  nerf::ReexecWithHugePageMalloc(argv);  // same process (exec keeps it), a few ms
   const auto process_start = nerf::Clock::now();
   CLI::App app{"nerf: a CPU NeRF. Photos in, novel-view video out."};
   app.require_subcommand(1);

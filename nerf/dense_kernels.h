@@ -1,0 +1,40 @@
+// fp32 kernels for the small dense layers of the fast field (widths <= 64, thousands of samples
+// per call), where Eigen's general GEMM spends much of its time packing: on the 2-core AVX-512
+// machine, one thread, 4096 samples, the 32->64 and 64->64 layers run at 183-194 GFLOP/s forward
+// (Eigen 108-135), 193 for the input gradient (139-151) and 150 for the weight gradient (55-83);
+// only the 64->3 output layer is slower than Eigen (build/bench/dense_kernels_bench).
+//
+// Batches are column-major with one sample per column, as everywhere in nerf/: x is k x n, y is m x n,
+// the weight A is m x k column-major. Each kernel keeps a tile of outputs for a few samples in
+// AVX-512 registers and broadcasts one input at a time; builds without AVX-512 use plain loops.
+// The scalar definitions these must match are DenseLayer's (nerf/dense_layer.h).
+#ifndef NERF_DENSE_KERNELS_H_
+#define NERF_DENSE_KERNELS_H_
+
+#include <cstddef>
+
+namespace nerf {
+
+enum class DenseEpilogue {
+  kNone,      // y = A x (+ bias)
+  kRelu,      // y = max(A x + bias, 0)
+  kReluMask,  // y = (A x) * [post > 0]: the backward of a ReLU whose output was `post` (m x n)
+};
+
+// y(:, s) = epilogue(A x(:, s) + bias) for s < n. bias may be null (zero); post is used only by
+// kReluMask. A: m x k, x: k x n, y and post: m x n, all column-major and contiguous.
+void DenseApply(const float* A, const float* bias, int m, int k, const float* x, size_t n,
+                DenseEpilogue epilogue, const float* post, float* y);
+
+// The layer input gradient d_x = W^T d_y (W is out x in), times [post > 0] if post is not null
+// (post: in x n, the ReLU output that was this layer's input).
+void DenseInputGrad(const float* W, int out, int in, const float* d_y, size_t n, const float* post,
+                    float* d_x);
+
+// grad_W += d_y x^T (out x in, column-major) and grad_b += rowsum(d_y) (out), over n samples.
+void DenseAccumulateParamGrad(const float* d_y, int out, const float* x, int in, size_t n, float* grad_W,
+                              float* grad_b);
+
+}  // namespace nerf
+
+#endif  // NERF_DENSE_KERNELS_H_
