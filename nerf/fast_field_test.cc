@@ -186,7 +186,7 @@ TEST(OccupancyGrid, KeepsSamplesOnTheRayLatticeAndTheirGradients) {
 }
 
 // MarchRay keeps exactly the ray's lattice points that lie in occupied cells, however large the
-// empty blocks it jumps over (empty macro blocks of 8^3 cells, or single empty cells): the
+// empty blocks it jumps over (the grid's aligned blocks of 2^k cells per side): the
 // reference is every lattice point in the box (an all-occupied grid), filtered cell by cell.
 TEST(MarchRay, KeepsExactlyTheLatticePointsInOccupiedCells) {
   OccupancyGridConfig config;
@@ -195,7 +195,6 @@ TEST(MarchRay, KeepsExactlyTheLatticePointsInOccupiedCells) {
   box.step = 0.004f;
   OccupancyGrid all(config, box.min, box.max, box.step);
   OccupancyGrid sparse(config, box.min, box.max, box.step);
-  ASSERT_EQ(sparse.macro_size(), 8);
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> cell(0, 63), radius(0, 4);
   std::fill(sparse.density().begin(), sparse.density().end(), 0.0f);

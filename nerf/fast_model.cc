@@ -90,36 +90,48 @@ int MarchSegment(const Ray<float>& ray, float t_first, float dt, int* index, flo
                  const SamplingBox& box, const OccupancyGrid& grid, int max_samples, float* t_out) {
   const Eigen::Vector3f extent = box.max - box.min;
   const int res = grid.config().resolution;
+  // The ray in cell units (cell = origin_cells + t direction_cells), for the exits of empty blocks.
+  float origin_cells[3], inv_direction_cells[3];
+  bool moves[3];
+  for (int k = 0; k < 3; ++k) {
+    origin_cells[k] = (ray.origin[k] - box.min[k]) / extent[k] * res;
+    moves[k] = std::abs(ray.direction[k]) >= 1e-12f;
+    inv_direction_cells[k] = moves[k] ? extent[k] / (ray.direction[k] * res) : 0.0f;
+  }
+  const float inv_dt = 1.0f / dt;
   int n = 0, i = *index;
   while (n < max_samples) {
     const float t = t_first + static_cast<float>(i) * dt;
     if (!(t < t_end)) break;
-    float unit[3];
     int cell[3];
     bool inside = true;
     for (int k = 0; k < 3; ++k) {
-      unit[k] = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / extent[k];
-      cell[k] = static_cast<int>(unit[k] * res);
+      const float unit = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / extent[k];
+      cell[k] = static_cast<int>(unit * res);
       inside = inside && cell[k] >= 0 && cell[k] < res;
     }
-    if (inside && grid.OccupiedCell(cell[0], cell[1], cell[2])) {
+    // Rounding can put the first or last lattice point just outside the box: step over it.
+    const int size = inside ? grid.EmptyBlockSize(cell[0], cell[1], cell[2]) : -1;
+    if (size == 0) {
       if (t_out) t_out[n] = t;
       ++n;
       ++i;
       continue;
     }
-    // Empty: jump past the exit of the empty block (a whole macro block where it is empty, else
-    // this cell), in whole strides so that samples stay on the lattice.
-    const int size = inside && grid.MacroEmpty(cell[0], cell[1], cell[2]) ? grid.macro_size() : 1;
+    if (size < 0) {
+      ++i;
+      continue;
+    }
+    // Empty: jump to the first lattice point past the block's exit. The 1e-3 step of slack makes
+    // the jump land on, never past, a point that rounding puts on the exit plane.
     float t_exit = t_end;
     for (int k = 0; k < 3; ++k) {
-      const float d = ray.direction[k];
-      if (std::abs(d) < 1e-12f) continue;
-      const int c = static_cast<int>(std::floor(std::clamp(unit[k], 0.0f, 1.0f) * res)) / size * size;
-      const float boundary = box.min[k] + static_cast<float>(d > 0 ? c + size : c) / res * extent[k];
-      t_exit = std::min(t_exit, (boundary - ray.origin[k]) / d);
+      if (!moves[k]) continue;
+      const int first = cell[k] & ~(size - 1);
+      const float plane = static_cast<float>(inv_direction_cells[k] > 0 ? first + size : first);
+      t_exit = std::min(t_exit, (plane - origin_cells[k]) * inv_direction_cells[k]);
     }
-    i += std::max(1, static_cast<int>(std::ceil((t_exit - t) / dt)));
+    i += std::max(1, static_cast<int>(std::ceil((t_exit - t) * inv_dt - 1e-3f)));
   }
   *index = i;
   return n;
@@ -335,10 +347,12 @@ StepStats FastModel::Step() {
 
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
-  const int n_pixels = camera.width * camera.height;
   RenderedImage out(camera.width, camera.height);
-  const int chunk_rays = 2048;
-  const int n_chunks = (n_pixels + chunk_rays - 1) / chunk_rays;
+  // Chunks are tiles of 64 x 32 pixels: neighbouring rays share hash-table entries, and a square
+  // tile keeps more of them in cache than the same number of pixels in rows.
+  const int tile_width = 64, tile_height = 32, chunk_rays = tile_width * tile_height;
+  const int tiles_x = (camera.width + tile_width - 1) / tile_width;
+  const int n_chunks = tiles_x * ((camera.height + tile_height - 1) / tile_height);
   const bool white = scene_->white_background;
   const float min_transmittance = config_.min_transmittance;
 #pragma omp parallel
@@ -346,7 +360,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
     FastField<float>::Context ctx;
     std::vector<Ray<float>> rays(chunk_rays);
     std::vector<float> t_first(chunk_rays), t_end(chunk_rays), dt(chunk_rays), transmittance(chunk_rays);
-    std::vector<int> next_index(chunk_rays);
+    std::vector<int> next_index(chunk_rays), pixels(chunk_rays);
     std::vector<float> rgb(3 * chunk_rays), depth(chunk_rays), acc(chunk_rays);
     std::vector<int> alive, sample_ray, sample_count;
     std::vector<float> sample_t, positions, directions, raw;
@@ -359,11 +373,14 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
     };
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
-      const int first = c * chunk_rays;
-      const int count = std::min(chunk_rays, n_pixels - first);
+      const int x0 = c % tiles_x * tile_width, y0 = c / tiles_x * tile_height;
+      int count = 0;
+      for (int y = y0; y < std::min(camera.height, y0 + tile_height); ++y) {
+        for (int x = x0; x < std::min(camera.width, x0 + tile_width); ++x) pixels[count++] = y * camera.width + x;
+      }
       alive.clear();
       for (int k = 0; k < count; ++k) {
-        const int p = first + k;
+        const int p = pixels[k];
         rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, p % camera.width, p / camera.width,
                                            scene_->space));
         transmittance[k] = 1.0f;
@@ -437,7 +454,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         lap(&local.composite_seconds);
       }
       for (int k = 0; k < count; ++k) {
-        const int p = first + k;
+        const int p = pixels[k];
         for (int ch = 0; ch < 3; ++ch) {
           const float v = white ? rgb[3 * k + ch] + (1.0f - acc[k]) : rgb[3 * k + ch];
           out.rgb.pixels[3 * p + ch] = std::clamp(v, 0.0f, 1.0f);

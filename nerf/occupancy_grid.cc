@@ -30,7 +30,15 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
   const size_t cells = static_cast<size_t>(config.resolution) * config.resolution * config.resolution;
   density_.assign(cells, std::numeric_limits<float>::max());
   occupied_.assign(cells, 1);
-  macro_size_ = config.resolution % 8 == 0 ? 8 : 1;
+  // Levels 1, 2, ... up to the one with a single block.
+  block_levels_.resize(1);
+  size_t offset = 0;
+  for (int k = 1; (1 << (k - 1)) < config.resolution; ++k) {
+    const int blocks = (config.resolution + (1 << k) - 1) >> k;
+    block_levels_.push_back({blocks, offset});
+    offset += static_cast<size_t>(blocks) * blocks * blocks;
+  }
+  block_occupied_.resize(offset);
   RefreshOccupancy();
 }
 
@@ -73,13 +81,16 @@ void OccupancyGrid::RefreshOccupancy() {
   for (float d : density_) sum += d;
   const float threshold = std::min<double>(density_threshold_, sum / density_.size());
   for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
-  const int r = config_.resolution, m = r / macro_size_;
-  macro_occupied_.assign(static_cast<size_t>(m) * m * m, 0);
+  const int r = config_.resolution;
+  std::fill(block_occupied_.begin(), block_occupied_.end(), 0);
   for (int z = 0; z < r; ++z) {
     for (int y = 0; y < r; ++y) {
       for (int x = 0; x < r; ++x) {
-        if (OccupiedCell(x, y, z)) {
-          macro_occupied_[(static_cast<size_t>(z / macro_size_) * m + y / macro_size_) * m + x / macro_size_] = 1;
+        if (!OccupiedCell(x, y, z)) continue;
+        for (size_t k = 1; k < block_levels_.size(); ++k) {
+          const BlockLevel& level = block_levels_[k];
+          const size_t b = (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
+          block_occupied_[level.offset + b] = 1;
         }
       }
     }

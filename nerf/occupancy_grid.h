@@ -42,15 +42,18 @@ class OccupancyGrid {
     const int r = config_.resolution;
     return occupied_[(static_cast<size_t>(z) * r + y) * r + x] != 0;
   }
-  // Blocks of macro_size()^3 cells, for skipping large empty regions at once: true if no cell of the
-  // block that holds cell (x, y, z) is occupied.
-  int macro_size() const { return macro_size_; }
-  bool MacroEmpty(int x, int y, int z) const {
-    const int m = config_.resolution / macro_size_;
-    x /= macro_size_;
-    y /= macro_size_;
-    z /= macro_size_;
-    return macro_occupied_[(static_cast<size_t>(z) * m + y) * m + x] == 0;
+  // Side, in cells, of the largest empty block holding cell (x, y, z) among the aligned blocks of
+  // 2^k cells per side (k >= 0); 0 if the cell itself is occupied. Marching jumps over such a block
+  // at once, so a ray through empty space costs a few lookups per large block, not one per cell.
+  int EmptyBlockSize(int x, int y, int z) const {
+    if (OccupiedCell(x, y, z)) return 0;
+    int k = 1;
+    for (; k < static_cast<int>(block_levels_.size()); ++k) {
+      const BlockLevel& level = block_levels_[k];
+      const size_t b = (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
+      if (block_occupied_[level.offset + b]) break;
+    }
+    return 1 << (k - 1);
   }
   // Updates the cells c with c % stride == phase (all cells for stride 1), the density evaluated in
   // parallel batches by `density`.
@@ -67,8 +70,14 @@ class OccupancyGrid {
   float density_threshold_;
   std::vector<float> density_;
   std::vector<uint8_t> occupied_;
-  int macro_size_ = 1;
-  std::vector<uint8_t> macro_occupied_;
+  // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the
+  // block is occupied", at block_occupied_[offset...]. Level 0 (the cells) is occupied_.
+  struct BlockLevel {
+    int blocks = 0;
+    size_t offset = 0;
+  };
+  std::vector<BlockLevel> block_levels_;
+  std::vector<uint8_t> block_occupied_;
 };
 
 }  // namespace nerf
