@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   nerf::FastModelConfig config;
   if (const char* t = std::getenv("LOG2T")) config.field.grid.log2_table_size = std::stoi(t);
   if (const char* b = std::getenv("BATCH")) config.batch_samples = std::stoi(b);
+  if (const char* d = std::getenv("DISTORTION")) config.distortion_weight = std::stod(d);
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

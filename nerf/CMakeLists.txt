@@ -11,6 +11,6 @@ nerf_add_test(nerf_core_test
   LIBS nerf_core)
 nerf_add_test(nerf_fast_test
   SOURCES dense_kernels_test.cc hash_grid_test.cc fast_field_test.cc fast_render_test.cc
-          occupancy_grid_test.cc
+          occupancy_grid_test.cc distortion_loss_test.cc
   LIBS nerf_core)
 nerf_add_test(nerf_training_test SOURCES training_test.cc fast_training_test.cc LIBS nerf_core)

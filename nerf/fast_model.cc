@@ -9,6 +9,7 @@
 #include <chrono>
 #include <sstream>
 
+#include "nerf/distortion_loss.h"
 #include "nerf/jet_eval.h"
 #include "nerf/kernels.h"
 #include "nerf/volume_rendering.h"
@@ -29,6 +30,7 @@ void FastModelConfig::Check() const {
   if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
   if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
   if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
+  if (!(distortion_weight >= 0)) throw InputError("distortion_weight must be >= 0");
 }
 
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
@@ -158,7 +160,10 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       params_(layout_.n_params()),
       grads_(layout_.n_params()),
       adam_(layout_.n_params(), AdamOptions{config.adam_beta1, config.adam_beta2, config.adam_epsilon}),
-      batch_rays_(config.initial_batch_rays) {
+      batch_rays_(config.initial_batch_rays),
+      // The sampling box's step is 1 / marching_steps of its diagonal, 1 / ndc_depth_steps of NDC's
+      // depth range.
+      distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))) {
   InitializeFastField(layout_, config.seed, params_.data());
   adam_.set_sparse_range(0, layout_.grid().n_params());
   threads_.resize(omp_get_max_threads());
@@ -266,7 +271,7 @@ StepStats FastModel::Step() {
   }
   if (chunk_first.back() != n_rays) chunk_first.push_back(n_rays);
   const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
-  std::vector<double> chunk_se(n_chunks, 0.0);
+  std::vector<double> chunk_se(n_chunks, 0.0), chunk_distortion(n_chunks, 0.0);
   const float inv_count = 1.0f / (3.0f * n_rays);
   const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
 
@@ -285,7 +290,7 @@ StepStats FastModel::Step() {
         state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
         field_.ForwardFromFeatures(params_.data(), &directions_[3 * s0], count, &state.ctx, state.raw.data());
       }
-      double se = 0;
+      double se = 0, distortion_sum = 0;
       for (int r = r0; r < r1; ++r) {
         const size_t local = offsets_[r] - s0;
         RayRenderOutput<float> out;
@@ -298,10 +303,27 @@ StepStats FastModel::Step() {
           d_rgb[ch] = Derivative1(SquaredError{targets_[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
           se += value;
         }
+        const float* d_weight = nullptr;
+        if (config_.distortion_weight > 0 && counts_[r] > 0) {
+          const int n = counts_[r];
+          const float* t = &t_[offsets_[r]];
+          const float scale = distortion_scale_ * DirectionNorm(batch_.rays[r]);
+          state.distance.resize(n);
+          state.d_weight.resize(n);
+          state.widths.assign(n, box_.step * distortion_scale_);
+          for (int s = 0; s < n; ++s) state.distance[s] = t[s] * scale;
+          const float distortion = DistortionLossWithGradient(state.composite.weight.data(), state.distance.data(),
+                                                              state.widths.data(), n, state.d_weight.data());
+          const float d_scale = static_cast<float>(config_.distortion_weight) / n_rays;
+          for (float& d : state.d_weight) d *= d_scale;
+          distortion_sum += distortion;
+          d_weight = state.d_weight.data();
+        }
         CompositeRayBackward(state.raw.data() + 4 * local, static_cast<const float*>(nullptr), counts_[r],
-                             background, state.composite, d_rgb, state.d_raw.data() + 4 * local);
+                             background, state.composite, d_rgb, d_weight, state.d_raw.data() + 4 * local);
       }
       chunk_se[c] = se;
+      chunk_distortion[c] = distortion_sum;
       if (count > 0) {
         field_.Backward(params_.data(), &state.ctx, state.d_raw.data(), state.grads.data(), &state.d_features);
         std::memcpy(&d_features_[dims * s0], state.d_features.data(), sizeof(float) * dims * count);
@@ -329,6 +351,9 @@ StepStats FastModel::Step() {
   double se = 0;
   for (double v : chunk_se) se += v;
   stats.loss = se * inv_count;
+  double distortion = 0;
+  for (double v : chunk_distortion) distortion += v;
+  mean_distortion_ = distortion / n_rays;
   stats.psnr = -10.0 * std::log10(stats.loss);
   stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
                         std::pow(config_.budget_decay, run_progress_);
@@ -508,6 +533,9 @@ std::string FastModel::Describe() const {
       << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
   if (scene_->white_background && scene_->has_alpha && config_.random_background) {
     out << ", trained on random backgrounds";
+  }
+  if (config_.distortion_weight > 0) {
+    out << ", distortion loss x" << config_.distortion_weight << " (last step's mean " << mean_distortion_ << ")";
   }
   return out.str();
 }

@@ -47,6 +47,10 @@ struct FastModelConfig {
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
   bool random_background = true;
+  // Weight of mip-NeRF 360's distortion loss (nerf/distortion_loss.h) in the training loss, per ray,
+  // with ray distance measured in units of the scene's depth range (the box diagonal; NDC: z in
+  // [-1, 1]). It turns fog into surfaces, which rays then cross in a few samples. 0: off.
+  double distortion_weight = 0;
   uint64_t seed = 0;
   void Check() const;  // throws InputError
 };
@@ -113,6 +117,7 @@ class FastModel : public TrainableModel {
     FastField<float>::Matrix d_features;
     CompositeContext<float> composite;
     std::vector<float> z;
+    std::vector<float> distance, widths, d_weight;  // distortion loss, per sample of a ray
   };
   void UpdateOccupancy();
   void ToUnit(const float* p, float* unit) const;
@@ -132,6 +137,8 @@ class FastModel : public TrainableModel {
   int occupancy_updates_ = 0;
   FastStepTimings timings_;
   double mean_samples_per_ray_ = 0;
+  double mean_distortion_ = 0;  // per ray, last step
+  float distortion_scale_;  // ray-space distance -> units of the scene's depth range
   double run_progress_ = 0;
   // Per-step sample buffers.
   std::vector<int> counts_;

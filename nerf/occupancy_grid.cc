@@ -70,6 +70,16 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
         density_[cell] = std::max(decay * old, values[k]);
       }
     }
+    // The cells not visited this time decay too (as in instant-ngp), so that what the field no
+    // longer holds leaves the grid at the same pace whatever the stride.
+    if (stride > 1) {
+#pragma omp for schedule(static)
+      for (size_t cell = 0; cell < density_.size(); ++cell) {
+        if (cell % stride != static_cast<size_t>(phase) && density_[cell] != std::numeric_limits<float>::max()) {
+          density_[cell] *= decay;
+        }
+      }
+    }
   }
   RefreshOccupancy();
 }

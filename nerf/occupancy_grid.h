@@ -1,8 +1,9 @@
 // Occupancy grid for empty-space skipping (Mueller et al. 2022, sec. 5.3 of instant-ngp's NeRF).
 //
 // A res^3 grid over the sampling box keeps, per cell, an exponential moving average of the field's
-// density: every update, each cell's value becomes max(decay * old, density at a random point in the
-// cell). A cell is occupied while its density could make a sample of length `step` more than
+// density: every update, each cell's value decays (times `decay`), and the cells visited by that
+// update (all, or 1 / update_stride of them) take the max with the density at a random point in the
+// cell. A cell is occupied while its density could make a sample of length `step` more than
 // `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in occupied cells;
 // the grid decides which samples exist, never how a kept sample's value or gradient is computed.
 // The density threshold is capped by the grid's mean density (instant-ngp does the same).

@@ -48,5 +48,28 @@ TEST(OccupancyGrid, EmptyBlockSizeIsTheLargestEmptyAlignedBlock) {
   EXPECT_EQ(grid.EmptyBlockSize(3, 17, 39), 64);
 }
 
+// An update decays every cell and raises the visited ones (c % stride == phase) to the density
+// found there: visited max(decay * old, new), the others decay * old.
+TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
+  OccupancyGridConfig config;
+  config.resolution = 16;
+  config.decay = 0.5;
+  OccupancyGrid grid(config, Eigen::Vector3f::Constant(-1), Eigen::Vector3f::Constant(1), 0.01f);
+  auto constant = [](float value) {
+    return [value](const float*, size_t n, float* density) { std::fill(density, density + n, value); };
+  };
+  grid.Update(constant(8.0f), 1);  // every cell visited: the initial "unknown" becomes 8
+  for (float d : grid.density()) ASSERT_EQ(d, 8.0f);
+  const int stride = 8, phase = 3;
+  grid.Update(constant(3.0f), 2, stride, phase);
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    ASSERT_EQ(grid.density()[c], 4.0f) << c;  // visited: max(0.5 * 8, 3); the others: 0.5 * 8
+  }
+  grid.Update(constant(3.0f), 3, stride, phase);
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    ASSERT_EQ(grid.density()[c], c % stride == phase ? 3.0f : 2.0f) << c;
+  }
+}
+
 }  // namespace
 }  // namespace nerf

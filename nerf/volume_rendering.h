@@ -107,17 +107,20 @@ void CompositeRay(const T* raw, const T* z, int n, double direction_norm, const 
   CompositeRay(raw, z, n, direction_norm, noise, WhiteOrNone(white_background), ctx, out);
 }
 
-// d_raw (4 per sample) from d loss / d rgb (the loss uses colour only, as in nerf-pytorch).
+// d_raw (4 per sample) from d loss / d rgb and, where the loss also uses the weights themselves (a
+// regulariser such as the distortion loss), d loss / d w_i (n values; nullptr: colour only, as in
+// nerf-pytorch).
 template <typename T>
 void CompositeRayBackward(const T* raw, const T* noise, int n, const float* background,
-                          const CompositeContext<T>& ctx, const T* d_rgb, T* d_raw) {
+                          const CompositeContext<T>& ctx, const T* d_rgb, const T* d_weight_direct,
+                          T* d_raw) {
   // rgb_out = sum w_i c_i (+ b (1 - sum w_i)): d w_i = d_rgb . c_i (- d_rgb . b).
   const T d_acc = background ? -(d_rgb[0] * T(background[0]) + d_rgb[1] * T(background[1]) +
                                  d_rgb[2] * T(background[2]))
                              : T(0);
   T d_transmittance_next = T(0);  // d loss / d T_{i+1}; T_n feeds nothing
   for (int i = n - 1; i >= 0; --i) {
-    T d_weight = d_acc;
+    T d_weight = d_weight_direct ? d_acc + d_weight_direct[i] : d_acc;
     for (int c = 0; c < 3; ++c) {
       d_weight += d_rgb[c] * ctx.colour[3 * i + c];
       const T d_colour = d_rgb[c] * ctx.weight[i];
@@ -131,6 +134,12 @@ void CompositeRayBackward(const T* raw, const T* noise, int n, const float* back
     const T sigma = noise ? raw[4 * i + 3] + noise[i] : raw[4 * i + 3];
     d_raw[4 * i + 3] = step_d_in[1] * Derivative1(AlphaFromDensity{ctx.delta[i]}, sigma);
   }
+}
+
+template <typename T>
+void CompositeRayBackward(const T* raw, const T* noise, int n, const float* background,
+                          const CompositeContext<T>& ctx, const T* d_rgb, T* d_raw) {
+  CompositeRayBackward(raw, noise, n, background, ctx, d_rgb, static_cast<const T*>(nullptr), d_raw);
 }
 
 template <typename T>

@@ -63,6 +63,7 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     f("adam_epsilon", &m.adam_epsilon, 0, 1);
     f("min_transmittance", &m.min_transmittance, 0, 1);
     f("random_background", &m.random_background);
+    f("distortion_weight", &m.distortion_weight, 0, 1e3);
   });
   v.Object("nerf", [&](Visitor& n) {
     NerfModelConfig& m = c->nerf;
