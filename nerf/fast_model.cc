@@ -373,8 +373,9 @@ StepStats FastModel::Step() {
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
   RenderedImage out(camera.width, camera.height);
-  // Chunks are tiles of 64 x 32 pixels: neighbouring rays share hash-table entries, and a square
-  // tile keeps more of them in cache than the same number of pixels in rows.
+  // Chunks are tiles of 64 x 32 pixels rather than runs of 2048 pixels in rows: a tile's rays are
+  // more alike, so fewer samples are marched in a wave past a ray's termination (lego, 10-minute
+  // model: 7.7 against 8.8 samples per ray, 5-12 % faster frames in build/bench/render_profile).
   const int tile_width = 64, tile_height = 32, chunk_rays = tile_width * tile_height;
   const int tiles_x = (camera.width + tile_width - 1) / tile_width;
   const int n_chunks = tiles_x * ((camera.height + tile_height - 1) / tile_height);
