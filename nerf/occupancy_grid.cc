@@ -97,10 +97,8 @@ void OccupancyGrid::RefreshOccupancy() {
     for (int y = 0; y < r; ++y) {
       for (int x = 0; x < r; ++x) {
         if (!OccupiedCell(x, y, z)) continue;
-        for (size_t k = 1; k < block_levels_.size(); ++k) {
-          const BlockLevel& level = block_levels_[k];
-          const size_t b = (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
-          block_occupied_[level.offset + b] = 1;
+        for (int k = 1; k < static_cast<int>(block_levels_.size()); ++k) {
+          block_occupied_[BlockIndex(k, x, y, z)] = 1;
         }
       }
     }

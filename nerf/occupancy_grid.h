@@ -50,9 +50,7 @@ class OccupancyGrid {
     if (OccupiedCell(x, y, z)) return 0;
     int k = 1;
     for (; k < static_cast<int>(block_levels_.size()); ++k) {
-      const BlockLevel& level = block_levels_[k];
-      const size_t b = (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
-      if (block_occupied_[level.offset + b]) break;
+      if (block_occupied_[BlockIndex(k, x, y, z)]) break;
     }
     return 1 << (k - 1);
   }
@@ -78,6 +76,11 @@ class OccupancyGrid {
     size_t offset = 0;
   };
   std::vector<BlockLevel> block_levels_;
+  // Where the level-k block holding cell (x, y, z) sits in block_occupied_.
+  size_t BlockIndex(int k, int x, int y, int z) const {
+    const BlockLevel& level = block_levels_[k];
+    return level.offset + (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
+  }
   std::vector<uint8_t> block_occupied_;
 };
 
