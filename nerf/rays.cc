@@ -6,7 +6,8 @@ namespace nerf {
 
 Ray<double> CameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i,
                       double j, const RaySpace& space) {
-  const Eigen::Vector3d dir_cam((i - camera.cx) / camera.fx, -(j - camera.cy) / camera.fy, -1.0);
+  // Through the pixel's centre: pixel (i, j) covers [i, i + 1) x [j, j + 1) of the image plane.
+  const Eigen::Vector3d dir_cam((i + 0.5 - camera.cx) / camera.fx, -(j + 0.5 - camera.cy) / camera.fy, -1.0);
   const Eigen::Vector3d dir = world_from_cam.block<3, 3>(0, 0) * dir_cam;
   const Eigen::Vector3d origin = world_from_cam.block<3, 1>(0, 3);
   const Eigen::Vector3d viewdir = dir.normalized();

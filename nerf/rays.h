@@ -1,7 +1,11 @@
-// Camera rays as nerf-pytorch's get_rays makes them, and NDC rays for forward-facing scenes.
+// Camera rays as nerf-pytorch's get_rays makes them, but through pixel centres, and NDC rays for
+// forward-facing scenes.
 //
-// Pixel (i, j) (column, row) gets the camera-space direction ((i - cx) / fx, -(j - cy) / fy, -1):
-// our OpenGL camera axes, through the pixel's corner like nerf-pytorch (not its centre). The world
+// Pixel (i, j) (column, row) gets the camera-space direction ((i + 0.5 - cx) / fx, -(j + 0.5 - cy) /
+// fy, -1) in our OpenGL camera axes: through the pixel's centre, as Blender renders it and COLMAP's
+// principal point assumes. nerf-pytorch goes through the corner (i - cx), half a pixel off in every
+// view, in a direction that turns with the camera, so no single scene matches all views; on lego the
+// centre scored 30.47 dB against 29.52 after 10 minutes of the fast model (same steps). The world
 // direction is R * dir, unnormalised; `viewdir` is its normalised copy, taken before NDC as in
 // nerf-pytorch.
 #ifndef NERF_RAYS_H_

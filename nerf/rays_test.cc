@@ -10,8 +10,9 @@
 namespace nerf {
 namespace {
 
-TEST(Rays, PinholeRaysFollowNerfPytorch) {
-  const PinholeCamera camera{8, 6, 10.0, 10.0, 4.0, 3.0};
+TEST(Rays, PinholeRaysPassThroughPixelCentres) {
+  // Principal point at the centre of pixel (4, 3).
+  const PinholeCamera camera{9, 7, 10.0, 10.0, 4.5, 3.5};
   Eigen::Matrix4d world_from_cam = Eigen::Matrix4d::Identity();
   world_from_cam.block<3, 1>(0, 3) << 1, 2, 3;
   RaySpace space;
@@ -21,11 +22,12 @@ TEST(Rays, PinholeRaysFollowNerfPytorch) {
   EXPECT_EQ(centre.direction[2], -1.0);
   EXPECT_EQ(centre.direction[0], 0.0);
   EXPECT_EQ(centre.origin[1], 2.0);
-  // Column 0, row 0 is left (-x) and up (+y) of the centre.
-  const Ray<double> corner = CameraRay(camera, world_from_cam, 0, 0, space);
-  EXPECT_DOUBLE_EQ(corner.direction[0], -0.4);
-  EXPECT_DOUBLE_EQ(corner.direction[1], 0.3);
-  EXPECT_NEAR(std::hypot(corner.viewdir[0], corner.viewdir[1], corner.viewdir[2]), 1.0, 1e-15);
+  EXPECT_EQ(centre.direction[1], 0.0);
+  // Column 0, row 0 is left (-x) and up (+y) of the centre, its centre 4 and 3 pixels away.
+  const Ray<double> top_left = CameraRay(camera, world_from_cam, 0, 0, space);
+  EXPECT_DOUBLE_EQ(top_left.direction[0], -0.4);
+  EXPECT_DOUBLE_EQ(top_left.direction[1], 0.3);
+  EXPECT_NEAR(std::hypot(top_left.viewdir[0], top_left.viewdir[1], top_left.viewdir[2]), 1.0, 1e-15);
 }
 
 TEST(Rays, NdcRaysStartOnTheNearPlaneOfForwardFacingScenes) {
