@@ -32,8 +32,10 @@ double Best(F&& f) {
 int main(int argc, char** argv) {
   const int n = argc > 1 ? std::stoi(argv[1]) : 4096;
   std::printf("%d samples, one thread, GFLOP/s (best of 30)\n", n);
-  std::printf("%-8s %10s %10s %10s %10s %10s %10s\n", "layer", "fwd eigen", "fwd kernel", "dx eigen",
-              "dx kernel", "dW eigen", "dW kernel");
+  std::printf("%-8s %10s %10s %10s %10s %10s %10s %10s %10s %10s\n", "layer", "fwd eigen", "fwd kernel",
+              "fwd bf16", "dx eigen", "dx kernel", "dx bf16", "dW eigen", "dW kernel", "dW bf16");
+  if (!nerf::DenseHasBf16Instructions()) std::printf("(no AVX512-BF16 in this build: bf16 is emulated)\n");
+  const nerf::DensePrecision bf16 = nerf::DensePrecision::kBf16;
   // in -> out: the density MLP's 32 -> 64 -> 16 and the colour MLP's 32 -> 64 -> 64 -> 3.
   const int shapes[][2] = {{32, 64}, {64, 16}, {64, 64}, {64, 3}};
   for (const auto& shape : shapes) {
@@ -52,9 +54,15 @@ int main(int argc, char** argv) {
       nerf::DenseApply(W.data(), b.data(), out, in, x.data(), n, nerf::DenseEpilogue::kRelu, nullptr,
                        y.data());
     });
+    const double fwd_bf16 = Best([&] {
+      nerf::DenseApply(W.data(), b.data(), out, in, x.data(), n, nerf::DenseEpilogue::kRelu, nullptr,
+                       y.data(), bf16);
+    });
     const double dx_eigen = Best([&] { d_x.noalias() = W.transpose() * d_y; });
     const double dx_kernel =
         Best([&] { nerf::DenseInputGrad(W.data(), out, in, d_y.data(), n, nullptr, d_x.data()); });
+    const double dx_bf16 =
+        Best([&] { nerf::DenseInputGrad(W.data(), out, in, d_y.data(), n, nullptr, d_x.data(), bf16); });
     const double dw_eigen = Best([&] {
       grad_W.noalias() += d_y * x.transpose();
       grad_b += d_y.rowwise().sum();
@@ -62,8 +70,12 @@ int main(int argc, char** argv) {
     const double dw_kernel = Best([&] {
       nerf::DenseAccumulateParamGrad(d_y.data(), out, x.data(), in, n, grad_W.data(), grad_b.data());
     });
-    std::printf("%3d->%-3d %10.1f %10.1f %10.1f %10.1f %10.1f %10.1f\n", in, out, flops / fwd_eigen,
-                flops / fwd_kernel, flops / dx_eigen, flops / dx_kernel, flops / dw_eigen, flops / dw_kernel);
+    const double dw_bf16 = Best([&] {
+      nerf::DenseAccumulateParamGrad(d_y.data(), out, x.data(), in, n, grad_W.data(), grad_b.data(), bf16);
+    });
+    std::printf("%3d->%-3d %10.1f %10.1f %10.1f %10.1f %10.1f %10.1f %10.1f %10.1f %10.1f\n", in, out,
+                flops / fwd_eigen, flops / fwd_kernel, flops / fwd_bf16, flops / dx_eigen, flops / dx_kernel,
+                flops / dx_bf16, flops / dw_eigen, flops / dw_kernel, flops / dw_bf16);
   }
   return 0;
 }

@@ -1,6 +1,8 @@
 // Profiles the fast model's training step on a Blender or LLFF scene: per-stage wall time, samples
 // per second, and held-out PSNR. Usage:
 //   fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]
+// Environment overrides for experiments: LOG2T (table size), BATCH (samples per step), DISTORTION
+// (distortion-loss weight), BF16=0/1 (MLP products, nerf/dense_kernels.h).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -30,6 +32,7 @@ int main(int argc, char** argv) {
   if (const char* t = std::getenv("LOG2T")) config.field.grid.log2_table_size = std::stoi(t);
   if (const char* b = std::getenv("BATCH")) config.batch_samples = std::stoi(b);
   if (const char* d = std::getenv("DISTORTION")) config.distortion_weight = std::stod(d);
+  if (const char* b = std::getenv("BF16")) config.field.bf16_mlp = std::stoi(b) != 0;
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

@@ -25,9 +25,11 @@ int main(int argc, char** argv) {
   const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
   const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
   nerf::PipelineConfig config = info.config;
-  // Experiments: MIN_T overrides the early-termination transmittance, PRUNE_ALPHA empties the
-  // occupancy cells whose density gives a step less opacity than that.
+  // Experiments: MIN_T overrides the early-termination transmittance, BF16=0/1 the MLP products
+  // (nerf/dense_kernels.h), PRUNE_ALPHA empties the occupancy cells whose density gives a step less
+  // opacity than that.
   if (const char* v = std::getenv("MIN_T")) config.fast.min_transmittance = std::stod(v);
+  if (const char* v = std::getenv("BF16")) config.fast.field.bf16_mlp = std::stoi(v) != 0;
   std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
   nerf::Checkpoint pruned = checkpoint;
   if (const char* v = std::getenv("PRUNE_ALPHA")) {

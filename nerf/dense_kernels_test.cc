@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -99,6 +101,69 @@ TEST(DenseKernels, ParamGradAccumulatesTheLayerDefinition) {
     DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(),
                              grads.data() + static_cast<size_t>(s.out) * s.in);
     ExpectClose(grads.data(), want, static_cast<int>(s.n));
+  }
+}
+
+TEST(DenseKernels, RoundToBf16RoundsToNearestEven) {
+  EXPECT_EQ(RoundToBf16(1.0f), 1.0f);
+  EXPECT_EQ(RoundToBf16(-2.5f), -2.5f);                                  // representable
+  EXPECT_EQ(RoundToBf16(1.0f + 0x1p-8f), 1.0f);                          // tie: to the even 1
+  EXPECT_EQ(RoundToBf16(1.0f + 3 * 0x1p-8f), 1.0f + 0x1p-6f);            // tie: to the even neighbour
+  EXPECT_EQ(RoundToBf16(1.0f + 0x1p-8f + 0x1p-20f), 1.0f + 0x1p-7f);     // above the tie
+  EXPECT_EQ(RoundToBf16(std::numeric_limits<float>::infinity()), std::numeric_limits<float>::infinity());
+  EXPECT_TRUE(std::isnan(RoundToBf16(std::numeric_limits<float>::quiet_NaN())));
+}
+
+// kBf16's definition: the factors of each product rounded to bf16, sums (and the bias) in fp32.
+// The double reference computes exactly that from rounded copies, so the kernels must agree to fp32
+// summation error, whether they run on vdpbf16ps or on the fallback.
+std::vector<float> RoundedToBf16(const std::vector<float>& v) {
+  std::vector<float> out(v.size());
+  for (size_t k = 0; k < v.size(); ++k) out[k] = RoundToBf16(v[k]);
+  return out;
+}
+
+MatrixD AsMatrix(const std::vector<float>& v, int rows) {
+  return Eigen::Map<const Eigen::MatrixXf>(v.data(), rows, v.size() / rows).cast<double>();
+}
+
+TEST(DenseKernels, Bf16ProductsMatchTheLayerDefinitionOnRoundedFactors) {
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+    const Data d = RandomData(s, 4);
+    const DenseLayerShape shape{s.in, s.out, 0};
+    const size_t n_weights = static_cast<size_t>(s.out) * s.in;
+    // Rounded weights, exact bias.
+    std::vector<float> params_r = RoundedToBf16(d.params);
+    std::copy(d.params.begin() + n_weights, d.params.end(), params_r.begin() + n_weights);
+    const MatrixD params_r_d = AsMatrix(params_r, 1), x_r_d = AsMatrix(RoundedToBf16(d.x), s.in),
+                  d_y_r_d = AsMatrix(RoundedToBf16(d.d_y), s.out);
+    const float* W = d.params.data();
+    const float* b = W + n_weights;
+
+    MatrixD want(s.out, s.n);
+    DenseLayer<double>::Forward(params_r_d.data(), shape, x_r_d, want);
+    DenseLayer<double>::ReluInPlace(want);
+    std::vector<float> y(s.out * s.n, -7.0f);
+    DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kRelu, nullptr, y.data(), DensePrecision::kBf16);
+    ExpectClose(y.data(), want, s.in);
+
+    MatrixD want_dx(s.in, s.n);
+    DenseLayer<double>::InputGrad(params_r_d.data(), shape, d_y_r_d, want_dx);
+    DenseLayer<double>::ReluBackwardInPlace(d.post_d, want_dx);
+    std::vector<float> d_x(s.in * s.n, -7.0f);
+    DenseInputGrad(W, s.out, s.in, d.d_y.data(), s.n, d.post.data(), d_x.data(), DensePrecision::kBf16);
+    ExpectClose(d_x.data(), want_dx, s.out);
+
+    // Weight gradient from rounded factors, bias gradient from the exact d_y; both accumulate.
+    MatrixD want_grads = d.params_d, exact_grads = d.params_d;
+    DenseLayer<double>::AccumulateParamGrad(shape, x_r_d, d_y_r_d, want_grads.data());
+    DenseLayer<double>::AccumulateParamGrad(shape, d.x_d, d.d_y_d, exact_grads.data());
+    want_grads.rightCols(s.out) = exact_grads.rightCols(s.out);  // params are one row: weights, bias
+    std::vector<float> grads = d.params;
+    DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(), grads.data() + n_weights,
+                             DensePrecision::kBf16);
+    ExpectClose(grads.data(), want_grads, static_cast<int>(s.n));
   }
 }
 

@@ -38,6 +38,9 @@ struct FastFieldConfig {
   int density_outputs = 16;    // density logit + 15 geometry features
   int colour_hidden = 64;      // hidden width of the colour MLP
   int colour_hidden_layers = 2;
+  // Both MLPs' products in bfloat16 with fp32 sums (nerf/dense_kernels.h), forward and backward,
+  // as instant-ngp trains them in fp16. Lego 10 minutes: see the README's results.
+  bool bf16_mlp = true;
   void Check() const;  // throws InputError
 };
 
@@ -71,6 +74,10 @@ class FastFieldLayout {
 
 void InitializeFastField(const FastFieldLayout& layout, uint64_t seed, float* params);
 
+inline DensePrecision MlpPrecision(const FastFieldConfig& config) {
+  return config.bf16_mlp ? DensePrecision::kBf16 : DensePrecision::kFp32;
+}
+
 template <typename T>
 class FastField {
  public:
@@ -86,7 +93,9 @@ class FastField {
   };
 
   explicit FastField(const FastFieldLayout& layout)
-      : layout_(layout), density_mlp_(layout.density()), colour_mlp_(layout.colour()) {}
+      : layout_(layout),
+        density_mlp_(layout.density(), MlpPrecision(layout.config())),
+        colour_mlp_(layout.colour(), MlpPrecision(layout.config())) {}
   const FastFieldLayout& layout() const { return layout_; }
 
   // positions: 3n in [0, 1]^3 (grid space); directions: 3n unit vectors (or nullptr for density

@@ -109,18 +109,30 @@ TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
     EXPECT_LT(RelativeError(grads[k], numeric, 1e-4), 1e-5) << "parameter " << k;
   }
   // The float path that training and rendering run (nerf/dense_kernels.h) against the checked
-  // double one, to float precision.
-  const std::vector<float> params_f(params.begin(), params.end()), g_f(g.begin(), g.end());
-  FastField<float> field_f(layout);
-  FastField<float>::Context ctx_f;
-  std::vector<float> raw_f(4 * n), grads_f(params.size(), 0.0f);
-  field_f.Forward(params_f.data(), positions.data(), directions.data(), n, &ctx_f, raw_f.data());
-  for (int k = 0; k < 4 * n; ++k) EXPECT_LT(RelativeError(raw_f[k], raw[k], 1e-3), 1e-5) << "output " << k;
-  FastField<float>::Matrix d_features_f;
-  field_f.Backward(params_f.data(), &ctx_f, g_f.data(), grads_f.data(), &d_features_f);
-  layout.grid().Backward(positions.data(), n, d_features_f.data(), grads_f.data(), 0, 1);
-  for (size_t k = 0; k < params.size(); ++k) {
-    EXPECT_LT(RelativeError(grads_f[k], grads[k], 1e-3), 1e-4) << "parameter " << k;
+  // double one: to float precision with fp32 products; with bf16 products (the default, whose
+  // kernels are checked against their rounding definition in dense_kernels_test.cc) to the few
+  // 2^-8 relative roundings that a term of this tiny field's sums goes through.
+  for (const bool bf16 : {false, true}) {
+    SCOPED_TRACE(bf16 ? "bf16 products" : "fp32 products");
+    FastFieldConfig config_f = TinyField();
+    config_f.bf16_mlp = bf16;
+    const FastFieldLayout layout_f(config_f);
+    const double output_tolerance = bf16 ? 3e-2 : 1e-5, grad_tolerance = bf16 ? 5e-2 : 1e-4;
+    const double floor = bf16 ? 3e-2 : 1e-3;
+    const std::vector<float> params_f(params.begin(), params.end()), g_f(g.begin(), g.end());
+    FastField<float> field_f(layout_f);
+    FastField<float>::Context ctx_f;
+    std::vector<float> raw_f(4 * n), grads_f(params.size(), 0.0f);
+    field_f.Forward(params_f.data(), positions.data(), directions.data(), n, &ctx_f, raw_f.data());
+    for (int k = 0; k < 4 * n; ++k) {
+      EXPECT_LT(RelativeError(raw_f[k], raw[k], floor), output_tolerance) << "output " << k;
+    }
+    FastField<float>::Matrix d_features_f;
+    field_f.Backward(params_f.data(), &ctx_f, g_f.data(), grads_f.data(), &d_features_f);
+    layout_f.grid().Backward(positions.data(), n, d_features_f.data(), grads_f.data(), 0, 1);
+    for (size_t k = 0; k < params.size(); ++k) {
+      EXPECT_LT(RelativeError(grads_f[k], grads[k], floor), grad_tolerance) << "parameter " << k;
+    }
   }
 }
 

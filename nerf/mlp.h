@@ -59,7 +59,9 @@ class Mlp {
     Matrix d_a, d_b;
   };
 
-  explicit Mlp(const MlpLayout& layout) : layout_(layout) {}
+  // precision: of the float path's products (nerf/dense_kernels.h); doubles and Jets are exact.
+  explicit Mlp(const MlpLayout& layout, DensePrecision precision = DensePrecision::kFp32)
+      : layout_(layout), precision_(precision) {}
   const MlpLayout& layout() const { return layout_; }
 
   // input: widths[0] x B; output: widths.back() x B.
@@ -75,7 +77,7 @@ class Mlp {
         y.resize(s.out, x.cols());
         DenseApply(params + s.offset, params + s.offset + static_cast<size_t>(s.in) * s.out, s.out, s.in,
                    x.data(), x.cols(), l + 1 < n ? DenseEpilogue::kRelu : DenseEpilogue::kNone, nullptr,
-                   y.data());
+                   y.data(), precision_);
       } else {
         Layer::Forward(params, s, x, y);
         if (l + 1 < n) Layer::ReluInPlace(y);
@@ -93,7 +95,7 @@ class Mlp {
       const DenseLayerShape s = layout_.shape(l);
       if constexpr (std::is_same_v<T, float>) {
         DenseAccumulateParamGrad(d_y->data(), s.out, x.data(), s.in, x.cols(), grads + s.offset,
-                                 grads + s.offset + static_cast<size_t>(s.in) * s.out);
+                                 grads + s.offset + static_cast<size_t>(s.in) * s.out, precision_);
       } else {
         Layer::AccumulateParamGrad(s, x, *d_y, grads);
       }
@@ -102,7 +104,7 @@ class Mlp {
       if constexpr (std::is_same_v<T, float>) {
         d_x.resize(s.in, x.cols());
         DenseInputGrad(params + s.offset, s.out, s.in, d_y->data(), x.cols(), l > 0 ? x.data() : nullptr,
-                       d_x.data());
+                       d_x.data(), precision_);
       } else {
         Layer::InputGrad(params, s, *d_y, d_x);
         if (l > 0) Layer::ReluBackwardInPlace(x, d_x);
@@ -114,6 +116,7 @@ class Mlp {
  private:
   using Layer = DenseLayer<T>;
   MlpLayout layout_;
+  DensePrecision precision_;
 };
 
 inline MlpLayout::MlpLayout(std::vector<int> widths) : widths_(std::move(widths)) {

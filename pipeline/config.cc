@@ -41,6 +41,7 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     f("density_outputs", &m.field.density_outputs, 1, 256);
     f("colour_hidden", &m.field.colour_hidden, 1, 1024);
     f("colour_hidden_layers", &m.field.colour_hidden_layers, 0, 16);
+    f("bf16_mlp", &m.field.bf16_mlp);
     f.Object("occupancy", [&](Visitor& o) {
       o("resolution", &m.occupancy.resolution, 1, 512);
       o("decay", &m.occupancy.decay, 0, 1);
