@@ -29,6 +29,15 @@ inline __mmask16 LastTileMask(int rows) {
   return static_cast<__mmask16>(rows - 16 * (Q - 1) >= 16 ? 0xFFFF : (1u << (rows - 16 * (Q - 1))) - 1);
 }
 
+// Starts each of DenseApply's S x Q accumulators at the panel's bias (or zero).
+template <int Q, int S>
+inline void InitApplyTile(const float* bias_panel, __m512 (&acc)[S][Q]) {
+  for (int j = 0; j < S; ++j) {
+    for (int q = 0; q < Q; ++q)
+      acc[j][q] = bias_panel ? _mm512_loadu_ps(bias_panel + 16 * q) : _mm512_setzero_ps();
+  }
+}
+
 // Writes the S x Q accumulator tile of DenseApply (samples s0.., rows row0..) through the epilogue.
 template <int Q, int S>
 inline void StoreApplyTile(const __m512 (&acc)[S][Q], int rows, size_t s0, DenseEpilogue epilogue,
@@ -70,10 +79,7 @@ template <int Q, int S>
 inline void ApplyTile(const float* A_panel, const float* bias_panel, int rows, int k, const float* x,
                       size_t s0, DenseEpilogue epilogue, const float* post, int m, int row0, float* y) {
   __m512 acc[S][Q];
-  for (int j = 0; j < S; ++j) {
-    for (int q = 0; q < Q; ++q)
-      acc[j][q] = bias_panel ? _mm512_loadu_ps(bias_panel + 16 * q) : _mm512_setzero_ps();
-  }
+  InitApplyTile<Q, S>(bias_panel, acc);
   for (int i = 0; i < k; ++i) {
     __m512 w[Q];
     for (int q = 0; q < Q; ++q) w[q] = _mm512_loadu_ps(A_panel + static_cast<size_t>(i) * 16 * Q + 16 * q);
@@ -186,10 +192,7 @@ inline void ApplyTileBf16(const uint16_t* A_panel, const float* bias_panel, int 
                           const uint32_t* x, size_t s0, DenseEpilogue epilogue, const float* post, int m,
                           int row0, float* y) {
   __m512 acc[S][Q];
-  for (int j = 0; j < S; ++j) {
-    for (int q = 0; q < Q; ++q)
-      acc[j][q] = bias_panel ? _mm512_loadu_ps(bias_panel + 16 * q) : _mm512_setzero_ps();
-  }
+  InitApplyTile<Q, S>(bias_panel, acc);
   for (int p = 0; p < pairs; ++p) {
     __m512bh w[Q];
     for (int q = 0; q < Q; ++q) {
