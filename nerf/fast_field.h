@@ -39,7 +39,7 @@ struct FastFieldConfig {
   int colour_hidden = 64;      // hidden width of the colour MLP
   int colour_hidden_layers = 2;
   // Both MLPs' products in bfloat16 with fp32 sums (nerf/dense_kernels.h), forward and backward,
-  // as instant-ngp trains them in fp16. Lego 10 minutes: see the README's results.
+  // as instant-ngp trains them in fp16. Lego, 10 minutes: 2704 steps, 30.61 dB (fp32: 2566, 30.47).
   bool bf16_mlp = true;
   void Check() const;  // throws InputError
 };
