@@ -23,10 +23,15 @@ using ConstMatrixMap = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eig
 // fastest).
 constexpr int TileWidth(int q) { return q == 1 ? 16 : q == 2 ? 10 : q == 3 ? 7 : 5; }
 
+// Mask of the first `count` of 16 lanes (count clamped to [0, 16]).
+inline __mmask16 FirstLanes(int count) {
+  return count <= 0 ? 0 : count >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << count) - 1);
+}
+
 // Mask of the real rows in the last of Q 16-row tiles that hold `rows` rows.
 template <int Q>
 inline __mmask16 LastTileMask(int rows) {
-  return static_cast<__mmask16>(rows - 16 * (Q - 1) >= 16 ? 0xFFFF : (1u << (rows - 16 * (Q - 1))) - 1);
+  return FirstLanes(rows - 16 * (Q - 1));
 }
 
 // Starts each of DenseApply's S x Q accumulators at the panel's bias (or zero).
@@ -158,11 +163,9 @@ void DispatchTiles(int rows, F&& f) {
 // out[0, 2 pairs) = bf16(x[0, len)) followed by zeros (pairs = ceil(len / 2)).
 inline void ConvertToBf16(const float* x, int len, int pairs, uint16_t* out) {
   for (int i = 0; i < 2 * pairs; i += 16) {
-    const int left = std::min(16, len - i);
-    const __mmask16 mask = left <= 0 ? 0 : left >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << left) - 1);
+    const __mmask16 mask = FirstLanes(len - i);
     const __m256bh v = _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(mask, x + i));
-    const int store = std::min(16, 2 * pairs - i);
-    _mm256_mask_storeu_epi16(out + i, static_cast<__mmask16>((1u << store) - 1), (__m256i)v);
+    _mm256_mask_storeu_epi16(out + i, FirstLanes(2 * pairs - i), (__m256i)v);
   }
 }
 
@@ -174,8 +177,7 @@ inline void InterleaveToBf16(const float* a, const float* b, int len, int padded
                                                       11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
   const __m512i order = _mm512_load_si512(kOrder);
   for (int i = 0; i < padded_len; i += 16) {
-    const int left = std::min(16, len - i);
-    const __mmask16 mask = left <= 0 ? 0 : left >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << left) - 1);
+    const __mmask16 mask = FirstLanes(len - i);
     const __m512 va = _mm512_maskz_loadu_ps(mask, a + i);
     const __m512 vb = b ? _mm512_maskz_loadu_ps(mask, b + i) : _mm512_setzero_ps();
     // Elements 0-15 from va, 16-31 from vb; then a0 b0 a1 b1 ...
