@@ -1,17 +1,46 @@
 // Profiles fast-model rendering from a checkpoint: seconds per frame, field evaluations per ray,
 // and where a frame's time goes. Usage:
 //   render_profile CHECKPOINT [n_views] [data_dir]
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "nerf/fast_model.h"
 #include "nerf/render_image.h"
 #include "pipeline/session.h"
 #include "util/huge_page_malloc.h"
+
+namespace {
+
+// Each cell of a res^3 grid (x fastest) takes the largest value within k cells along every axis.
+std::vector<float> Dilated(const std::vector<float>& grid, int k) {
+  const int r = static_cast<int>(std::lround(std::cbrt(static_cast<double>(grid.size()))));
+  auto at = [r](int x, int y, int z) { return (static_cast<size_t>(z) * r + y) * r + x; };
+  std::vector<float> out(grid.size(), 0.0f);
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        float m = 0.0f;
+        for (int c = std::max(0, z - k); c <= std::min(r - 1, z + k); ++c) {
+          for (int b = std::max(0, y - k); b <= std::min(r - 1, y + k); ++b) {
+            for (int a = std::max(0, x - k); a <= std::min(r - 1, x + k); ++a) {
+              m = std::max(m, grid[at(a, b, c)]);
+            }
+          }
+        }
+        out[at(x, y, z)] = m;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
@@ -26,16 +55,23 @@ int main(int argc, char** argv) {
   const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
   nerf::PipelineConfig config = info.config;
   // Experiments: MIN_T overrides the early-termination transmittance, BF16=0/1 the MLP products
-  // (nerf/dense_kernels.h), PRUNE_ALPHA empties the occupancy cells whose density gives a step less
-  // opacity than that.
+  // (nerf/dense_kernels.h), OCC_ALPHA the occupancy grid's opacity threshold. On the checkpoint's
+  // occupancy densities: PRUNE_ALPHA empties the cells whose density gives a step less opacity than
+  // that, OCC_DILATE=k gives each cell the largest density within k cells, OCCUPY_ALL=1 occupies
+  // every cell (what the grid's skipping costs in PSNR).
   if (const char* v = std::getenv("MIN_T")) config.fast.min_transmittance = std::stod(v);
   if (const char* v = std::getenv("BF16")) config.fast.field.bf16_mlp = std::stoi(v) != 0;
+  if (const char* v = std::getenv("OCC_ALPHA")) config.fast.occupancy.opacity_threshold = std::stod(v);
   std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
   nerf::Checkpoint pruned = checkpoint;
   if (const char* v = std::getenv("PRUNE_ALPHA")) {
     const double step = dynamic_cast<const nerf::FastModel&>(*model).box().step;
     const double threshold = -std::log1p(-std::stod(v)) / step;
     for (float& d : pruned.extra) d = d > threshold ? d : 0.0f;
+  }
+  if (const char* v = std::getenv("OCC_DILATE")) pruned.extra = Dilated(checkpoint.extra, std::stoi(v));
+  if (std::getenv("OCCUPY_ALL")) {  // every cell occupied: what the occupancy grid's skipping costs
+    for (float& d : pruned.extra) d = 1e6f;
   }
   model->LoadState(pruned);
   const auto* fast = dynamic_cast<const nerf::FastModel*>(model.get());

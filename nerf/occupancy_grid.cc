@@ -44,7 +44,17 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
 
 void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
   const int r = config_.resolution;
-  const size_t cells = (density_.size() - phase + stride - 1) / stride;  // cells visited
+  // Visited: the cells of this stride's phase and every occupied cell. Testing the occupied cells at
+  // each update keeps a thin surface's cell occupied although most random points in it miss the
+  // surface (lego, 30-minute model, the first 5 test views: 31.94 dB with its grid, 32.50 with
+  // every cell occupied).
+  visited_.clear();
+  for (size_t c = 0; c < density_.size(); ++c) {
+    if (c % stride == static_cast<size_t>(phase) || occupied_[c]) {
+      visited_.push_back(static_cast<uint32_t>(c));
+    }
+  }
+  const size_t cells = visited_.size();
   const size_t batch = 1 << 14;
   const size_t n_batches = (cells + batch - 1) / batch;
   const float decay = config_.decay;
@@ -57,7 +67,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
       const size_t count = std::min(batch, cells - first);
       RandomStream rng(seed, b);
       for (size_t k = 0; k < count; ++k) {
-        const size_t cell = (first + k) * stride + phase;
+        const size_t cell = visited_[first + k];
         const int x = cell % r, y = (cell / r) % r, z = cell / (static_cast<size_t>(r) * r);
         points[3 * k] = (x + rng.Uniform()) / r;
         points[3 * k + 1] = (y + rng.Uniform()) / r;
@@ -65,7 +75,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
       }
       density(points.data(), count, values.data());
       for (size_t k = 0; k < count; ++k) {
-        const size_t cell = (first + k) * stride + phase;
+        const size_t cell = visited_[first + k];
         const float old = density_[cell] == std::numeric_limits<float>::max() ? 0.0f : density_[cell];
         density_[cell] = std::max(decay * old, values[k]);
       }
@@ -75,7 +85,8 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
     if (stride > 1) {
 #pragma omp for schedule(static)
       for (size_t cell = 0; cell < density_.size(); ++cell) {
-        if (cell % stride != static_cast<size_t>(phase) && density_[cell] != std::numeric_limits<float>::max()) {
+        if (cell % stride != static_cast<size_t>(phase) && !occupied_[cell] &&
+            density_[cell] != std::numeric_limits<float>::max()) {
           density_[cell] *= decay;
         }
       }

@@ -2,11 +2,11 @@
 //
 // A res^3 grid over the sampling box keeps, per cell, an exponential moving average of the field's
 // density: every update, each cell's value decays (times `decay`), and the cells visited by that
-// update (all, or 1 / update_stride of them) take the max with the density at a random point in the
-// cell. A cell is occupied while its density could make a sample of length `step` more than
-// `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in occupied cells;
-// the grid decides which samples exist, never how a kept sample's value or gradient is computed.
-// The density threshold is capped by the grid's mean density (instant-ngp does the same).
+// update (all; or 1 / update_stride of them and every occupied cell) take the max with the density
+// at a random point in the cell. A cell is occupied while its density could make a sample of length
+// `step` more than `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in
+// occupied cells; the grid decides which samples exist, never how a kept sample's value or gradient
+// is computed. The density threshold is capped by the grid's mean density (instant-ngp does the same).
 #ifndef NERF_OCCUPANCY_GRID_H_
 #define NERF_OCCUPANCY_GRID_H_
 
@@ -54,8 +54,8 @@ class OccupancyGrid {
     }
     return 1 << (k - 1);
   }
-  // Updates the cells c with c % stride == phase (all cells for stride 1), the density evaluated in
-  // parallel batches by `density`.
+  // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells, the
+  // density evaluated in parallel batches by `density`.
   void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
   double OccupiedFraction() const;
   // Raw state, for checkpoints.
@@ -82,6 +82,7 @@ class OccupancyGrid {
     return level.offset + (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
   }
   std::vector<uint8_t> block_occupied_;
+  std::vector<uint32_t> visited_;  // cells of the current update (kept to reuse its storage)
 };
 
 }  // namespace nerf

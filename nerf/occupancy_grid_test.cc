@@ -48,8 +48,8 @@ TEST(OccupancyGrid, EmptyBlockSizeIsTheLargestEmptyAlignedBlock) {
   EXPECT_EQ(grid.EmptyBlockSize(3, 17, 39), 64);
 }
 
-// An update decays every cell and raises the visited ones (c % stride == phase) to the density
-// found there: visited max(decay * old, new), the others decay * old.
+// An update decays every cell and raises the visited ones - those with c % stride == phase and the
+// occupied ones - to the density found there: visited max(decay * old, new), the others decay * old.
 TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
   OccupancyGridConfig config;
   config.resolution = 16;
@@ -58,16 +58,26 @@ TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
   auto constant = [](float value) {
     return [value](const float*, size_t n, float* density) { std::fill(density, density + n, value); };
   };
-  grid.Update(constant(8.0f), 1);  // every cell visited: the initial "unknown" becomes 8
-  for (float d : grid.density()) ASSERT_EQ(d, 8.0f);
-  const int stride = 8, phase = 3;
-  grid.Update(constant(3.0f), 2, stride, phase);
+  // Every cell visited: the initial "unknown" becomes 8 in the half x < 0.5, 0 elsewhere.
+  grid.Update([](const float* p, size_t n, float* density) {
+                for (size_t k = 0; k < n; ++k) density[k] = p[3 * k] < 0.5f ? 8.0f : 0.0f;
+              },
+              1);
+  auto x_of = [](size_t c) { return c % 16; };
+  for (size_t c = 0; c < grid.density().size(); ++c) ASSERT_EQ(grid.density()[c], x_of(c) < 8 ? 8.0f : 0.0f);
+  ASSERT_EQ(grid.OccupiedFraction(), 0.5);
+  const int stride = 8;
+  grid.Update(constant(3.0f), 2, stride, 3);
   for (size_t c = 0; c < grid.density().size(); ++c) {
-    ASSERT_EQ(grid.density()[c], 4.0f) << c;  // visited: max(0.5 * 8, 3); the others: 0.5 * 8
+    // Occupied: max(0.5 * 8, 3); this phase's empty cells: max(0.5 * 0, 3); the others: 0.5 * 0.
+    const float expected = x_of(c) < 8 ? 4.0f : (c % stride == 3 ? 3.0f : 0.0f);
+    ASSERT_EQ(grid.density()[c], expected) << c;
   }
-  grid.Update(constant(3.0f), 3, stride, phase);
+  grid.Update(constant(1.0f), 3, stride, 4);
   for (size_t c = 0; c < grid.density().size(); ++c) {
-    ASSERT_EQ(grid.density()[c], c % stride == phase ? 3.0f : 2.0f) << c;
+    // Occupied: max(0.5 * 4, 1) and max(0.5 * 3, 1); this phase's empty cells max(0, 1); others 0.
+    const float expected = x_of(c) < 8 ? 2.0f : (c % stride == 3 ? 1.5f : (c % stride == 4 ? 1.0f : 0.0f));
+    ASSERT_EQ(grid.density()[c], expected) << c;
   }
 }
 
