@@ -31,7 +31,9 @@ int main(int argc, char** argv) {
   nerf::FastModelConfig config;
   if (const char* t = std::getenv("LOG2T")) config.field.grid.log2_table_size = std::stoi(t);
   if (const char* b = std::getenv("BATCH")) config.batch_samples = std::stoi(b);
-  if (const char* d = std::getenv("DISTORTION")) config.distortion_weight = std::stod(d);
+  if (const char* d = std::getenv("DISTORTION")) {
+    config.distortion_weight = config.distortion_weight_ndc = std::stod(d);
+  }
   if (const char* b = std::getenv("BF16")) config.field.bf16_mlp = std::stoi(b) != 0;
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);

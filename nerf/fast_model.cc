@@ -30,7 +30,9 @@ void FastModelConfig::Check() const {
   if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
   if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
   if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
-  if (!(distortion_weight >= 0)) throw InputError("distortion_weight must be >= 0");
+  if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0)) {
+    throw InputError("distortion_weight and distortion_weight_ndc must be >= 0");
+  }
 }
 
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
@@ -163,7 +165,8 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       batch_rays_(config.initial_batch_rays),
       // The sampling box's step is 1 / marching_steps of its diagonal, 1 / ndc_depth_steps of NDC's
       // depth range.
-      distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))) {
+      distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))),
+      distortion_weight_(config.distortion_weight_for(scene->space.ndc)) {
   InitializeFastField(layout_, config.seed, params_.data());
   adam_.set_sparse_range(0, layout_.grid().n_params());
   threads_.resize(omp_get_max_threads());
@@ -208,7 +211,9 @@ StepStats FastModel::Step() {
   const bool white = scene_->white_background;
   // Per ray: the background it is composited on, and its target seen on that background (the target
   // pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
-  const bool random_background = white && config_.random_background && scene_->has_alpha;
+  const bool random_background = scene_->has_alpha ? white && config_.random_background
+                                                   : config_.random_background_opaque;
+  const bool composite_on_background = white || random_background;
   backgrounds_.resize(3 * n_rays);
   targets_.assign(batch_.targets.begin(), batch_.targets.end());
   for (int r = 0; r < n_rays; ++r) {
@@ -294,7 +299,7 @@ StepStats FastModel::Step() {
       for (int r = r0; r < r1; ++r) {
         const size_t local = offsets_[r] - s0;
         RayRenderOutput<float> out;
-        const float* background = white ? &backgrounds_[3 * r] : nullptr;
+        const float* background = composite_on_background ? &backgrounds_[3 * r] : nullptr;
         CompositeRayWithDeltas(state.raw.data() + 4 * local, &t_[offsets_[r]], deltas.data(), counts_[r],
                                static_cast<const float*>(nullptr), background, &state.composite, &out);
         float d_rgb[3];
@@ -304,7 +309,7 @@ StepStats FastModel::Step() {
           se += value;
         }
         const float* d_weight = nullptr;
-        if (config_.distortion_weight > 0 && counts_[r] > 0) {
+        if (distortion_weight_ > 0 && counts_[r] > 0) {
           const int n = counts_[r];
           const float* t = &t_[offsets_[r]];
           const float scale = distortion_scale_ * DirectionNorm(batch_.rays[r]);
@@ -314,7 +319,7 @@ StepStats FastModel::Step() {
           for (int s = 0; s < n; ++s) state.distance[s] = t[s] * scale;
           const float distortion = DistortionLossWithGradient(state.composite.weight.data(), state.distance.data(),
                                                               state.widths.data(), n, state.d_weight.data());
-          const float d_scale = static_cast<float>(config_.distortion_weight) / n_rays;
+          const float d_scale = static_cast<float>(distortion_weight_) / n_rays;
           for (float& d : state.d_weight) d *= d_scale;
           distortion_sum += distortion;
           d_weight = state.d_weight.data();
@@ -532,11 +537,12 @@ std::string FastModel::Describe() const {
   out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
       << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
       << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
-  if (scene_->white_background && scene_->has_alpha && config_.random_background) {
+  if ((scene_->white_background && scene_->has_alpha && config_.random_background) ||
+      (!scene_->has_alpha && config_.random_background_opaque)) {
     out << ", trained on random backgrounds";
   }
-  if (config_.distortion_weight > 0) {
-    out << ", distortion loss x" << config_.distortion_weight << " (last step's mean " << mean_distortion_ << ")";
+  if (distortion_weight_ > 0) {
+    out << ", distortion loss x" << distortion_weight_ << " (last step's mean " << mean_distortion_ << ")";
   }
   return out.str();
 }

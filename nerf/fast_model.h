@@ -47,10 +47,21 @@ struct FastModelConfig {
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
   bool random_background = true;
+  // Opaque photos (no alpha channel) see a surface at every pixel: train them on random backgrounds
+  // too, so that transparency left along a ray costs loss and rays become opaque (then end early).
+  // Rendering composites on black as before. Alone it made fern's field opaque but foggier (more
+  // samples per ray); with the distortion loss, opaque surfaces that rays stop at in few samples.
+  bool random_background_opaque = true;
   // Weight of mip-NeRF 360's distortion loss (nerf/distortion_loss.h) in the training loss, per ray,
   // with ray distance measured in units of the scene's depth range (the box diagonal; NDC: z in
   // [-1, 1]). It turns fog into surfaces, which rays then cross in a few samples. 0: off.
+  // Box scenes (360, synthetic): off (not yet measured on lego's goal runs).
   double distortion_weight = 0;
+  // NDC (forward-facing) scenes. Fern, 15 minutes: 0.01 with random_background_opaque gave
+  // 27.02 dB and 1.73 s per frame (44.6 samples per ray without the opaque backgrounds: 26.29 dB,
+  // 1.96 s); 0: 26.88 dB, 6.13 s.
+  double distortion_weight_ndc = 0.01;
+  double distortion_weight_for(bool ndc) const { return ndc ? distortion_weight_ndc : distortion_weight; }
   uint64_t seed = 0;
   void Check() const;  // throws InputError
 };
@@ -139,6 +150,7 @@ class FastModel : public TrainableModel {
   double mean_samples_per_ray_ = 0;
   double mean_distortion_ = 0;  // per ray, last step
   float distortion_scale_;  // ray-space distance -> units of the scene's depth range
+  double distortion_weight_;  // config_.distortion_weight_for this scene's space
   double run_progress_ = 0;
   // Per-step sample buffers.
   std::vector<int> counts_;

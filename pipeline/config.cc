@@ -64,7 +64,9 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     f("adam_epsilon", &m.adam_epsilon, 0, 1);
     f("min_transmittance", &m.min_transmittance, 0, 1);
     f("random_background", &m.random_background);
+    f("random_background_opaque", &m.random_background_opaque);
     f("distortion_weight", &m.distortion_weight, 0, 1e3);
+    f("distortion_weight_ndc", &m.distortion_weight_ndc, 0, 1e3);
   });
   v.Object("nerf", [&](Visitor& n) {
     NerfModelConfig& m = c->nerf;
