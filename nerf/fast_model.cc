@@ -173,6 +173,11 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
   for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
 }
 
+bool FastModel::TrainsOnRandomBackgrounds() const {
+  return scene_->has_alpha ? scene_->white_background && config_.random_background
+                           : config_.random_background_opaque;
+}
+
 void FastModel::ToUnit(const float* p, float* unit) const {
   for (int k = 0; k < 3; ++k) unit[k] = (p[k] - box_.min[k]) / (box_.max[k] - box_.min[k]);
 }
@@ -211,8 +216,7 @@ StepStats FastModel::Step() {
   const bool white = scene_->white_background;
   // Per ray: the background it is composited on, and its target seen on that background (the target
   // pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
-  const bool random_background = scene_->has_alpha ? white && config_.random_background
-                                                   : config_.random_background_opaque;
+  const bool random_background = TrainsOnRandomBackgrounds();
   const bool composite_on_background = white || random_background;
   backgrounds_.resize(3 * n_rays);
   targets_.assign(batch_.targets.begin(), batch_.targets.end());
@@ -537,8 +541,7 @@ std::string FastModel::Describe() const {
   out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
       << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
       << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
-  if ((scene_->white_background && scene_->has_alpha && config_.random_background) ||
-      (!scene_->has_alpha && config_.random_background_opaque)) {
+  if (TrainsOnRandomBackgrounds()) {
     out << ", trained on random backgrounds";
   }
   if (distortion_weight_ > 0) {

@@ -131,6 +131,9 @@ class FastModel : public TrainableModel {
     std::vector<float> distance, widths, d_weight;  // distortion loss, per sample of a ray
   };
   void UpdateOccupancy();
+  // RGBA scenes shown on white (config_.random_background) and opaque photos
+  // (config_.random_background_opaque) train against random background colours.
+  bool TrainsOnRandomBackgrounds() const;
   void ToUnit(const float* p, float* unit) const;
 
   FastModelConfig config_;

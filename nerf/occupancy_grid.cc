@@ -48,11 +48,10 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
   // each update keeps a thin surface's cell occupied although most random points in it miss the
   // surface (lego, 30-minute model, the first 5 test views: 31.94 dB with its grid, 32.50 with
   // every cell occupied).
+  auto is_visited = [&](size_t c) { return c % stride == static_cast<size_t>(phase) || occupied_[c]; };
   visited_.clear();
   for (size_t c = 0; c < density_.size(); ++c) {
-    if (c % stride == static_cast<size_t>(phase) || occupied_[c]) {
-      visited_.push_back(static_cast<uint32_t>(c));
-    }
+    if (is_visited(c)) visited_.push_back(static_cast<uint32_t>(c));
   }
   const size_t cells = visited_.size();
   const size_t batch = 1 << 14;
@@ -85,8 +84,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
     if (stride > 1) {
 #pragma omp for schedule(static)
       for (size_t cell = 0; cell < density_.size(); ++cell) {
-        if (cell % stride != static_cast<size_t>(phase) && !occupied_[cell] &&
-            density_[cell] != std::numeric_limits<float>::max()) {
+        if (!is_visited(cell) && density_[cell] != std::numeric_limits<float>::max()) {
           density_[cell] *= decay;
         }
       }
