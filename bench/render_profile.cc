@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
   // every cell (what the grid's skipping costs in PSNR).
   if (const char* v = std::getenv("MIN_T")) config.fast.min_transmittance = std::stod(v);
   if (const char* v = std::getenv("BF16")) config.fast.field.bf16_mlp = std::stoi(v) != 0;
+  if (const char* v = std::getenv("NDC_STEPS")) config.fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config.fast.occupancy.opacity_threshold = std::stod(v);
   std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
   nerf::Checkpoint pruned = checkpoint;
@@ -126,8 +127,10 @@ int main(int argc, char** argv) {
                 100.0 * opaque / image.opacity.size());
   }
   std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
-              "(%.2f M per frame); thread-seconds per frame: march %.3f field %.3f composite %.3f\n",
+              "(%.2f M per frame, %.1f %% composited before their ray ended); thread-seconds per frame: "
+              "march %.3f field %.3f composite %.3f\n",
               n, nerf::Psnr(mse / n), seconds / n, stats.samples / stats.rays, stats.samples / n / 1e6,
-              stats.march_seconds / n, stats.field_seconds / n, stats.composite_seconds / n);
+              100.0 * stats.composited / stats.samples, stats.march_seconds / n, stats.field_seconds / n,
+              stats.composite_seconds / n);
   return 0;
 }

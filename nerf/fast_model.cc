@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <chrono>
@@ -382,22 +383,34 @@ StepStats FastModel::Step() {
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
   RenderedImage out(camera.width, camera.height);
-  // Chunks are tiles of 64 x 32 pixels rather than runs of 2048 pixels in rows: a tile's rays are
-  // more alike, so fewer samples are marched in a wave past a ray's termination (lego, 10-minute
-  // model: 7.7 against 8.8 samples per ray, 5-12 % faster frames in build/bench/render_profile).
-  const int tile_width = 64, tile_height = 32, chunk_rays = tile_width * tile_height;
+  // Rays enter in tiles of 64 x 32 pixels rather than runs of 2048 pixels in rows: a tile's rays are
+  // more alike, so they end at similar depths (lego, 10-minute model: 7.7 against 8.8 samples per ray,
+  // 5-12 % faster frames in build/bench/render_profile). Each thread marches a pool of live rays in
+  // waves and tops the pool up from the next tile whenever it falls below a tile's worth, so waves
+  // stay large while each ray marches only a few samples per wave: few samples are marched past the
+  // point where their ray ends.
+  const int tile_width = 64, tile_height = 32, tile_rays = tile_width * tile_height;
+  const int pool_rays = 2 * tile_rays;  // live rays stay below a tile's worth plus one tile
+  // With the pool between one and two tiles of rays, 2-4 samples per ray and wave: fern (ndc_depth_steps
+  // 128, 11 samples per ray) marched 7 % of its samples past their ray's end, against 12 % with 4.
+  const int wave_samples = 8192;
   const int tiles_x = (camera.width + tile_width - 1) / tile_width;
-  const int n_chunks = tiles_x * ((camera.height + tile_height - 1) / tile_height);
+  const int n_tiles = tiles_x * ((camera.height + tile_height - 1) / tile_height);
   const bool white = scene_->white_background;
   const float min_transmittance = config_.min_transmittance;
+  std::atomic<int> next_tile{0};
 #pragma omp parallel
   {
     FastField<float>::Context ctx;
-    std::vector<Ray<float>> rays(chunk_rays);
-    std::vector<float> t_first(chunk_rays), t_end(chunk_rays), dt(chunk_rays), transmittance(chunk_rays);
-    std::vector<int> next_index(chunk_rays), pixels(chunk_rays);
-    std::vector<float> rgb(3 * chunk_rays), depth(chunk_rays), acc(chunk_rays);
-    std::vector<int> alive, sample_ray, sample_count;
+    // Per pool slot.
+    std::vector<Ray<float>> rays(pool_rays);
+    std::vector<float> t_first(pool_rays), t_end(pool_rays), dt(pool_rays), transmittance(pool_rays);
+    std::vector<int> next_index(pool_rays), pixel(pool_rays);
+    std::vector<float> rgb(3 * pool_rays), depth(pool_rays), acc(pool_rays);
+    std::vector<int> free_slots(pool_rays);
+    for (int k = 0; k < pool_rays; ++k) free_slots[k] = pool_rays - 1 - k;
+    std::vector<int> alive, sample_count;
+    alive.reserve(pool_rays);
     std::vector<float> sample_t, positions, directions, raw;
     FastRenderStats local;
     double clock = Now();
@@ -406,98 +419,106 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
       *stage += now - clock;
       clock = now;
     };
-#pragma omp for schedule(dynamic)
-    for (int c = 0; c < n_chunks; ++c) {
-      const int x0 = c % tiles_x * tile_width, y0 = c / tiles_x * tile_height;
-      int count = 0;
-      for (int y = y0; y < std::min(camera.height, y0 + tile_height); ++y) {
-        for (int x = x0; x < std::min(camera.width, x0 + tile_width); ++x) pixels[count++] = y * camera.width + x;
+    // Writes slot k's ray to its pixel and frees the slot.
+    auto finish = [&](int k) {
+      const int p = pixel[k];
+      for (int ch = 0; ch < 3; ++ch) {
+        const float v = white ? rgb[3 * k + ch] + (1.0f - acc[k]) : rgb[3 * k + ch];
+        out.rgb.pixels[3 * p + ch] = std::clamp(v, 0.0f, 1.0f);
       }
-      alive.clear();
-      for (int k = 0; k < count; ++k) {
-        const int p = pixels[k];
-        rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, p % camera.width, p / camera.width,
-                                           scene_->space));
-        transmittance[k] = 1.0f;
-        rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = depth[k] = acc[k] = 0.0f;
-        float t0, t1;
-        if (RayBoxRange(rays[k], box_, &t0, &t1)) {
-          dt[k] = box_.step / DirectionNorm(rays[k]);
-          t_first[k] = t0 + 0.5f * dt[k];
-          next_index[k] = 0;
-          t_end[k] = t1;
-          alive.push_back(k);
-        }
-      }
-      local.rays += alive.size();
-      // Waves: each live ray marches a few samples, the field runs on all of them at once, then
-      // each ray composites its samples front to back and stops when it is opaque.
-      while (!alive.empty()) {
-        const int per_ray = std::clamp(8192 / static_cast<int>(alive.size()), 4, 64);
-        sample_t.resize(alive.size() * per_ray);
-        sample_count.resize(alive.size());
-        size_t n_samples = 0;
-        for (size_t a = 0; a < alive.size(); ++a) {
-          const int k = alive[a];
-          sample_count[a] = MarchSegment(rays[k], t_first[k], dt[k], &next_index[k], t_end[k], box_, occupancy_,
-                                         per_ray, &sample_t[n_samples]);
-          n_samples += sample_count[a];
-        }
-        positions.resize(3 * n_samples);
-        directions.resize(3 * n_samples);
-        raw.resize(4 * n_samples);
-        size_t i = 0;
-        for (size_t a = 0; a < alive.size(); ++a) {
-          const Ray<float>& ray = rays[alive[a]];
-          for (int s = 0; s < sample_count[a]; ++s, ++i) {
-            const float t = sample_t[i];
-            const float p[3] = {ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
-                                ray.origin[2] + t * ray.direction[2]};
-            ToUnit(p, &positions[3 * i]);
-            for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
-          }
-        }
-        lap(&local.march_seconds);
-        if (n_samples > 0) field_.Forward(params_.data(), positions.data(), directions.data(), n_samples, &ctx, raw.data());
-        local.samples += n_samples;
-        lap(&local.field_seconds);
-        size_t next_alive = 0;
-        i = 0;
-        for (size_t a = 0; a < alive.size(); ++a) {
-          const int k = alive[a];
-          bool done = sample_count[a] == 0;
-          for (int s = 0; s < sample_count[a]; ++s, ++i) {
-            if (done) continue;
-            float alpha;
-            AlphaFromDensity{box_.step}(&raw[4 * i + 3], &alpha);
-            const float step_in[2] = {transmittance[k], alpha};
-            float step_out[2];
-            CompositeStep()(step_in, step_out);
-            for (int ch = 0; ch < 3; ++ch) {
-              float colour;
-              Sigmoid()(&raw[4 * i + ch], &colour);
-              rgb[3 * k + ch] += step_out[0] * colour;
+      out.depth[p] = depth[k];
+      out.opacity[p] = acc[k];
+      out.disparity[p] = acc[k] > 0 ? 1.0f / std::max(1e-10f, depth[k] / acc[k]) : 0.0f;
+      free_slots.push_back(k);
+    };
+    int tile = 0;
+    while (true) {
+      while (static_cast<int>(alive.size()) < tile_rays && (tile = next_tile.fetch_add(1)) < n_tiles) {
+        const int x0 = tile % tiles_x * tile_width, y0 = tile / tiles_x * tile_height;
+        for (int y = y0; y < std::min(camera.height, y0 + tile_height); ++y) {
+          for (int x = x0; x < std::min(camera.width, x0 + tile_width); ++x) {
+            const int k = free_slots.back();
+            free_slots.pop_back();
+            pixel[k] = y * camera.width + x;
+            rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, x, y, scene_->space));
+            transmittance[k] = 1.0f;
+            rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = depth[k] = acc[k] = 0.0f;
+            float t0, t1;
+            if (!RayBoxRange(rays[k], box_, &t0, &t1)) {
+              finish(k);
+              continue;
             }
-            depth[k] += step_out[0] * sample_t[i];
-            acc[k] += step_out[0];
-            transmittance[k] = step_out[1];
-            if (transmittance[k] < min_transmittance) done = true;
+            dt[k] = box_.step / DirectionNorm(rays[k]);
+            t_first[k] = t0 + 0.5f * dt[k];
+            next_index[k] = 0;
+            t_end[k] = t1;
+            alive.push_back(k);
+            ++local.rays;
           }
-          if (!done) alive[next_alive++] = k;
         }
-        alive.resize(next_alive);
-        lap(&local.composite_seconds);
       }
-      for (int k = 0; k < count; ++k) {
-        const int p = pixels[k];
-        for (int ch = 0; ch < 3; ++ch) {
-          const float v = white ? rgb[3 * k + ch] + (1.0f - acc[k]) : rgb[3 * k + ch];
-          out.rgb.pixels[3 * p + ch] = std::clamp(v, 0.0f, 1.0f);
+      if (alive.empty()) break;
+      // One wave: each live ray marches a few samples, the field runs on all of them at once, then
+      // each ray composites its samples front to back and ends when it is opaque.
+      const int per_ray = std::clamp(wave_samples / static_cast<int>(alive.size()), 2, 64);
+      sample_t.resize(alive.size() * per_ray);
+      sample_count.resize(alive.size());
+      size_t n_samples = 0;
+      for (size_t a = 0; a < alive.size(); ++a) {
+        const int k = alive[a];
+        sample_count[a] = MarchSegment(rays[k], t_first[k], dt[k], &next_index[k], t_end[k], box_, occupancy_,
+                                       per_ray, &sample_t[n_samples]);
+        n_samples += sample_count[a];
+      }
+      positions.resize(3 * n_samples);
+      directions.resize(3 * n_samples);
+      raw.resize(4 * n_samples);
+      size_t i = 0;
+      for (size_t a = 0; a < alive.size(); ++a) {
+        const Ray<float>& ray = rays[alive[a]];
+        for (int s = 0; s < sample_count[a]; ++s, ++i) {
+          const float t = sample_t[i];
+          const float p[3] = {ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
+                              ray.origin[2] + t * ray.direction[2]};
+          ToUnit(p, &positions[3 * i]);
+          for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
         }
-        out.depth[p] = depth[k];
-        out.opacity[p] = acc[k];
-        out.disparity[p] = acc[k] > 0 ? 1.0f / std::max(1e-10f, depth[k] / acc[k]) : 0.0f;
       }
+      lap(&local.march_seconds);
+      if (n_samples > 0) field_.Forward(params_.data(), positions.data(), directions.data(), n_samples, &ctx, raw.data());
+      local.samples += n_samples;
+      lap(&local.field_seconds);
+      size_t next_alive = 0;
+      i = 0;
+      for (size_t a = 0; a < alive.size(); ++a) {
+        const int k = alive[a];
+        bool done = sample_count[a] == 0;
+        for (int s = 0; s < sample_count[a]; ++s, ++i) {
+          if (done) continue;
+          ++local.composited;
+          float alpha;
+          AlphaFromDensity{box_.step}(&raw[4 * i + 3], &alpha);
+          const float step_in[2] = {transmittance[k], alpha};
+          float step_out[2];
+          CompositeStep()(step_in, step_out);
+          for (int ch = 0; ch < 3; ++ch) {
+            float colour;
+            Sigmoid()(&raw[4 * i + ch], &colour);
+            rgb[3 * k + ch] += step_out[0] * colour;
+          }
+          depth[k] += step_out[0] * sample_t[i];
+          acc[k] += step_out[0];
+          transmittance[k] = step_out[1];
+          if (transmittance[k] < min_transmittance) done = true;
+        }
+        if (done) {
+          finish(k);
+        } else {
+          alive[next_alive++] = k;
+        }
+      }
+      alive.resize(next_alive);
+      lap(&local.composite_seconds);
     }
     if (stats) {
 #pragma omp critical
@@ -506,6 +527,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         stats->field_seconds += local.field_seconds;
         stats->composite_seconds += local.composite_seconds;
         stats->samples += local.samples;
+        stats->composited += local.composited;
         stats->rays += local.rays;
       }
     }

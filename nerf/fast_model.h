@@ -5,8 +5,8 @@
 // step (jittered per ray) -> field forward in chunks of rays (both cores) -> composite -> MSE ->
 // reverse pass through compositing and the MLPs (per-thread gradient buffers) -> hash-table scatter
 // split by level across threads -> Adam (sparse on the tables). The number of rays per step adapts
-// so that a step holds about `batch_samples` samples. Rendering marches in waves with early ray
-// termination.
+// so that a step holds about `batch_samples` samples. Rendering marches a pool of live rays (topped
+// up tile by tile) in waves of a few samples per ray, with early ray termination.
 #ifndef NERF_FAST_MODEL_H_
 #define NERF_FAST_MODEL_H_
 
@@ -27,9 +27,11 @@ struct FastModelConfig {
   FastFieldConfig field;
   OccupancyGridConfig occupancy;
   int marching_steps = 1024;       // samples along the sampling box's diagonal (box scenes)
-  // NDC scenes: samples across the depth range z in [-1, 1]. 440 is 1024 along the NDC box's
-  // diagonal; 256 rendered fern 1.6x faster but scored 0.8 dB lower after 15 minutes.
-  int ndc_depth_steps = 440;
+  // NDC scenes: samples across the depth range z in [-1, 1]. With the distortion loss and opaque
+  // backgrounds below, fern after 15 minutes: 440 (1024 along the NDC box's diagonal, as box scenes)
+  // 27.02 dB, 34 samples per ray, 1.73 s per frame; 128: 26.90 dB, 11 samples; 96: 26.61 dB, 9
+  // samples, under 0.5 s per frame. (Without the distortion loss, 256 scored 0.8 dB below 440.)
+  int ndc_depth_steps = 96;
   int max_samples_per_ray = 1024;
   int batch_samples = 1 << 18;     // target samples per training step
   int initial_batch_rays = 4096;
@@ -41,8 +43,9 @@ struct FastModelConfig {
   double budget_decay = 0.1;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   // Early ray termination when rendering. instant-ngp stops at 1e-4; 1e-3 took 8 % fewer samples on
-  // a 10-minute lego model with the same PSNR to 0.01 dB (build/bench/render_profile, MIN_T).
-  double min_transmittance = 1e-3;
+  // a 10-minute lego model with the same PSNR to 0.01 dB (build/bench/render_profile, MIN_T); 1e-2
+  // another 14 % (lego, 5 views: 30.80 against 30.82 dB) and 13 % on fern (26.56 against 26.58 dB).
+  double min_transmittance = 1e-2;
   // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
@@ -93,6 +96,7 @@ struct FastStepTimings {
 struct FastRenderStats {
   double march_seconds = 0, field_seconds = 0, composite_seconds = 0;
   double samples = 0;  // field evaluations
+  double composited = 0;  // of those, the ones composited before their ray ended
   double rays = 0;     // rays that entered the sampling box
 };
 

@@ -5,6 +5,7 @@
 // its colour c * opacity + (1 - opacity) on the white background.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "datasets/blender_loader.h"
@@ -68,6 +69,15 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
     }
   }
   EXPECT_GT(checked, 100);
+
+  // Turned to face away from the box (the camera stands outside it), every ray misses: background.
+  Eigen::Matrix4d away_from_box = view.world_from_cam;
+  away_from_box.topLeftCorner<3, 3>() *= Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const RenderedImage background = model.Render(view.camera, away_from_box);
+  for (size_t p = 0; p < background.opacity.size(); ++p) {
+    ASSERT_EQ(background.opacity[p], 0.0f) << "pixel " << p;
+    for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(background.rgb.pixels[3 * p + ch], 1.0f) << "pixel " << p;
+  }
 }
 
 // Thin (the ray stays partly transparent), medium, and opaque within a few samples.

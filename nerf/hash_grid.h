@@ -79,6 +79,7 @@ class HashGrid {
         BlockCorners(positions + 3 * first, count, l, index, weight);
         T* out = features + first * dims + l * F;
         if constexpr (std::is_same_v<T, float>) {
+          PrefetchEntries(params, index, count, /*for_write=*/false);
           if (F == 2) {  // the default: both features of a corner in one 8-byte load
             for (size_t s = 0; s < count; ++s) {
               float sum0 = 0.0f, sum1 = 0.0f;
@@ -118,6 +119,7 @@ class HashGrid {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight);
         if constexpr (std::is_same_v<T, float>) {
+          PrefetchEntries(grads, index, count, /*for_write=*/true);
           if (F == 2) {  // the default: one 8-byte read-modify-write per corner
             ScatterPairs(index, weight, count, d_features + first * dims + l * F, dims, grads);
             continue;
@@ -134,6 +136,22 @@ class HashGrid {
   }
 
  private:
+  // Prefetches the table entries of one block's 8 corners before they are read (or updated). The
+  // hashed levels' entries are random reads into tables of megabytes; without being told, the core
+  // overlaps only the misses of the few samples its reorder window holds. Fern (96 depth steps):
+  // the field's thread time per frame fell 27-30 % (build/bench/render_profile); lego training,
+  // 150 steps of build/bench/fast_profile: 1.20-1.29 against 1.00-1.13 M samples per second.
+  static void PrefetchEntries(const float* table, const uint32_t* index, size_t count, bool for_write) {
+    for (size_t s = 0; s < count; ++s) {  // in the order the samples are then read
+      for (int c = 0; c < 8; ++c) {
+        if (for_write) {
+          __builtin_prefetch(table + index[c * kBlock + s], 1);
+        } else {
+          __builtin_prefetch(table + index[c * kBlock + s], 0);
+        }
+      }
+    }
+  }
   // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).
   static void ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
                            int d_stride, float* grads);

@@ -60,6 +60,54 @@ TEST(HashGrid, InterpolatesALinearFieldExactlyOnDenseLevels) {
   EXPECT_NEAR(value, 0.5 + 4 * (1.0 * p[0] - 2.0 * p[1] + 0.25 * p[2]), 1e-5);
 }
 
+// The float path (both features of an entry in one 8-byte load) against the encoding's definition,
+// evaluated here in double: a dense and two hashed levels, more samples than one block, positions on
+// the box's faces.
+TEST(HashGrid, FloatForwardMatchesTheDefinition) {
+  const HashGrid grid(SmallGrid());
+  const int n = 300, dims = grid.config().output_dims();
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> uniform(0, 1);
+  std::vector<float> positions(3 * n), params(grid.n_params()), features(dims * n);
+  for (float& p : positions) p = uniform(rng);
+  for (int k = 0; k < 3; ++k) positions[3 * 7 + k] = 1.0f, positions[3 * 8 + k] = 0.0f;
+  for (float& v : params) v = uniform(rng) - 0.5f;
+  grid.Forward(params.data(), positions.data(), n, features.data());
+
+  int dense_levels = 0;
+  for (int l = 0; l < grid.config().levels; ++l) {
+    const double scale = grid.resolution(l);
+    const uint32_t vertices = static_cast<uint32_t>(std::ceil(scale)) + 1;
+    const bool dense = grid.level_entries(l) == size_t{vertices} * vertices * vertices;
+    dense_levels += dense;
+    for (int s = 0; s < n; ++s) {
+      uint32_t cell[3];
+      float frac[3];
+      for (int k = 0; k < 3; ++k) {
+        const float p = positions[3 * s + k] * static_cast<float>(scale);  // the grid's float positions
+        cell[k] = static_cast<uint32_t>(std::floor(p));
+        frac[k] = p - std::floor(p);
+      }
+      float w[8];
+      TrilinearWeights()(frac, w);
+      double expected[2] = {0, 0};
+      for (int c = 0; c < 8; ++c) {
+        uint32_t v[3];
+        for (int k = 0; k < 3; ++k) v[k] = cell[k] + ((c >> k) & 1);
+        const size_t entry =
+            dense ? std::min(v[0], vertices - 1) +
+                        vertices * (std::min(v[1], vertices - 1) + vertices * std::min(v[2], vertices - 1))
+                  : (v[0] ^ (v[1] * 2654435761u) ^ (v[2] * 805459861u)) & (grid.level_entries(l) - 1);
+        for (int f = 0; f < 2; ++f) expected[f] += w[c] * double{params[grid.level_offset(l) + 2 * entry + f]};
+      }
+      for (int f = 0; f < 2; ++f) {
+        ASSERT_NEAR(features[s * dims + 2 * l + f], expected[f], 1e-6) << "sample " << s << " level " << l;
+      }
+    }
+  }
+  EXPECT_EQ(dense_levels, 1);
+}
+
 TEST(HashGrid, BackwardMatchesJetsAndSplitsByLevel) {
   const HashGrid grid(SmallGrid());
   const int n = 6, dims = grid.config().output_dims();
