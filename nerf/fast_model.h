@@ -29,8 +29,9 @@ struct FastModelConfig {
   int marching_steps = 1024;       // samples along the sampling box's diagonal (box scenes)
   // NDC scenes: samples across the depth range z in [-1, 1]. With the distortion loss and opaque
   // backgrounds below, fern after 15 minutes: 440 (1024 along the NDC box's diagonal, as box scenes)
-  // 27.02 dB, 34 samples per ray, 1.73 s per frame; 128: 26.90 dB, 11 samples; 96: 26.61 dB, 9
-  // samples, under 0.5 s per frame. (Without the distortion loss, 256 scored 0.8 dB below 440.)
+  // 27.02 dB, 34 samples per ray, 1.73 s per frame; 128: 26.90 dB, 11 samples; 96: 26.61 and
+  // 26.63 dB in two runs, 9 samples (7.7 with min_transmittance 1e-2), 0.40 s per frame.
+  // (Without the distortion loss, 256 scored 0.8 dB below 440.)
   int ndc_depth_steps = 96;
   int max_samples_per_ray = 1024;
   int batch_samples = 1 << 18;     // target samples per training step
