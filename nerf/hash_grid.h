@@ -79,7 +79,7 @@ class HashGrid {
         BlockCorners(positions + 3 * first, count, l, index, weight);
         T* out = features + first * dims + l * F;
         if constexpr (std::is_same_v<T, float>) {
-          PrefetchEntries(params, index, count, /*for_write=*/false);
+          PrefetchEntries</*kForWrite=*/0>(params, index, count);
           if (F == 2) {  // the default: both features of a corner in one 8-byte load
             for (size_t s = 0; s < count; ++s) {
               float sum0 = 0.0f, sum1 = 0.0f;
@@ -119,7 +119,7 @@ class HashGrid {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight);
         if constexpr (std::is_same_v<T, float>) {
-          PrefetchEntries(grads, index, count, /*for_write=*/true);
+          PrefetchEntries</*kForWrite=*/1>(grads, index, count);
           if (F == 2) {  // the default: one 8-byte read-modify-write per corner
             ScatterPairs(index, weight, count, d_features + first * dims + l * F, dims, grads);
             continue;
@@ -141,15 +141,10 @@ class HashGrid {
   // overlaps only the misses of the few samples its reorder window holds. Fern (96 depth steps):
   // the field's thread time per frame fell 27-30 % (build/bench/render_profile); lego training,
   // 150 steps of build/bench/fast_profile: 1.20-1.29 against 1.00-1.13 M samples per second.
-  static void PrefetchEntries(const float* table, const uint32_t* index, size_t count, bool for_write) {
+  template <int kForWrite>
+  static void PrefetchEntries(const float* table, const uint32_t* index, size_t count) {
     for (size_t s = 0; s < count; ++s) {  // in the order the samples are then read
-      for (int c = 0; c < 8; ++c) {
-        if (for_write) {
-          __builtin_prefetch(table + index[c * kBlock + s], 1);
-        } else {
-          __builtin_prefetch(table + index[c * kBlock + s], 0);
-        }
-      }
+      for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * kBlock + s], kForWrite);
     }
   }
   // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).
