@@ -36,9 +36,10 @@ Image HalveResolution(const Image& image) {
 }
 
 Eigen::Matrix4d ParseMatrix(const json& value, const std::string& where) {
-  CheckInput(value.is_array() && value.size() >= 3, where, "transform_matrix must be a 4x4 array");
+  CheckInput(value.is_array() && value.size() == 4, where, "transform_matrix must be a 4x4 array (",
+             value.is_array() ? StrCat(value.size(), " rows") : std::string("not an array"), ")");
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  for (int r = 0; r < static_cast<int>(value.size()) && r < 4; ++r) {
+  for (int r = 0; r < 4; ++r) {
     CheckInput(value[r].is_array() && value[r].size() == 4, where,
                "transform_matrix must be a 4x4 array");
     for (int c = 0; c < 4; ++c) {
@@ -46,6 +47,9 @@ Eigen::Matrix4d ParseMatrix(const json& value, const std::string& where) {
       m(r, c) = value[r][c].get<double>();
     }
   }
+  CheckInput(m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9), where,
+             "transform_matrix's last row must be 0 0 0 1");
+  CheckRotation(m, where);
   return m;
 }
 

@@ -1,5 +1,9 @@
 #include "datasets/camera_conventions.h"
 
+#include <cmath>
+
+#include "util/error.h"
+
 namespace nerf {
 
 Eigen::Matrix4d WorldFromCamFromLlff(const Matrix35d& llff) {
@@ -54,6 +58,15 @@ void ColmapFromWorldFromCam(const Eigen::Matrix4d& world_from_cam,
   const Eigen::Matrix3d rotation = world_from_colmap_cam.transpose();
   *cam_from_world_rotation = Eigen::Quaterniond(rotation);
   *cam_from_world_translation = -rotation * world_from_cam.block<3, 1>(0, 3);
+}
+
+void CheckRotation(const Eigen::Matrix4d& world_from_cam, const std::string& where) {
+  const Eigen::Matrix3d r = world_from_cam.block<3, 3>(0, 0);
+  const double off = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = r.determinant();
+  CheckInput(r.allFinite() && off <= kRotationTolerance && std::abs(det - 1.0) <= kRotationTolerance, where,
+             "camera rotation is not a rotation (R^T R differs from the identity by ", off, ", determinant ", det,
+             "; both must be within ", kRotationTolerance, " of a rotation's)");
 }
 
 }  // namespace nerf

@@ -14,11 +14,18 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
 
 namespace nerf {
 
 using Matrix34d = Eigen::Matrix<double, 3, 4>;
 using Matrix35d = Eigen::Matrix<double, 3, 5>;
+
+// Checks that the rotation block of a world_from_cam is a rotation: orthonormal (every entry of
+// R^T R - I within kRotationTolerance) with determinant +1 (within the same). Throws InputError
+// naming `where` otherwise (a zero block, a scaled one, a reflection).
+constexpr double kRotationTolerance = 1e-3;
+void CheckRotation(const Eigen::Matrix4d& world_from_cam, const std::string& where);
 
 // LLFF 3x5 [down, right, backwards | centre | hwf] -> our world_from_cam (hwf dropped).
 Eigen::Matrix4d WorldFromCamFromLlff(const Matrix35d& llff);

@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "util/atomic_file.h"
+
 namespace nerf {
 namespace {
 
@@ -30,9 +35,25 @@ TEST(CameraConventions, LlffColumnsMeanDownRightBackwards) {
   EXPECT_EQ(llff.col(2), (world_from_cam.block<3, 1>(0, 2)).eval());
 }
 
+// Blender's camera-to-world matrices in OpenGL axes are ours unchanged: every lego camera sits on a
+// sphere around the origin and looks at it along its -z axis, upright (its y axis has a positive
+// world-z component, Blender's up), and the conversion round-trips.
 TEST(CameraConventions, OpenGlIsOurs) {
-  const Eigen::Matrix4d world_from_cam = SomeWorldFromCam();
-  EXPECT_EQ(WorldFromCamFromOpenGl(OpenGlFromWorldFromCam(world_from_cam)), world_from_cam);
+  const nlohmann::json root =
+      nlohmann::json::parse(ReadFileToString(std::string(NERF_DATASETS_DIR) + "/lego_small/transforms_train.json"));
+  ASSERT_GE(root["frames"].size(), 10u);
+  for (const nlohmann::json& frame : root["frames"]) {
+    Eigen::Matrix4d transform;
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) transform(r, c) = frame["transform_matrix"][r][c].get<double>();
+    }
+    const Eigen::Matrix4d world_from_cam = WorldFromCamFromOpenGl(transform);
+    const Eigen::Vector3d centre = world_from_cam.block<3, 1>(0, 3);
+    const Eigen::Vector3d forward = -world_from_cam.block<3, 1>(0, 2);
+    EXPECT_GT(forward.dot(-centre.normalized()), std::cos(2.0 * M_PI / 180)) << frame["file_path"];
+    EXPECT_GT(world_from_cam(2, 1), 0.0) << frame["file_path"];
+    EXPECT_EQ(OpenGlFromWorldFromCam(world_from_cam), transform);
+  }
 }
 
 TEST(CameraConventions, ColmapRoundTripAndAxes) {

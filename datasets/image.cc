@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cmath>
 #include <exception>
 #include <filesystem>
 #include <thread>
@@ -55,6 +56,11 @@ Image ReadImage(const std::string& path) {
   const size_t n = static_cast<size_t>(spec.width) * spec.height;
   for (size_t i = 0; i < n; ++i) {
     const float* src = &raw[i * spec.nchannels];
+    for (int c = 0; c < std::min(spec.nchannels, 4); ++c) {
+      // Floating-point formats (.exr, .tif) can hold NaN and infinities; no colour means them.
+      CheckInput(std::isfinite(src[c]), path, "pixel (", i % spec.width, ", ", i / spec.width, ") channel ", c,
+                 " is not a finite number (", src[c], ")");
+    }
     float* dst = &image.pixels[i * channels];
     for (int c = 0; c < 3; ++c) dst[c] = src[spec.nchannels >= 3 ? c : 0];
     if (channels == 4) {
@@ -103,7 +109,7 @@ ImageSize ReadImageSize(const std::string& path) {
   if (!input) throw InputError(StrCat(path, ": cannot read image (", OIIO::geterror(), ")"));
   const OIIO::ImageSpec& spec = input->spec();
   const int orientation = spec.get_int_attribute("Orientation", 1);
-  ImageSize size{spec.width, spec.height, spec.nchannels >= 4 ? 4 : 3};
+  ImageSize size{spec.width, spec.height, spec.nchannels >= 4 ? 4 : 3, orientation};
   if (orientation >= 5 && orientation <= 8) std::swap(size.width, size.height);  // 90-degree turns
   return size;
 }
@@ -119,6 +125,17 @@ void WriteImage(const std::string& path, const Image& image) {
     auto out = OIIO::ImageOutput::create(path);
     if (!out || !out->open(temp_path, spec) ||
         !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) || !out->close()) {
+      throw InputError(StrCat(path, ": cannot write image (", OIIO::geterror(), ")"));
+    }
+  });
+}
+
+void WriteImageFloat(const std::string& path, const Image& image) {
+  OIIO::ImageSpec spec(image.width, image.height, image.channels, OIIO::TypeDesc::FLOAT);
+  WriteFileAtomically(path, [&](const std::string& temp_path) {
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out || !out->open(temp_path, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) ||
+        !out->close()) {
       throw InputError(StrCat(path, ": cannot write image (", OIIO::geterror(), ")"));
     }
   });

@@ -31,6 +31,7 @@ struct ImageSize {
   int width = 0;
   int height = 0;
   int channels = 0;
+  int orientation = 1;  // EXIF orientation of the file (1: stored upright)
 };
 
 // True for file names that the loaders treat as images (.jpg .jpeg .png .tif .tiff .exr, any case).
@@ -49,6 +50,8 @@ ImageSize ReadImageSize(const std::string& path);
 
 // Writes 8-bit (PNG/JPEG) atomically; the format follows the extension.
 void WriteImage(const std::string& path, const Image& image);
+// Writes 32-bit floats as they are, unclamped (EXR, TIFF), atomically.
+void WriteImageFloat(const std::string& path, const Image& image);
 
 // Area-averaged downscale of an image file so that it becomes out_width x out_height, keeping its
 // metadata (EXIF focal length and camera model) and applying its orientation. Used to build the

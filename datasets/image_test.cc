@@ -3,6 +3,10 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/test_util.h"
 
@@ -80,6 +84,16 @@ TEST(Image, ResizeKeepsExifFocalLength) {
 
 TEST(Image, MissingAndCorruptFilesAreNamed) {
   EXPECT_INPUT_ERROR(ReadImage("/no/such.png"), "/no/such.png: image file not found");
+  // A PNG cut short and a file that is no image at all.
+  const std::filesystem::path dir = MakeTestTempDir();
+  Image image(32, 32, 3);
+  WriteImage((dir / "good.png").string(), image);
+  const std::string bytes = ReadFileToString((dir / "good.png").string());
+  std::ofstream((dir / "truncated.png").string(), std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  std::ofstream((dir / "garbage.jpg").string(), std::ios::binary) << "this is not a JPEG";
+  EXPECT_INPUT_ERROR(ReadImage((dir / "truncated.png").string()), "truncated.png: cannot");
+  EXPECT_INPUT_ERROR(ReadImage((dir / "garbage.jpg").string()), "garbage.jpg: cannot read image");
+  EXPECT_INPUT_ERROR(ReadImageSize((dir / "garbage.jpg").string()), "garbage.jpg: cannot read image");
   EXPECT_FALSE(HasImageExtension("notes.txt"));
   EXPECT_TRUE(HasImageExtension("IMG_1.JPG"));
 }

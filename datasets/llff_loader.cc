@@ -60,6 +60,39 @@ std::vector<std::string> ListImageFiles(const std::string& folder) {
   return files;
 }
 
+int TrainingDownscaleFactor(int width, int height) {
+  int factor = 1;
+  while (static_cast<double>(width / factor) * (height / factor) > kMaxTrainingPixels && width / factor > 1) {
+    factor *= 2;
+  }
+  return factor;
+}
+
+int DefaultLlffDownsample(const std::string& scene_dir) {
+  int best = 0, smallest = 0;
+  double best_pixels = 0, smallest_pixels = std::numeric_limits<double>::infinity();
+  for (const auto& entry : fs::directory_iterator(scene_dir)) {
+    if (!entry.is_directory()) continue;
+    const std::string name = entry.path().filename().string();
+    int factor = 0;
+    if (name == "images") {
+      factor = 1;
+    } else if (name.rfind("images_", 0) == 0 && name.size() > 7 &&
+               name.find_first_not_of("0123456789", 7) == std::string::npos) {
+      factor = std::stoi(name.substr(7));
+    }
+    if (factor < 1) continue;
+    const std::vector<std::string> files = ListImageFiles(entry.path().string());
+    if (files.empty()) continue;
+    const ImageSize size = ReadImageSize(files.front());
+    const double pixels = static_cast<double>(size.width) * size.height;
+    if (pixels <= kMaxTrainingPixels && pixels > best_pixels) best = factor, best_pixels = pixels;
+    if (pixels < smallest_pixels) smallest = factor, smallest_pixels = pixels;
+  }
+  CheckInput(smallest > 0, scene_dir, "has no image folder (images/ or images_N/) with images");
+  return best > 0 ? best : smallest;
+}
+
 Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options) {
   options.Check();
   CheckInput(fs::is_directory(scene_dir), scene_dir, "scene folder not found");
@@ -109,6 +142,7 @@ Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options) {
     view.camera.cx = 0.5 * size.width;
     view.camera.cy = 0.5 * size.height;
     view.world_from_cam = WorldFromCamFromLlff(llff);
+    CheckRotation(view.world_from_cam, StrCat(poses_path, " row ", i));
     view.near = poses_bounds.bounds[i](0);
     view.far = poses_bounds.bounds[i](1);
     CheckInput(view.near > 0 && view.far > view.near, poses_path, "row ", i,

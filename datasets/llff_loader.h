@@ -41,6 +41,18 @@ Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options = L
 // Sorted image files (by extension) of a folder; throws InputError if the folder does not exist.
 std::vector<std::string> ListImageFiles(const std::string& folder);
 
+// Real photos train at most this large (pixels per image): 800x533 photos (a 360 capture) stay
+// as they are, 1008x756 and 4032x3024 ones go to 504x378 (LLFF's 1/8 set, what NeRF papers
+// evaluate fern at), 1920x1080 video frames to 960x540.
+constexpr double kMaxTrainingPixels = 0.6e6;
+
+// The smallest factor N in 1, 2, 4, 8, ... with (width / N) x (height / N) <= kMaxTrainingPixels.
+int TrainingDownscaleFactor(int width, int height);
+
+// The image folder `nerf train` reads by default (N of images_N, 1 for images/): of those present,
+// the largest with at most kMaxTrainingPixels, else the smallest. Throws InputError if none.
+int DefaultLlffDownsample(const std::string& scene_dir);
+
 }  // namespace nerf
 
 #endif  // DATASETS_LLFF_LOADER_H_
