@@ -89,7 +89,8 @@ TEST(ColmapModel, RejectsTruncatedAndMissingModels) {
 
 TEST(LlffExport, SortsByNameAndConvertsThroughTheNamedConventions) {
   const ColmapModel model = TwoViewModel();
-  const ExportedPoses poses = ExportLlffPoses(model);
+  const SceneIntrinsics intrinsics{640, 480, 500, 500, 320, 240, "PINHOLE"};
+  const ExportedPoses poses = ExportLlffPoses(model, intrinsics);
   ASSERT_EQ(poses.names, (std::vector<std::string>{"a.jpg", "b.jpg"}));
   const ColmapImage& a = model.images.at(2);
   const Eigen::Matrix4d world_from_cam = WorldFromCamFromColmap(a.cam_from_world_rotation, a.cam_from_world_translation);
@@ -100,7 +101,7 @@ TEST(LlffExport, SortsByNameAndConvertsThroughTheNamedConventions) {
   // Depths of the points from z = 6: 6 - z in [6, 6.9].
   EXPECT_NEAR(poses.poses_bounds.bounds[0](0), 6.0, 0.01);
   EXPECT_NEAR(poses.poses_bounds.bounds[0](1), 6.9, 0.01);
-  EXPECT_NE(TransformsJson(model, poses).find("\"images/a.jpg\""), std::string::npos);
+  EXPECT_NE(TransformsJson(intrinsics, poses, poses.names).find("\"images/a.jpg\""), std::string::npos);
 }
 
 }  // namespace

@@ -23,14 +23,12 @@ void ColmapOptions::Check() const {
   if (max_num_orientations < 1 || max_num_orientations > 4) {
     throw InputError("colmap max_num_orientations must be in [1, 4]");
   }
-  if (matcher != "auto" && matcher != "exhaustive" && matcher != "sequential") {
-    throw InputError(StrCat("colmap matcher: expected auto, exhaustive or sequential, got '", matcher, "'"));
+  if (vocab_tree_words < 16 || vocab_tree_iterations < 1) {
+    throw InputError("colmap vocab_tree_words must be >= 16 and vocab_tree_iterations >= 1");
   }
-}
-
-std::string ColmapOptions::ChosenMatcher(size_t n_images) const {
-  if (matcher != "auto") return matcher;
-  return n_images <= 100 ? "exhaustive" : "sequential";
+  if (retrieval_neighbours < 1 || sequential_overlap < 1 || loop_detection_period < 1 || loop_detection_images < 1) {
+    throw InputError("colmap retrieval and sequential matching counts must be >= 1");
+  }
 }
 
 void CheckColmapAvailable(const std::string& executable) {
@@ -88,13 +86,13 @@ void RunStage(const std::string& name, const std::string& command, const std::st
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::fprintf(stderr, "%s[colmap %s] done in %.1f s\n", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str(), elapsed);
   if (std::stoi(status_text.empty() ? "1" : status_text) != 0) {
-    throw InputError(StrCat("COLMAP ", name, " failed; see ", log_path));
+    throw ColmapStageError(name, StrCat("COLMAP ", name, " failed; see ", log_path));
   }
 }
 
 }  // namespace
 
-std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_images,
+std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_images, const std::string& matcher,
                                          const std::string& work_dir, const ColmapOptions& options) {
   options.Check();
   CheckColmapAvailable(options.executable);
@@ -121,10 +119,30 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
                " --SiftExtraction.first_octave ", options.first_octave,
                " --SiftExtraction.max_num_orientations ", options.max_num_orientations),
         std::regex(R"(Processed file \[(\d+)/(\d+)\])"));
-  const std::string matcher = options.ChosenMatcher(n_images);
+  const std::string vocab_tree = (fs::path(work_dir) / "vocab_tree.bin").string();
+  if (matcher == "sequential" || matcher == "vocab_tree") {
+    timed("vocab_tree_builder",
+          StrCat(exe, " vocab_tree_builder --database_path ", Quote(database), " --vocab_tree_path ", Quote(vocab_tree),
+                 " --num_visual_words ", options.vocab_tree_words, " --num_iterations ",
+                 options.vocab_tree_iterations, " --branching 64"),
+          std::regex(R"(Indexing image \[(\d+)/(\d+))"));
+  }
+  std::string matching_options;
+  if (matcher == "sequential") {
+    matching_options = StrCat(" --SequentialMatching.overlap ", options.sequential_overlap,
+                              " --SequentialMatching.loop_detection 1 --SequentialMatching.vocab_tree_path ",
+                              Quote(vocab_tree), " --SequentialMatching.loop_detection_period ",
+                              options.loop_detection_period, " --SequentialMatching.loop_detection_num_images ",
+                              options.loop_detection_images);
+  } else if (matcher == "vocab_tree") {
+    matching_options = StrCat(" --VocabTreeMatching.vocab_tree_path ", Quote(vocab_tree),
+                              " --VocabTreeMatching.num_images ", options.retrieval_neighbours);
+  } else if (matcher != "exhaustive") {
+    throw InputError(StrCat("colmap matcher: expected exhaustive, sequential or vocab_tree, got '", matcher, "'"));
+  }
   timed(matcher + "_matcher",
         StrCat(exe, " ", matcher, "_matcher --database_path ", Quote(database),
-               " --SiftMatching.use_gpu 0 --SiftMatching.num_threads ", threads),
+               " --SiftMatching.use_gpu 0 --SiftMatching.num_threads ", threads, matching_options),
         std::regex(R"(Matching (?:block|image) \[(\d+)/(\d+))"));
   timed("mapper",
         StrCat(exe, " mapper --database_path ", Quote(database), " --image_path ", Quote(image_dir),

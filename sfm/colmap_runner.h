@@ -1,5 +1,5 @@
 // Runs the colmap executable (Debian's colmap package, CPU only, headless): feature extraction with
-// one shared camera, exhaustive or sequential matching, the incremental mapper. Each stage's output
+// one shared camera, exhaustive, sequential or vocabulary-tree matching, the incremental mapper. Each stage's output
 // goes to WORK_DIR/<stage>.log; progress is shown per stage from COLMAP's own log lines.
 #ifndef SFM_COLMAP_RUNNER_H_
 #define SFM_COLMAP_RUNNER_H_
@@ -7,6 +7,8 @@
 #include <functional>
 #include <string>
 #include <vector>
+
+#include "util/error.h"
 
 namespace nerf {
 
@@ -26,11 +28,22 @@ struct ColmapOptions {
   // COLMAP default 2: a second descriptor for keypoints with two dominant orientations, ~1.5x the
   // descriptors to match. One is enough for photos taken upright, as NeRF captures are.
   int max_num_orientations = 1;
-  std::string matcher = "auto";     // exhaustive | sequential | auto (exhaustive up to 100 images)
   std::string camera_model = "SIMPLE_RADIAL";
   int num_threads = 0;              // 0: all cores
+  // Vocabulary tree built from the scene's own features (sequential and vocab_tree matching).
+  // COLMAP's default 65536 words take minutes of k-means on two cores; a few hundred photos with
+  // ~1k features each need far fewer words to find their neighbours.
+  int vocab_tree_words = 1024;
+  int vocab_tree_iterations = 3;    // k-means iterations (COLMAP default 11)
+  // vocab_tree matching: each photo with its this many most similar photos (COLMAP default 100).
+  int retrieval_neighbours = 15;
+  // sequential matching: each photo with the next `sequential_overlap` (COLMAP default 10), and loop
+  // detection every `loop_detection_period` photos against its `loop_detection_images` most
+  // similar (COLMAP defaults 10 and 50).
+  int sequential_overlap = 10;
+  int loop_detection_period = 10;
+  int loop_detection_images = 30;
   void Check() const;               // throws InputError
-  std::string ChosenMatcher(size_t n_images) const;
 };
 
 struct ColmapStageReport {
@@ -38,9 +51,17 @@ struct ColmapStageReport {
   double seconds = 0;
 };
 
-// Runs the three stages on `image_dir`, writing WORK_DIR/database.db and WORK_DIR/sparse/N.
-// Throws InputError naming the stage and its log on failure or when colmap is missing.
-std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_images,
+// Runs the stages on `image_dir` with `matcher` (exhaustive | sequential | vocab_tree; the latter
+// two build WORK_DIR/vocab_tree.bin first), writing WORK_DIR/database.db and WORK_DIR/sparse/N.
+// A COLMAP stage that exited non-zero; `stage` is its name ("mapper", ...).
+class ColmapStageError : public InputError {
+ public:
+  ColmapStageError(const std::string& stage, const std::string& message) : InputError(message), stage(stage) {}
+  std::string stage;
+};
+
+// Throws ColmapStageError naming the stage and its log on failure, InputError when colmap is missing.
+std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_images, const std::string& matcher,
                                          const std::string& work_dir, const ColmapOptions& options);
 
 // Checks that the executable runs; throws InputError with the package to install otherwise.

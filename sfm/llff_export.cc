@@ -27,10 +27,9 @@ std::vector<const ColmapImage*> SortedImages(const ColmapModel& model) {
 
 }  // namespace
 
-ExportedPoses ExportLlffPoses(const ColmapModel& model) {
+ExportedPoses ExportLlffPoses(const ColmapModel& model, const SceneIntrinsics& intrinsics) {
   ExportedPoses out;
   for (const ColmapImage* image : SortedImages(model)) {
-    const ColmapCamera& camera = model.cameras.at(image->camera_id);
     const Eigen::Matrix4d world_from_cam =
         WorldFromCamFromColmap(image->cam_from_world_rotation, image->cam_from_world_translation);
     // Depth along the viewing direction (-backwards) of every point the image observes.
@@ -43,30 +42,31 @@ ExportedPoses ExportLlffPoses(const ColmapModel& model) {
     }
     CheckInput(!depths.empty(), image->name, "registered image sees no 3D point; cannot bound its depth");
     out.names.push_back(image->name);
-    out.poses_bounds.poses.push_back(LlffFromWorldFromCam(world_from_cam, camera.height, camera.width, camera.fx()));
+    out.poses_bounds.poses.push_back(
+        LlffFromWorldFromCam(world_from_cam, intrinsics.height, intrinsics.width, intrinsics.fx));
     out.poses_bounds.bounds.emplace_back(Percentile(depths, 0.1), Percentile(depths, 99.9));
   }
   return out;
 }
 
-std::string TransformsJson(const ColmapModel& model, const ExportedPoses& poses) {
-  const ColmapImage* first = SortedImages(model).front();
-  const ColmapCamera& camera = model.cameras.at(first->camera_id);
+std::string TransformsJson(const SceneIntrinsics& intrinsics, const ExportedPoses& poses,
+                           const std::vector<std::string>& file_names) {
+  CheckInput(file_names.size() == poses.names.size(), "transforms.json", "needs one image file per pose");
   nlohmann::json root;
-  root["fl_x"] = camera.fx();
-  root["fl_y"] = camera.fy();
-  root["cx"] = camera.cx();
-  root["cy"] = camera.cy();
-  root["w"] = camera.width;
-  root["h"] = camera.height;
-  root["camera_angle_x"] = 2.0 * std::atan(0.5 * camera.width / camera.fx());
-  root["camera_model"] = camera.model;
+  root["fl_x"] = intrinsics.fx;
+  root["fl_y"] = intrinsics.fy;
+  root["cx"] = intrinsics.cx;
+  root["cy"] = intrinsics.cy;
+  root["w"] = intrinsics.width;
+  root["h"] = intrinsics.height;
+  root["camera_angle_x"] = 2.0 * std::atan(0.5 * intrinsics.width / intrinsics.fx);
+  root["camera_model"] = intrinsics.model;
   nlohmann::json frames = nlohmann::json::array();
   for (size_t i = 0; i < poses.names.size(); ++i) {
     const Eigen::Matrix4d m = OpenGlFromWorldFromCam(WorldFromCamFromLlff(poses.poses_bounds.poses[i]));
     nlohmann::json matrix = nlohmann::json::array();
     for (int r = 0; r < 4; ++r) matrix.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-    frames.push_back({{"file_path", "images/" + poses.names[i]}, {"transform_matrix", matrix}});
+    frames.push_back({{"file_path", "images/" + file_names[i]}, {"transform_matrix", matrix}});
   }
   root["frames"] = frames;
   return root.dump(2) + "\n";

@@ -15,17 +15,27 @@
 
 namespace nerf {
 
+// The pinhole camera of the scene's images (after undistortion, where the lens had distortion).
+struct SceneIntrinsics {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::string model = "PINHOLE";  // the camera model the images follow
+};
+
 struct ExportedPoses {
   std::vector<std::string> names;  // sorted, registered images only
   LlffPosesBounds poses_bounds;
 };
 
-// Throws InputError when a registered image sees no 3D point (no bounds can be given).
-ExportedPoses ExportLlffPoses(const ColmapModel& model);
+// hwf of every row is (height, width, fx) of `intrinsics` (LLFF has one focal and a centred
+// principal point). Throws InputError when a registered image sees no 3D point (no bounds).
+ExportedPoses ExportLlffPoses(const ColmapModel& model, const SceneIntrinsics& intrinsics);
 
-// transforms.json: fl_x, fl_y, cx, cy, w, h, camera_angle_x and per frame "images/NAME" with the
-// 4x4 camera-to-world in OpenGL axes.
-std::string TransformsJson(const ColmapModel& model, const ExportedPoses& poses);
+// transforms.json: fl_x, fl_y, cx, cy, w, h, camera_angle_x, camera_model and per frame
+// "images/NAME" (file_names: the scene's image files, in the order of poses.names) with the 4x4
+// camera-to-world in OpenGL axes.
+std::string TransformsJson(const SceneIntrinsics& intrinsics, const ExportedPoses& poses,
+                           const std::vector<std::string>& file_names);
 
 }  // namespace nerf
 

@@ -19,12 +19,12 @@ using json = nlohmann::json;
 
 void PosePipelineOptions::Check() const {
   colmap.Check();
+  matcher.Check();
+  video.Check();
   if (!(min_registered_fraction > 0 && min_registered_fraction <= 1)) {
     throw InputError("min_registered_fraction must be in (0, 1]");
   }
-  for (int f : downscale_factors) {
-    if (f < 2) throw InputError("downscale factors must be >= 2");
-  }
+  if (!(images.max_ignored_shift_px >= 0)) throw InputError("max_ignored_shift_px must be >= 0");
 }
 
 namespace {
@@ -34,21 +34,65 @@ void Warn(PosePipelineReport* report, const std::string& message) {
   report->warnings.push_back(message);
 }
 
-// Copies (hard-links where possible) the photos into SCENE/images.
-void StageImages(const std::vector<fs::path>& photos, const fs::path& target) {
-  std::error_code error;
-  if (fs::exists(target)) {
-    for (const auto& entry : fs::directory_iterator(target)) fs::remove(entry.path(), error);
+// The photos of a folder, sorted by name (the order COLMAP and poses_bounds.npy use).
+std::vector<fs::path> ListPhotos(const std::string& images_dir, PosePipelineReport* report) {
+  std::vector<fs::path> photos;
+  for (const auto& entry : fs::directory_iterator(images_dir)) {
+    if (!entry.is_regular_file()) continue;
+    if (HasImageExtension(entry.path().string())) {
+      photos.push_back(entry.path());
+    } else {
+      Warn(report, StrCat("skipping ", entry.path().string(), " (not an image)"));
+    }
   }
+  std::sort(photos.begin(), photos.end());
+  CheckInput(!photos.empty(), images_dir, "contains no images (.jpg, .jpeg, .png, .tif)");
+  CheckInput(photos.size() >= 3, images_dir, "has ", photos.size(), " image(s); poses need at least 3 overlapping photos");
+  return photos;
+}
+
+std::vector<fs::path> VideoFrames(const std::string& video, const fs::path& scene, const VideoFrameOptions& options,
+                                  PosePipelineReport* report) {
+  std::fprintf(stderr, "[poses] extracting about %d frames from %s\n", options.target_frames, video.c_str());
+  const ExtractedFrames frames = ExtractVideoFrames(video, (scene / "video_frames").string(), options);
+  std::fprintf(stderr, "[poses] kept %zu of %d frames (the sharpest of each window) in %.1f s\n", frames.paths.size(),
+               frames.decoded_frames, frames.seconds);
+  report->stages.push_back({"video_frames", frames.seconds});
+  return std::vector<fs::path>(frames.paths.begin(), frames.paths.end());
+}
+
+// All photos must have one size (one camera); returns it.
+ImageSize CheckPhotoSizes(const std::vector<fs::path>& photos) {
+  ImageSize first;
+  for (size_t i = 0; i < photos.size(); ++i) {
+    const ImageSize size = ReadImageSize(photos[i].string());  // throws naming an unreadable file
+    if (i == 0) first = size;
+    CheckInput(size.width == first.width && size.height == first.height, photos[i].string(), "is ", size.width,
+               "x", size.height, " but ", photos[0].string(), " is ", first.width, "x", first.height,
+               " (mixed resolutions: use photos from one camera setting)");
+  }
+  return first;
+}
+
+// The photos as COLMAP reads them, in WORK/input_images: hard links, or upright copies of photos
+// stored rotated (EXIF orientation), since COLMAP reads pixels as stored.
+void StagePhotos(const std::vector<fs::path>& photos, const fs::path& target) {
+  std::error_code error;
+  fs::remove_all(target, error);
   fs::create_directories(target);
   for (const fs::path& photo : photos) {
     const fs::path destination = target / photo.filename();
+    const ImageSize size = ReadImageSize(photo.string());
+    if (size.orientation != 1) {
+      ResizeImageFile(photo.string(), destination.string(), size.width, size.height);
+      continue;
+    }
     fs::create_hard_link(photo, destination, error);
     if (error) fs::copy_file(photo, destination, fs::copy_options::overwrite_existing);
   }
 }
 
-json Fingerprint(const std::vector<fs::path>& photos, const PosePipelineOptions& options) {
+json Fingerprint(const std::vector<fs::path>& photos, const std::string& matcher, const PosePipelineOptions& options) {
   json f;
   for (const fs::path& photo : photos) {
     f["images"].push_back({photo.filename().string(), fs::file_size(photo),
@@ -58,7 +102,7 @@ json Fingerprint(const std::vector<fs::path>& photos, const PosePipelineOptions&
   f["max_num_features"] = options.colmap.max_num_features;
   f["first_octave"] = options.colmap.first_octave;
   f["max_num_orientations"] = options.colmap.max_num_orientations;
-  f["matcher"] = options.colmap.ChosenMatcher(photos.size());
+  f["matcher"] = matcher;
   f["camera_model"] = options.colmap.camera_model;
   return f;
 }
@@ -84,133 +128,170 @@ std::string LargestModel(const fs::path& sparse, PosePipelineReport* report) {
   return best;
 }
 
+// Why COLMAP's mapper made no model, in plain words, from what its log says.
+std::string MapperFailureReason(const std::string& log_path) {
+  std::string log;
+  try {
+    log = ReadFileToString(log_path);
+  } catch (const InputError&) {
+  }
+  if (log.find("No good initial image pair found") != std::string::npos) {
+    return "no pair of photos could start the reconstruction: the pairs that share enough features have too "
+           "little baseline between them (photos that are identical or taken from one spot). Move between photos, "
+           "walking around the subject";
+  }
+  if (log.find("Could not register") != std::string::npos || log.find("registered images: 0") != std::string::npos) {
+    return "the photos could not be joined into one reconstruction; take more photos with more overlap";
+  }
+  return "the photos share too few features (try more photos with more overlap, or less motion blur)";
+}
+
+// COLMAP's model of the photos: the one of an identical earlier run, or a new one.
+std::string RunOrReuseColmap(const std::vector<fs::path>& photos, const std::string& source, const fs::path& scene,
+                             const PosePipelineOptions& options, PosePipelineReport* report) {
+  const fs::path work = scene / "colmap";
+  fs::create_directories(work);
+  const json fingerprint = Fingerprint(photos, report->matcher.matcher, options);
+  const fs::path fingerprint_path = work / "inputs.json";
+  if (fs::exists(fingerprint_path) && json::parse(ReadFileToString(fingerprint_path.string())) == fingerprint) {
+    const std::string model_dir = LargestModel(work / "sparse", report);
+    report->reused = !model_dir.empty();
+    if (report->reused) return model_dir;
+  }
+  fs::remove(scene / "poses_bounds.npy");
+  fs::remove(fingerprint_path);
+  StagePhotos(photos, work / "input_images");
+  const ColmapOptions& c = options.colmap;
+  std::fprintf(stderr, "[poses] %zu photos; SIFT at <= %d px from octave %d, %d features with %d orientation(s)\n",
+               photos.size(), c.max_image_size, c.first_octave, c.max_num_features, c.max_num_orientations);
+  try {
+    for (const ColmapStageReport& stage :
+         RunColmap((work / "input_images").string(), photos.size(), report->matcher.matcher, work.string(), c)) {
+      report->stages.push_back(stage);
+    }
+  } catch (const ColmapStageError& error) {
+    // The mapper exits non-zero when it builds no model: that case gets its reason below.
+    if (error.stage != "mapper") throw;
+  }
+  const std::string model_dir = LargestModel(work / "sparse", report);
+  if (model_dir.empty()) {
+    const std::string reason = MapperFailureReason((work / "mapper.log").string());
+    // The folder says it holds no model; the next run starts afresh.
+    fs::remove_all(work / "sparse");
+    WriteStringAtomically((work / "FAILED.txt").string(), reason + "\n");
+    throw InputError(StrCat(source, ": COLMAP registered no images: ", reason, " (details: ", (work / "mapper.log").string(), ")"));
+  }
+  fs::remove(work / "FAILED.txt");
+  WriteStringAtomically(fingerprint_path.string(), fingerprint.dump(2));
+  return model_dir;
+}
+
+// The photos COLMAP registered (sorted); fails below min_registered_fraction, warns otherwise.
+std::vector<fs::path> RegisteredPhotos(const ColmapModel& model, const std::vector<fs::path>& photos,
+                                       const std::string& source, const PosePipelineOptions& options,
+                                       PosePipelineReport* report) {
+  std::set<std::string> registered;
+  for (const auto& [id, image] : model.images) registered.insert(image.name);
+  std::vector<fs::path> kept;
+  std::string missing;
+  for (const fs::path& photo : photos) {
+    if (registered.count(photo.filename().string())) {
+      kept.push_back(photo);
+    } else {
+      missing += " " + photo.filename().string();
+    }
+  }
+  if (kept.size() < photos.size()) {
+    const double fraction = static_cast<double>(kept.size()) / photos.size();
+    CheckInput(fraction >= options.min_registered_fraction, source, "only ", kept.size(), " of ", photos.size(),
+               " photos got a pose; not registered:", missing,
+               ". Try: more overlap between photos, --matcher exhaustive, or a larger --sift-size.");
+    Warn(report, StrCat(photos.size() - kept.size(), " photo(s) got no pose and are left out:", missing));
+  }
+  return kept;
+}
+
+LensCamera SceneLens(const ColmapModel& model, const std::string& source) {
+  CheckInput(model.cameras.size() == 1, source, "COLMAP's model has ", model.cameras.size(),
+             " cameras; the pipeline shares one camera between all photos");
+  const ColmapCamera& camera = model.cameras.begin()->second;
+  return LensCameraFromColmap(camera.model, static_cast<int>(camera.width), static_cast<int>(camera.height),
+                              camera.params);
+}
+
+std::string LensDescription(const ColmapModel& model) {
+  const ColmapCamera& camera = model.cameras.begin()->second;
+  std::string text = camera.model;
+  for (double p : camera.params) text += StrCat(" ", p);
+  return text;
+}
+
+void WriteReportJson(const fs::path& path, const PosePipelineReport& report, const PosePipelineOptions& options) {
+  json summary;
+  for (const ColmapStageReport& stage : report.stages) summary["stages"][stage.name] = stage.seconds;
+  summary["reused"] = report.reused;
+  summary["from_video"] = report.from_video;
+  summary["images"] = report.n_images;
+  summary["registered"] = report.n_registered;
+  summary["points"] = report.n_points;
+  summary["mean_reprojection_error_px"] = report.mean_reprojection_error;
+  summary["matcher"] = report.matcher.matcher;
+  summary["matcher_reason"] = report.matcher.reason;
+  if (report.matcher.order_score >= 0) summary["order_score"] = report.matcher.order_score;
+  summary["max_image_size"] = options.colmap.max_image_size;
+  summary["max_num_features"] = options.colmap.max_num_features;
+  summary["first_octave"] = options.colmap.first_octave;
+  summary["max_num_orientations"] = options.colmap.max_num_orientations;
+  summary["lens"] = report.lens_model;
+  summary["undistorted"] = report.images.undistorted;
+  summary["max_distortion_shift_px"] = report.images.max_shift_px;
+  summary["undistortion_zoom"] = report.images.zoom;
+  summary["training_images"] = report.images.training_factor == 1 ? "images" : StrCat("images_", report.images.training_factor);
+  summary["warnings"] = report.warnings;
+  WriteStringAtomically(path.string(), summary.dump(2) + "\n");
+}
+
 }  // namespace
 
-PosePipelineReport RecoverPoses(const std::string& images_dir, const std::string& scene_dir,
+PosePipelineReport RecoverPoses(const std::string& input, const std::string& scene_dir,
                                 const PosePipelineOptions& options) {
   options.Check();
   PosePipelineReport report;
-  CheckInput(fs::is_directory(images_dir), images_dir, "image folder not found");
-  std::vector<fs::path> photos;
-  for (const auto& entry : fs::directory_iterator(images_dir)) {
-    if (!entry.is_regular_file()) continue;
-    if (HasImageExtension(entry.path().string())) {
-      photos.push_back(entry.path());
-    } else {
-      Warn(&report, StrCat("skipping ", entry.path().string(), " (not an image)"));
-    }
-  }
-  std::sort(photos.begin(), photos.end());
-  CheckInput(!photos.empty(), images_dir, "contains no images (.jpg, .jpeg, .png, .tif)");
-  CheckInput(photos.size() >= 3, images_dir, "has ", photos.size(), " image(s); poses need at least 3 overlapping photos");
-  ImageSize first;
-  for (size_t i = 0; i < photos.size(); ++i) {
-    const ImageSize size = ReadImageSize(photos[i].string());  // throws naming an unreadable file
-    if (i == 0) first = size;
-    CheckInput(size.width == first.width && size.height == first.height, photos[i].string(), "is ", size.width,
-               "x", size.height, " but ", photos[0].string(), " is ", first.width, "x", first.height,
-               " (mixed resolutions: use photos from one camera setting)");
-  }
-  report.n_images = photos.size();
-  report.matcher = options.colmap.ChosenMatcher(photos.size());
-
   const fs::path scene(scene_dir);
-  const fs::path work = scene / "colmap";
-  fs::create_directories(work);
-  CheckInput(fs::absolute(images_dir) != fs::absolute(scene / "images"), images_dir,
+  report.from_video = fs::is_regular_file(input) && HasVideoExtension(input);
+  CheckInput(report.from_video || fs::is_directory(input), input,
+             fs::exists(input) ? "is neither a folder of photos nor a video (.mp4 .mov .m4v .avi .mkv .webm)"
+                               : "image folder not found (nor a video file of that name)");
+  CheckInput(fs::absolute(input).lexically_normal() != fs::absolute(scene / "images").lexically_normal(), input,
              "is the output's own images folder; choose another output folder");
-  const json fingerprint = Fingerprint(photos, options);
-  const fs::path fingerprint_path = work / "inputs.json";
-  std::string model_dir;
-  if (fs::exists(fingerprint_path) && json::parse(ReadFileToString(fingerprint_path.string())) == fingerprint) {
-    model_dir = LargestModel(work / "sparse", &report);
-    report.reused = !model_dir.empty();
-  }
-  if (!report.reused) {
-    fs::remove(scene / "poses_bounds.npy");
-    fs::remove(fingerprint_path);
-    StageImages(photos, work / "input_images");
-    std::fprintf(stderr,
-                 "[poses] %zu photos %dx%d; SIFT at <= %d px from octave %d, %d features with %d orientation(s), "
-                 "%s matching\n",
-                 photos.size(), first.width, first.height, options.colmap.max_image_size, options.colmap.first_octave,
-                 options.colmap.max_num_features, options.colmap.max_num_orientations, report.matcher.c_str());
-    report.stages = RunColmap((work / "input_images").string(), photos.size(), work.string(), options.colmap);
-    model_dir = LargestModel(work / "sparse", &report);
-    CheckInput(!model_dir.empty(), images_dir, "COLMAP registered no images: the photos share too few features. ",
-               "Try more photos with more overlap, or less motion blur.");
-    WriteStringAtomically(fingerprint_path.string(), fingerprint.dump(2));
-  }
+  const std::vector<fs::path> photos =
+      report.from_video ? VideoFrames(input, scene, options.video, &report) : ListPhotos(input, &report);
+  CheckPhotoSizes(photos);
+  report.n_images = photos.size();
+
+  std::vector<std::string> photo_paths(photos.begin(), photos.end());
+  report.matcher = ChooseMatcher(photo_paths, report.from_video, options.matcher);
+  std::fprintf(stderr, "[poses] matching: %s (%s)\n", report.matcher.matcher.c_str(), report.matcher.reason.c_str());
+  const std::string model_dir = RunOrReuseColmap(photos, input, scene, options, &report);
 
   const ColmapModel model = ReadColmapModel(model_dir);
   report.n_registered = model.images.size();
   report.n_points = model.points.size();
   report.mean_reprojection_error = model.MeanReprojectionError();
-  std::set<std::string> registered;
-  for (const auto& [id, image] : model.images) registered.insert(image.name);
-  std::vector<std::string> missing;
-  for (const fs::path& photo : photos) {
-    if (!registered.count(photo.filename().string())) missing.push_back(photo.filename().string());
-  }
-  if (!missing.empty()) {
-    std::string list;
-    for (const std::string& name : missing) list += " " + name;
-    const double fraction = static_cast<double>(report.n_registered) / photos.size();
-    CheckInput(fraction >= options.min_registered_fraction, images_dir, "only ", report.n_registered, " of ",
-               photos.size(), " photos got a pose; not registered:", list,
-               ". Try: more overlap between photos, --matcher exhaustive, or a larger --sift-size.");
-    Warn(&report, StrCat(missing.size(), " photo(s) got no pose and are left out:", list));
-  }
+  const std::vector<fs::path> kept = RegisteredPhotos(model, photos, input, options, &report);
 
-  // The scene folder: registered photos, downscaled sets, transforms.json, then poses_bounds.npy.
-  std::vector<fs::path> kept;
-  for (const fs::path& photo : photos) {
-    if (registered.count(photo.filename().string())) kept.push_back(photo);
-  }
-  StageImages(kept, scene / "images");
-  std::vector<int> factors;
-  for (int factor : options.downscale_factors) {
-    const fs::path folder = scene / StrCat("images_", factor);
-    fs::remove_all(folder);
-    if (first.width / factor < 64) continue;
-    fs::create_directories(folder);
-    factors.push_back(factor);
-  }
-  std::fprintf(stderr, "[poses] writing downscaled images (%zu photos x %zu sizes)\n", kept.size(), factors.size());
-  // Each photo is decoded once for all its sizes; photos in parallel.
-  std::vector<std::string> errors(kept.size());
-#pragma omp parallel for schedule(dynamic)
-  for (size_t k = 0; k < kept.size(); ++k) {
-    std::vector<ResizeTarget> targets;
-    for (int factor : factors) {
-      targets.push_back({(scene / StrCat("images_", factor) / (kept[k].stem().string() + ".png")).string(),
-                         first.width / factor, first.height / factor});
-    }
-    try {
-      ResizeImageFileTo(kept[k].string(), targets);
-    } catch (const std::exception& e) {
-      errors[k] = e.what();
-    }
-  }
-  for (const std::string& error : errors) {
-    if (!error.empty()) throw InputError(error);
-  }
-  const ExportedPoses poses = ExportLlffPoses(model);
-  WriteStringAtomically((scene / "transforms.json").string(), TransformsJson(model, poses));
-  json summary;
-  for (const ColmapStageReport& stage : report.stages) summary["stages"][stage.name] = stage.seconds;
-  summary["reused"] = report.reused;
-  summary["images"] = report.n_images;
-  summary["registered"] = report.n_registered;
-  summary["points"] = report.n_points;
-  summary["mean_reprojection_error_px"] = report.mean_reprojection_error;
-  summary["matcher"] = report.matcher;
-  summary["max_image_size"] = options.colmap.max_image_size;
-  summary["max_num_features"] = options.colmap.max_num_features;
-  summary["first_octave"] = options.colmap.first_octave;
-  summary["max_num_orientations"] = options.colmap.max_num_orientations;
-  summary["warnings"] = report.warnings;
-  WriteStringAtomically((work / "report.json").string(), summary.dump(2) + "\n");
+  // Scene images from the photos as COLMAP saw them, then the poses in their camera.
+  const LensCamera lens = SceneLens(model, input);
+  report.lens_model = LensDescription(model);
+  std::vector<std::string> staged;
+  for (const fs::path& photo : kept) staged.push_back((scene / "colmap" / "input_images" / photo.filename()).string());
+  std::fprintf(stderr, "[poses] writing the scene's images (%zu photos)\n", staged.size());
+  report.images = WriteSceneImages(staged, lens, scene.string(), options.images);
+  report.stages.push_back({"scene_images", report.images.seconds});
+  const ExportedPoses poses = ExportLlffPoses(model, report.images.intrinsics);
+  WriteStringAtomically((scene / "transforms.json").string(),
+                        TransformsJson(report.images.intrinsics, poses, report.images.file_names));
+  WriteReportJson(scene / "colmap" / "report.json", report, options);
   WriteLlffPosesBounds((scene / "poses_bounds.npy").string(), poses.poses_bounds);
   return report;
 }

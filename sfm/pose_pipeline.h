@@ -1,8 +1,12 @@
-// `nerf poses`: a folder of photos in, a scene folder out that `nerf train` reads directly:
-//   SCENE/images/ (the registered photos), images_2/4/8 (area-downscaled, as LLFF makes them),
-//   SCENE/poses_bounds.npy (written last: a folder without it is not a scene), SCENE/transforms.json,
-//   SCENE/colmap/ (database, sparse model, one log per stage, report.json).
-// A rerun with the same photos and options reuses the COLMAP model.
+// `nerf poses`: a folder of photos or a video in, a scene folder out that `nerf train` reads:
+//   SCENE/images/ (the registered photos, undistorted to a pinhole camera where the lens had
+//   distortion) and SCENE/images_N/ at the training size where the photos are larger
+//   (sfm/scene_images.h), SCENE/poses_bounds.npy (written last: a folder without it is not a
+//   scene), SCENE/transforms.json, SCENE/colmap/ (database, sparse model, one log per stage,
+//   report.json), SCENE/video_frames/ for a video.
+// Stages: (video frames) -> matcher choice -> COLMAP features, (vocabulary tree), matching, mapping
+// -> registered photos -> scene images -> poses. A rerun with the same photos and options reuses
+// the COLMAP model.
 #ifndef SFM_POSE_PIPELINE_H_
 #define SFM_POSE_PIPELINE_H_
 
@@ -10,30 +14,38 @@
 #include <vector>
 
 #include "sfm/colmap_runner.h"
+#include "sfm/matcher_choice.h"
+#include "sfm/scene_images.h"
+#include "sfm/video_frames.h"
 
 namespace nerf {
 
 struct PosePipelineOptions {
   ColmapOptions colmap;
+  MatcherChoiceOptions matcher;
+  VideoFrameOptions video;
+  SceneImagesOptions images;
   // Fail when fewer than this fraction of the photos get a pose.
   double min_registered_fraction = 0.75;
-  // Downscaled copies images_N for these N (skipped where the result would be under 64 px wide).
-  std::vector<int> downscale_factors = {2, 4, 8};
   void Check() const;  // throws InputError
 };
 
 struct PosePipelineReport {
-  std::vector<ColmapStageReport> stages;  // empty when the model was reused
+  std::vector<ColmapStageReport> stages;  // seconds per stage (COLMAP's empty when the model was reused)
   bool reused = false;
+  bool from_video = false;
   size_t n_images = 0;
   size_t n_registered = 0;
   size_t n_points = 0;
   double mean_reprojection_error = 0;
-  std::string matcher;
+  MatcherChoice matcher;
+  SceneImagesReport images;
+  std::string lens_model;  // COLMAP's camera model and parameters, for the report
   std::vector<std::string> warnings;
 };
 
-PosePipelineReport RecoverPoses(const std::string& images_dir, const std::string& scene_dir,
+// `input`: a folder of photos or a video file.
+PosePipelineReport RecoverPoses(const std::string& input, const std::string& scene_dir,
                                 const PosePipelineOptions& options);
 
 }  // namespace nerf

@@ -11,66 +11,13 @@
 #include "datasets/image.h"
 #include "datasets/llff_loader.h"
 #include "sfm/pose_test_util.h"
+#include "sfm/synthetic_scene_test_util.h"
 #include "util/error.h"
 #include "util/test_util.h"
 
 namespace nerf {
 namespace {
 namespace fs = std::filesystem;
-
-// Value noise: a hash of the integer lattice, bilinearly interpolated, several octaves.
-double Lattice(int x, int y, int seed) {
-  uint32_t h = static_cast<uint32_t>(x) * 374761393u + static_cast<uint32_t>(y) * 668265263u + seed * 2246822519u;
-  h = (h ^ (h >> 13)) * 1274126177u;
-  return ((h ^ (h >> 16)) & 0xffff) / 65535.0;
-}
-double Noise(double u, double v, int seed) {
-  double sum = 0, amplitude = 0.5, frequency = 4;
-  for (int octave = 0; octave < 5; ++octave) {
-    const double x = u * frequency, y = v * frequency;
-    const int xi = static_cast<int>(std::floor(x)), yi = static_cast<int>(std::floor(y));
-    const double fx = x - xi, fy = y - yi;
-    const double a = Lattice(xi, yi, seed + octave), b = Lattice(xi + 1, yi, seed + octave);
-    const double c = Lattice(xi, yi + 1, seed + octave), d = Lattice(xi + 1, yi + 1, seed + octave);
-    sum += amplitude * ((a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy);
-    amplitude *= 0.5;
-    frequency *= 2;
-  }
-  return sum;
-}
-
-// Renders the planes z = -4 (back), y = -1.2 (floor), x = -2.5 and x = 2.5 (walls).
-Image RenderPlanes(const Eigen::Matrix4d& world_from_cam, int width, int height, double focal) {
-  Image image(width, height, 3);
-  const Eigen::Vector3d origin = world_from_cam.block<3, 1>(0, 3);
-  for (int j = 0; j < height; ++j) {
-    for (int i = 0; i < width; ++i) {
-      const Eigen::Vector3d dir = world_from_cam.block<3, 3>(0, 0) *
-                                  Eigen::Vector3d((i + 0.5 - width / 2.0) / focal, -(j + 0.5 - height / 2.0) / focal, -1);
-      double best = 1e9;
-      Eigen::Vector2d uv(0, 0);
-      int plane = -1;
-      auto hit = [&](int axis, double value, int id, int u_axis, int v_axis) {
-        if (std::abs(dir[axis]) < 1e-9) return;
-        const double t = (value - origin[axis]) / dir[axis];
-        if (t > 0 && t < best) {
-          best = t;
-          const Eigen::Vector3d p = origin + t * dir;
-          uv = Eigen::Vector2d(p[u_axis], p[v_axis]);
-          plane = id;
-        }
-      };
-      hit(2, -4.0, 0, 0, 1);
-      hit(1, -1.2, 1, 0, 2);
-      hit(0, -2.5, 2, 2, 1);
-      hit(0, 2.5, 3, 2, 1);
-      for (int c = 0; c < 3; ++c) {
-        image.at(i, j, c) = plane < 0 ? 0.5f : static_cast<float>(Noise(uv[0], uv[1], 10 * plane + c));
-      }
-    }
-  }
-  return image;
-}
 
 std::vector<Eigen::Matrix4d> SyntheticCameras() {
   std::vector<Eigen::Matrix4d> cameras;

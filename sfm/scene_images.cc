@@ -1,0 +1,129 @@
+#include "sfm/scene_images.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cctype>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "datasets/llff_loader.h"
+#include "sfm/undistortion.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+
+namespace {
+
+bool IsJpeg(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".jpg" || ext == ".jpeg";
+}
+
+void WriteMat(const std::string& path, const cv::Mat& image) {
+  const std::vector<int> params = IsJpeg(path) ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 95}
+                                               : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, 1};
+  // The temporary keeps the extension, from which OpenCV picks the encoder.
+  WriteFileAtomically(path, [&](const std::string& temp) {
+    if (!cv::imwrite(temp, image, params)) throw InputError(StrCat(path, ": cannot write image"));
+  });
+}
+
+void RecreateFolder(const fs::path& folder) {
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+}
+
+}  // namespace
+
+SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
+                                   const std::string& scene_dir, const SceneImagesOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  SceneImagesReport report;
+  report.max_shift_px = lens.IsPinhole() ? 0.0 : MaxDistortionShift(lens);
+  report.undistorted = report.max_shift_px > options.max_ignored_shift_px;
+  UndistortedPinhole pinhole;
+  if (report.undistorted) {
+    pinhole = MakeUndistortedPinhole(lens);
+  } else {
+    pinhole.width = lens.width;
+    pinhole.height = lens.height;
+    pinhole.focal = std::sqrt(lens.fx * lens.fy);
+    pinhole.cx = 0.5 * lens.width;
+    pinhole.cy = 0.5 * lens.height;
+  }
+  report.zoom = pinhole.zoom;
+  report.intrinsics = {pinhole.width, pinhole.height, pinhole.focal, pinhole.focal, pinhole.cx, pinhole.cy, "PINHOLE"};
+  report.training_factor = TrainingDownscaleFactor(pinhole.width, pinhole.height);
+  const int factor = report.training_factor;
+  const int small_width = pinhole.width / factor, small_height = pinhole.height / factor;
+
+  const fs::path scene(scene_dir);
+  RecreateFolder(scene / "images");
+  for (const auto& entry : fs::directory_iterator(scene)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_directory() && name.rfind("images_", 0) == 0) fs::remove_all(entry.path());
+  }
+  if (factor > 1) fs::create_directories(scene / StrCat("images_", factor));
+  for (const std::string& photo : photos) {
+    const fs::path path(photo);
+    // Undistorted copies that are the training set are lossless.
+    const bool keep_name = !report.undistorted || (factor > 1 && IsJpeg(path));
+    report.file_names.push_back(keep_name ? path.filename().string() : path.stem().string() + ".png");
+  }
+
+  cv::Mat map_x, map_y;
+  if (report.undistorted) UndistortionMaps(lens, pinhole, &map_x, &map_y);
+  std::vector<std::string> errors(photos.size());
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i = next++; i < photos.size(); i = next++) {
+      try {
+        const fs::path target = scene / "images" / report.file_names[i];
+        if (!report.undistorted) {
+          std::error_code error;
+          fs::create_hard_link(photos[i], target, error);
+          if (error) fs::copy_file(photos[i], target, fs::copy_options::overwrite_existing);
+          if (factor == 1) continue;
+        }
+        // The photos as COLMAP saw them (they were staged upright, without an orientation tag).
+        cv::Mat image = cv::imread(photos[i], cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+        CheckInput(!image.empty(), photos[i], "cannot read image");
+        CheckInput(image.cols == lens.width && image.rows == lens.height, photos[i], "is ", image.cols, "x",
+                   image.rows, " but COLMAP's camera is ", lens.width, "x", lens.height);
+        if (report.undistorted) {
+          image = UndistortPhoto(image, map_x, map_y);
+          WriteMat(target.string(), image);
+        }
+        if (factor > 1) {
+          cv::Mat small;
+          cv::resize(image, small, cv::Size(small_width, small_height), 0, 0, cv::INTER_AREA);
+          WriteMat((scene / StrCat("images_", factor) / (fs::path(photos[i]).stem().string() + ".png")).string(), small);
+        }
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  const unsigned n_threads = std::max(1u, std::thread::hardware_concurrency());
+  // OpenCV's own threads would compete with ours.
+  const int cv_threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  for (unsigned t = 1; t < n_threads; ++t) threads.emplace_back(work);
+  work();
+  for (std::thread& thread : threads) thread.join();
+  cv::setNumThreads(cv_threads);
+  for (const std::string& error : errors) {
+    if (!error.empty()) throw InputError(error);
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace nerf
