@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <chrono>
+#include <numeric>
 #include <sstream>
 
 #include "nerf/distortion_loss.h"
@@ -22,6 +23,7 @@ void FastModelConfig::Check() const {
   field.Check();
   occupancy.Check();
   if (marching_steps < 16) throw InputError("marching_steps must be >= 16");
+  if (!(outer_lattice_scale >= 1 && outer_lattice_scale <= 64)) throw InputError("outer_lattice_scale must be in [1, 64]");
   if (ndc_depth_steps < 16) throw InputError("ndc_depth_steps must be >= 16");
   if (max_samples_per_ray < 1) throw InputError("max_samples_per_ray must be >= 1");
   if (batch_samples < 1024) throw InputError("batch_samples must be >= 1024");
@@ -29,10 +31,12 @@ void FastModelConfig::Check() const {
     throw InputError("need 1 <= initial_batch_rays <= max_batch_rays");
   }
   if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
+  if (!(adam_epsilon > 0)) throw InputError("adam_epsilon must be > 0 (Adam divides by sqrt(v) + epsilon)");
+  if (distortion_start_step < 0) throw InputError("distortion_start_step must be >= 0");
   if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
   if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
-  if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0)) {
-    throw InputError("distortion_weight and distortion_weight_ndc must be >= 0");
+  if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0) || !(distortion_weight_360 >= 0)) {
+    throw InputError("distortion_weight, distortion_weight_ndc and distortion_weight_360 must be >= 0");
   }
 }
 
@@ -42,6 +46,12 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
     box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
     box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
     box.step = 2.0f / config.ndc_depth_steps;
+  } else if (scene.space.contracted) {
+    box.contracted = true;
+    box.min = Eigen::Vector3f::Constant(-2.0f);
+    box.max = Eigen::Vector3f::Constant(2.0f);
+    box.step = (box.max - box.min).norm() / config.marching_steps;
+    box.outer_range = static_cast<float>(1.0 / config.outer_lattice_scale);
   } else {
     const Eigen::Vector3d focus = FocusPoint(scene);
     double distance = 0;
@@ -64,94 +74,7 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// [t0, t1] of the ray inside the box and between its near and far; false if empty.
-bool RayBoxRange(const Ray<float>& ray, const SamplingBox& box, float* t0, float* t1) {
-  float lo = ray.near, hi = ray.far;
-  for (int k = 0; k < 3; ++k) {
-    const float o = ray.origin[k], d = ray.direction[k];
-    if (std::abs(d) < 1e-12f) {
-      if (o < box.min[k] || o > box.max[k]) return false;
-      continue;
-    }
-    float a = (box.min[k] - o) / d, b = (box.max[k] - o) / d;
-    if (a > b) std::swap(a, b);
-    lo = std::max(lo, a);
-    hi = std::min(hi, b);
-  }
-  *t0 = lo;
-  *t1 = hi;
-  return lo < hi;
-}
-
-float DirectionNorm(const Ray<float>& ray) {
-  return std::sqrt(ray.direction[0] * ray.direction[0] + ray.direction[1] * ray.direction[1] +
-                   ray.direction[2] * ray.direction[2]);
-}
-
-// Marches the ray's lattice points t = t_first + i dt for i = *index, *index + 1, ... while t < t_end,
-// writing the t of those in occupied cells (at most max_samples) and advancing *index. Lattice
-// points are computed from their index, never accumulated, so skipping changes no kept sample's t.
-int MarchSegment(const Ray<float>& ray, float t_first, float dt, int* index, float t_end,
-                 const SamplingBox& box, const OccupancyGrid& grid, int max_samples, float* t_out) {
-  const Eigen::Vector3f extent = box.max - box.min;
-  const int res = grid.config().resolution;
-  // The ray in cell units (cell = origin_cells + t direction_cells), for the exits of empty blocks.
-  float origin_cells[3], inv_direction_cells[3];
-  bool moves[3];
-  for (int k = 0; k < 3; ++k) {
-    origin_cells[k] = (ray.origin[k] - box.min[k]) / extent[k] * res;
-    moves[k] = std::abs(ray.direction[k]) >= 1e-12f;
-    inv_direction_cells[k] = moves[k] ? extent[k] / (ray.direction[k] * res) : 0.0f;
-  }
-  const float inv_dt = 1.0f / dt;
-  int n = 0, i = *index;
-  while (n < max_samples) {
-    const float t = t_first + static_cast<float>(i) * dt;
-    if (!(t < t_end)) break;
-    int cell[3];
-    bool inside = true;
-    for (int k = 0; k < 3; ++k) {
-      const float unit = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / extent[k];
-      cell[k] = static_cast<int>(unit * res);
-      inside = inside && cell[k] >= 0 && cell[k] < res;
-    }
-    // Rounding can put the first or last lattice point just outside the box: step over it.
-    const int size = inside ? grid.EmptyBlockSize(cell[0], cell[1], cell[2]) : -1;
-    if (size == 0) {
-      if (t_out) t_out[n] = t;
-      ++n;
-      ++i;
-      continue;
-    }
-    if (size < 0) {
-      ++i;
-      continue;
-    }
-    // Empty: jump to the first lattice point past the block's exit. The 1e-3 step of slack makes
-    // the jump land on, never past, a point that rounding puts on the exit plane.
-    float t_exit = t_end;
-    for (int k = 0; k < 3; ++k) {
-      if (!moves[k]) continue;
-      const int first = cell[k] & ~(size - 1);
-      const float plane = static_cast<float>(inv_direction_cells[k] > 0 ? first + size : first);
-      t_exit = std::min(t_exit, (plane - origin_cells[k]) * inv_direction_cells[k]);
-    }
-    i += std::max(1, static_cast<int>(std::ceil((t_exit - t) * inv_dt - 1e-3f)));
-  }
-  *index = i;
-  return n;
-}
-
 }  // namespace
-
-int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const OccupancyGrid& grid,
-             int max_samples, float* t_out) {
-  float t0, t1;
-  if (!RayBoxRange(ray, box, &t0, &t1)) return 0;
-  const float dt = box.step / DirectionNorm(ray);
-  int index = 0;
-  return MarchSegment(ray, t0 + jitter * dt, dt, &index, t1, box, grid, max_samples, t_out);
-}
 
 FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
     : config_((config.Check(), config)),
@@ -167,21 +90,31 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       // The sampling box's step is 1 / marching_steps of its diagonal, 1 / ndc_depth_steps of NDC's
       // depth range.
       distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))),
-      distortion_weight_(config.distortion_weight_for(scene->space.ndc)) {
+      distortion_weight_(config.distortion_weight_for(scene->space)) {
   InitializeFastField(layout_, config.seed, params_.data());
+  if (box_.contracted) {
+    // A sample at contracted radius rho > 1 (world radius r = 1 / (2 - rho)) stands for the world
+    // length step r^2 / outer_range on a ray leaving the unit cube radially (du/ds of the lattice).
+    const float step = box_.step, outer_range = box_.outer_range;
+    occupancy_.SetSampleLengths([step, outer_range](const float* unit) {
+      float rho = 0;
+      for (int k = 0; k < 3; ++k) rho = std::max(rho, std::abs(4.0f * unit[k] - 2.0f));
+      if (rho <= 1.0f) return step;
+      const float r = 1.0f / (2.0f - rho);
+      return step * r * r / outer_range;
+    });
+  }
   adam_.set_sparse_range(0, layout_.grid().n_params());
   threads_.resize(omp_get_max_threads());
   for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
 }
 
-bool FastModel::TrainsOnRandomBackgrounds() const {
-  return scene_->has_alpha ? scene_->white_background && config_.random_background
-                           : config_.random_background_opaque;
+bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene) {
+  if (scene.has_alpha) return scene.white_background && config.random_background;
+  return config.random_background_opaque && !scene.space.contracted;
 }
 
-void FastModel::ToUnit(const float* p, float* unit) const {
-  for (int k = 0; k < 3; ++k) unit[k] = (p[k] - box_.min[k]) / (box_.max[k] - box_.min[k]);
-}
+bool FastModel::TrainsOnRandomBackgrounds() const { return nerf::TrainsOnRandomBackgrounds(config_, *scene_); }
 
 void FastModel::UpdateOccupancy() {
   const int stride =
@@ -195,6 +128,72 @@ void FastModel::UpdateOccupancy() {
       },
       config_.seed * 7919 + adam_.step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
   ++occupancy_updates_;
+}
+
+size_t FastModel::DropOccludedSamples(int n_rays, int dims) {
+  // Densities of every marched sample (density MLP only), in chunks of samples.
+  const size_t total = offsets_[n_rays];
+  densities_.resize(total);
+  const size_t chunk = 4096;
+  const int n_chunks = static_cast<int>((total + chunk - 1) / chunk);
+#pragma omp parallel
+  {
+    ThreadState& state = threads_[omp_get_thread_num()];
+#pragma omp for schedule(dynamic)
+    for (int c = 0; c < n_chunks; ++c) {
+      const size_t s0 = c * chunk, count = std::min(chunk, total - s0);
+      state.raw.resize(4 * count);
+      state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
+      field_.ForwardFromFeatures(params_.data(), nullptr, count, &state.ctx, state.raw.data());
+      for (size_t k = 0; k < count; ++k) densities_[s0 + k] = state.raw[4 * k + 3];
+    }
+  }
+  // Per ray, the samples up to the one after which less than min_transmittance of the light is left:
+  // exactly the samples rendering composites.
+  std::vector<int> visible(n_rays);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < n_rays; ++r) {
+    float transmittance = 1.0f;
+    int n = 0;
+    while (n < counts_[r] && transmittance >= config_.min_transmittance) {
+      const size_t i = offsets_[r] + n;
+      float alpha;
+      AlphaFromDensity{deltas_[i]}(&densities_[i], &alpha);
+      const float step_in[2] = {transmittance, alpha};
+      float step_out[2];
+      CompositeStep()(step_in, step_out);
+      transmittance = step_out[1];
+      ++n;
+    }
+    visible[r] = n;
+  }
+  std::vector<size_t> visible_offsets(n_rays + 1, 0);
+  for (int r = 0; r < n_rays; ++r) visible_offsets[r + 1] = visible_offsets[r] + visible[r];
+  const size_t kept = visible_offsets[n_rays];
+  if (kept == total) return kept;
+  // Gather the visible samples into the spare buffers, then swap them in.
+  spare_t_.resize(kept);
+  spare_deltas_.resize(kept);
+  spare_positions_.resize(3 * kept);
+  spare_directions_.resize(3 * kept);
+  spare_features_.resize(static_cast<size_t>(dims) * kept);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < n_rays; ++r) {
+    const size_t from = offsets_[r], to = visible_offsets[r], n = visible[r];
+    std::copy_n(&t_[from], n, &spare_t_[to]);
+    std::copy_n(&deltas_[from], n, &spare_deltas_[to]);
+    std::copy_n(&positions_[3 * from], 3 * n, &spare_positions_[3 * to]);
+    std::copy_n(&directions_[3 * from], 3 * n, &spare_directions_[3 * to]);
+    std::copy_n(&features_[dims * from], dims * n, &spare_features_[dims * to]);
+  }
+  t_.swap(spare_t_);
+  deltas_.swap(spare_deltas_);
+  positions_.swap(spare_positions_);
+  directions_.swap(spare_directions_);
+  features_.swap(spare_features_);
+  for (int r = 0; r < n_rays; ++r) counts_[r] = visible[r];
+  offsets_.assign(visible_offsets.begin(), visible_offsets.end());
+  return kept;
 }
 
 StepStats FastModel::Step() {
@@ -244,36 +243,43 @@ StepStats FastModel::Step() {
   offsets_.resize(n_rays + 1);
   offsets_[0] = 0;
   for (int r = 0; r < n_rays; ++r) offsets_[r + 1] = offsets_[r] + counts_[r];
-  const size_t total = offsets_[n_rays];
   const int dims = layout_.grid().config().output_dims();
-  t_.resize(total);
-  positions_.resize(3 * total);
-  directions_.resize(3 * total);
-  d_features_.resize(static_cast<size_t>(dims) * total);
+  {
+    const size_t total = offsets_[n_rays];
+    t_.resize(total);
+    deltas_.resize(total);
+    positions_.resize(3 * total);
+    directions_.resize(3 * total);
+    features_.resize(static_cast<size_t>(dims) * total);
+  }
 #pragma omp parallel for schedule(dynamic, 64)
   for (int r = 0; r < n_rays; ++r) {
     const Ray<float>& ray = batch_.rays[r];
     float* t = t_.data() + offsets_[r];
-    MarchRay(ray, jitter[r], box_, occupancy_, config_.max_samples_per_ray, t);
+    MarchRay(ray, jitter[r], box_, occupancy_, config_.max_samples_per_ray, t, deltas_.data() + offsets_[r]);
     for (int s = 0; s < counts_[r]; ++s) {
       const size_t i = offsets_[r] + s;
-      const float p[3] = {ray.origin[0] + t[s] * ray.direction[0], ray.origin[1] + t[s] * ray.direction[1],
-                          ray.origin[2] + t[s] * ray.direction[2]};
-      ToUnit(p, &positions_[3 * i]);
+      SamplePosition(ray, t[s], box_, &positions_[3 * i]);
       for (int k = 0; k < 3; ++k) directions_[3 * i + k] = ray.viewdir[k];
     }
   }
 
   // Hash encoding of the whole batch, level by level within each thread's half.
-  features_.resize(static_cast<size_t>(dims) * total);
 #pragma omp parallel
   {
+    const size_t total = offsets_[n_rays];
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
     const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
     layout_.grid().Forward(params_.data(), &positions_[3 * first], last - first, &features_[dims * first]);
   }
+  const size_t marched = offsets_[n_rays];
+  const size_t visible = DropOccludedSamples(n_rays, dims);
+  const size_t total = visible;  // from here on, the visible samples
+  d_features_.resize(static_cast<size_t>(dims) * total);
   lap(&timings_.march);
-  timings_.samples += total;
+  timings_.samples += marched;
+  timings_.occluded += marched - visible;
+  last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - visible) / marched : 0;
   // Chunks of whole rays with about 4096 samples each.
   std::vector<int> chunk_first = {0};
   for (int r = 0; r < n_rays; ++r) {
@@ -283,13 +289,14 @@ StepStats FastModel::Step() {
   const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
   std::vector<double> chunk_se(n_chunks, 0.0), chunk_distortion(n_chunks, 0.0);
   const float inv_count = 1.0f / (3.0f * n_rays);
+  const bool distortion_on = distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step;
   const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
 
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
     std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
-    std::vector<double> deltas(config_.max_samples_per_ray, box_.step);
+    std::vector<double> deltas(config_.max_samples_per_ray);
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
       const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
@@ -305,6 +312,7 @@ StepStats FastModel::Step() {
         const size_t local = offsets_[r] - s0;
         RayRenderOutput<float> out;
         const float* background = composite_on_background ? &backgrounds_[3 * r] : nullptr;
+        std::copy(&deltas_[offsets_[r]], &deltas_[offsets_[r]] + counts_[r], deltas.begin());
         CompositeRayWithDeltas(state.raw.data() + 4 * local, &t_[offsets_[r]], deltas.data(), counts_[r],
                                static_cast<const float*>(nullptr), background, &state.composite, &out);
         float d_rgb[3];
@@ -314,14 +322,15 @@ StepStats FastModel::Step() {
           se += value;
         }
         const float* d_weight = nullptr;
-        if (distortion_weight_ > 0 && counts_[r] > 0) {
+        if (distortion_on && counts_[r] > 0) {
           const int n = counts_[r];
           const float* t = &t_[offsets_[r]];
-          const float scale = distortion_scale_ * DirectionNorm(batch_.rays[r]);
+          RayLattice lattice;
+          MakeRayLattice(batch_.rays[r], box_, jitter[r], &lattice);
           state.distance.resize(n);
           state.d_weight.resize(n);
           state.widths.assign(n, box_.step * distortion_scale_);
-          for (int s = 0; s < n; ++s) state.distance[s] = t[s] * scale;
+          for (int s = 0; s < n; ++s) state.distance[s] = lattice.LatticeDistance(t[s]) * distortion_scale_;
           const float distortion = DistortionLossWithGradient(state.composite.weight.data(), state.distance.data(),
                                                               state.widths.data(), n, state.d_weight.data());
           const float d_scale = static_cast<float>(distortion_weight_) / n_rays;
@@ -367,14 +376,19 @@ StepStats FastModel::Step() {
   stats.psnr = -10.0 * std::log10(stats.loss);
   stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
                         std::pow(config_.budget_decay, run_progress_);
+  // The tables' gradients are finite exactly when d loss / d features is (the scatter multiplies
+  // it by trilinear weights in [0, 1]), and that is the smaller buffer to check.
+  stats.non_finite = NonFiniteStage(stats.loss, grads_.data() + mlp_begin, mlp_end - mlp_begin);
+  if (stats.non_finite.empty()) stats.non_finite = NonFiniteStage(0.0, d_features_.data(), dims * total);
+  if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
   lap(&timings_.adam);
 
-  // Rays per step follow the samples each ray needs.
-  const double samples_per_ray = std::max(1.0, static_cast<double>(total) / n_rays);
-  mean_samples_per_ray_ = samples_per_ray;
-  batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / samples_per_ray), 256,
-                           config_.max_batch_rays);
+  // Rays per step follow the cost of each ray: its visible samples, and half of its occluded ones
+  // (those are marched, encoded and take the density MLP, but none of the rest).
+  const double cost_per_ray = std::max(1.0, (total + 0.5 * (marched - total)) / n_rays);
+  mean_samples_per_ray_ = static_cast<double>(marched) / n_rays;
+  batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / cost_per_ray), 256, config_.max_batch_rays);
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
   lap(&timings_.occupancy);
   return stats;
@@ -404,14 +418,15 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
     FastField<float>::Context ctx;
     // Per pool slot.
     std::vector<Ray<float>> rays(pool_rays);
-    std::vector<float> t_first(pool_rays), t_end(pool_rays), dt(pool_rays), transmittance(pool_rays);
+    std::vector<RayLattice> lattices(pool_rays);
+    std::vector<float> transmittance(pool_rays);
     std::vector<int> next_index(pool_rays), pixel(pool_rays);
     std::vector<float> rgb(3 * pool_rays), depth(pool_rays), acc(pool_rays);
     std::vector<int> free_slots(pool_rays);
     for (int k = 0; k < pool_rays; ++k) free_slots[k] = pool_rays - 1 - k;
     std::vector<int> alive, sample_count;
     alive.reserve(pool_rays);
-    std::vector<float> sample_t, positions, directions, raw;
+    std::vector<float> sample_param, sample_t, sample_delta, positions, directions, raw;
     FastRenderStats local;
     double clock = Now();
     auto lap = [&clock](double* stage) {
@@ -443,15 +458,11 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
             rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, x, y, scene_->space));
             transmittance[k] = 1.0f;
             rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = depth[k] = acc[k] = 0.0f;
-            float t0, t1;
-            if (!RayBoxRange(rays[k], box_, &t0, &t1)) {
+            if (!MakeRayLattice(rays[k], box_, 0.5f, &lattices[k])) {
               finish(k);
               continue;
             }
-            dt[k] = box_.step / DirectionNorm(rays[k]);
-            t_first[k] = t0 + 0.5f * dt[k];
             next_index[k] = 0;
-            t_end[k] = t1;
             alive.push_back(k);
             ++local.rays;
           }
@@ -461,26 +472,29 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
       // One wave: each live ray marches a few samples, the field runs on all of them at once, then
       // each ray composites its samples front to back and ends when it is opaque.
       const int per_ray = std::clamp(wave_samples / static_cast<int>(alive.size()), 2, 64);
-      sample_t.resize(alive.size() * per_ray);
+      sample_param.resize(alive.size() * per_ray);
       sample_count.resize(alive.size());
       size_t n_samples = 0;
       for (size_t a = 0; a < alive.size(); ++a) {
         const int k = alive[a];
-        sample_count[a] = MarchSegment(rays[k], t_first[k], dt[k], &next_index[k], t_end[k], box_, occupancy_,
-                                       per_ray, &sample_t[n_samples]);
+        sample_count[a] = MarchSegment(rays[k], lattices[k], &next_index[k], box_, occupancy_, per_ray,
+                                       &sample_param[n_samples]);
         n_samples += sample_count[a];
       }
+      sample_t.resize(n_samples);
+      sample_delta.resize(n_samples);
       positions.resize(3 * n_samples);
       directions.resize(3 * n_samples);
       raw.resize(4 * n_samples);
       size_t i = 0;
       for (size_t a = 0; a < alive.size(); ++a) {
         const Ray<float>& ray = rays[alive[a]];
+        const RayLattice& lattice = lattices[alive[a]];
         for (int s = 0; s < sample_count[a]; ++s, ++i) {
-          const float t = sample_t[i];
-          const float p[3] = {ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
-                              ray.origin[2] + t * ray.direction[2]};
-          ToUnit(p, &positions[3 * i]);
+          sample_t[i] = lattice.T(sample_param[i]);
+          if (lattice.contracted && sample_param[i] > lattice.inner) ++local.outer_samples;
+          sample_delta[i] = lattice.Delta(sample_param[i]);
+          SamplePosition(ray, sample_t[i], box_, &positions[3 * i]);
           for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
         }
       }
@@ -497,7 +511,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
           if (done) continue;
           ++local.composited;
           float alpha;
-          AlphaFromDensity{box_.step}(&raw[4 * i + 3], &alpha);
+          AlphaFromDensity{sample_delta[i]}(&raw[4 * i + 3], &alpha);
           const float step_in[2] = {transmittance[k], alpha};
           float step_out[2];
           CompositeStep()(step_in, step_out);
@@ -529,6 +543,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         stats->samples += local.samples;
         stats->composited += local.composited;
         stats->rays += local.rays;
+        stats->outer_samples += local.outer_samples;
       }
     }
   }
@@ -562,7 +577,8 @@ std::string FastModel::Describe() const {
   std::ostringstream out;
   out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
       << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
-      << " samples/ray, occupancy " << 100.0 * occupancy_.OccupiedFraction() << "%";
+      << " samples/ray (" << 100.0 * last_occluded_fraction_ << "% behind opaque), occupancy "
+      << 100.0 * occupancy_.OccupiedFraction() << "%";
   if (TrainsOnRandomBackgrounds()) {
     out << ", trained on random backgrounds";
   }

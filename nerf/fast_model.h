@@ -20,6 +20,7 @@
 #include "nerf/model.h"
 #include "nerf/occupancy_grid.h"
 #include "nerf/ray_batch.h"
+#include "nerf/ray_marching.h"
 
 namespace nerf {
 
@@ -33,6 +34,9 @@ struct FastModelConfig {
   // 26.63 dB in two runs, 9 samples (7.7 with min_transmittance 1e-2), 0.40 s per frame.
   // (Without the distortion loss, 256 scored 0.8 dB below 440.)
   int ndc_depth_steps = 96;
+  // Contracted (360) scenes: the lattice beyond the unit cube, in contracted space, is this many
+  // times coarser than inside it (the background is seen at a fraction of the subject's detail).
+  double outer_lattice_scale = 4;
   int max_samples_per_ray = 1024;
   int batch_samples = 1 << 18;     // target samples per training step
   int initial_batch_rays = 4096;
@@ -65,32 +69,41 @@ struct FastModelConfig {
   // 27.02 dB and 1.73 s per frame (44.6 samples per ray without the opaque backgrounds: 26.29 dB,
   // 1.96 s); 0: 26.88 dB, 6.13 s.
   double distortion_weight_ndc = 0.01;
-  double distortion_weight_for(bool ndc) const { return ndc ? distortion_weight_ndc : distortion_weight; }
+  // Contracted (unbounded 360) scenes, with distances measured in the lattice parameter s. Bonsai,
+  // 10 minutes, 32 held-out views: 0.1 gave 25.44 dB, SSIM 0.707, 1.1-1.3 s per 800x533 frame;
+  // 0.03: 25.28 dB, 0.703, 1.9 s (5 minutes: 0 gave 23.79 dB and 2.74 s, 0.03 24.88 dB and 1.48 s).
+  double distortion_weight_360 = 0.1;
+  // The distortion loss acts from this step on. From the first step, while the field is still
+  // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera:
+  // on the synthetic 360 scene (fast_training_360_test, 400 steps) held-out views stayed at 20 dB
+  // with it from step 0 (and at 20.4 with a linear ramp over the 400 steps), reached 26.4 dB
+  // without it and 28.3 dB with it from step 200. 256 is the end of the occupancy grid's warm-up.
+  int distortion_start_step = 256;
+  double distortion_weight_for(const RaySpace& space) const {
+    return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
+  }
   uint64_t seed = 0;
   void Check() const;  // throws InputError
 };
 
-// The box that samples live in, in ray space (world for pinhole rays, NDC coordinates for NDC).
-struct SamplingBox {
-  Eigen::Vector3f min = Eigen::Vector3f::Constant(-1), max = Eigen::Vector3f::Constant(1);
-  float step = 0.01f;  // ray-space distance between samples
-};
+// Whether the fast model trains `scene` on random background colours per ray: RGBA scenes shown
+// on white (config.random_background), opaque photos (config.random_background_opaque) except in
+// a contracted space, which holds the photos' real background out to infinity (every pixel is the
+// field's to explain; there is no background colour to randomise).
+bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene);
 
 // NDC scenes: x, y in [-1.5, 1.5] (other views see past the reference frame), z in [-1, 1], step
-// 2 / ndc_depth_steps. Others: a cube around the point nearest to all optical axes, its half-size the
-// mean camera distance times tan(half the horizontal field of view) - what a camera sees at the
-// centre's depth - and step diagonal / marching_steps.
+// 2 / ndc_depth_steps. Contracted (unbounded 360) scenes: the contracted cube [-2, 2]^3, step its
+// diagonal / marching_steps in s. Others: a cube around the point nearest to all optical axes, its
+// half-size the mean camera distance times tan(half the horizontal field of view) - what a camera
+// sees at the centre's depth - and step diagonal / marching_steps.
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config);
-
-// Ray parameters of the samples of one ray: fixed steps of box.step from the entry point (shifted by
-// jitter in [0, 1) steps), kept where the grid is occupied, at most max_samples. Returns the count.
-int MarchRay(const Ray<float>& ray, float jitter, const SamplingBox& box, const OccupancyGrid& grid,
-             int max_samples, float* t_out);
 
 // Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
 struct FastStepTimings {
   double sample = 0, march = 0, field = 0, hash_backward = 0, reduce = 0, adam = 0, occupancy = 0;
   double samples = 0;  // samples processed
+  double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
 };
 
 // What one rendered image cost (summed over both cores' threads for the seconds).
@@ -99,6 +112,7 @@ struct FastRenderStats {
   double samples = 0;  // field evaluations
   double composited = 0;  // of those, the ones composited before their ray ended
   double rays = 0;     // rays that entered the sampling box
+  double outer_samples = 0;  // contracted space: samples beyond the unit cube
 };
 
 class FastModel : public TrainableModel {
@@ -136,10 +150,13 @@ class FastModel : public TrainableModel {
     std::vector<float> distance, widths, d_weight;  // distortion loss, per sample of a ray
   };
   void UpdateOccupancy();
+  // Drops, per ray, the samples behind the point where less than min_transmittance of its light is
+  // left (as rendering stops there), before the MLPs and the reverse pass; updates counts_, offsets_
+  // and the sample buffers. Returns the samples kept.
+  size_t DropOccludedSamples(int n_rays, int dims);
   // RGBA scenes shown on white (config_.random_background) and opaque photos
   // (config_.random_background_opaque) train against random background colours.
   bool TrainsOnRandomBackgrounds() const;
-  void ToUnit(const float* p, float* unit) const;
 
   FastModelConfig config_;
   const PreparedScene* scene_;
@@ -157,13 +174,15 @@ class FastModel : public TrainableModel {
   FastStepTimings timings_;
   double mean_samples_per_ray_ = 0;
   double mean_distortion_ = 0;  // per ray, last step
+  double last_occluded_fraction_ = 0;  // last step: samples behind transmittance min_transmittance
   float distortion_scale_;  // ray-space distance -> units of the scene's depth range
   double distortion_weight_;  // config_.distortion_weight_for this scene's space
   double run_progress_ = 0;
   // Per-step sample buffers.
   std::vector<int> counts_;
   std::vector<size_t> offsets_;
-  std::vector<float> t_, deltas_, positions_, directions_, features_, d_features_;
+  std::vector<float> t_, deltas_, positions_, directions_, features_, d_features_, densities_;
+  std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
   std::vector<float> backgrounds_, targets_;  // 3 per ray
 };
 

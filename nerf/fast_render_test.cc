@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "datasets/blender_loader.h"
+#include "nerf/checkpoint.h"
 #include "nerf/fast_model.h"
 #include "nerf/rays.h"
 #include "util/test_util.h"
@@ -82,6 +83,39 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
 
 // Thin (the ray stays partly transparent), medium, and opaque within a few samples.
 INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender, ::testing::Values(1e-3, 1e-2, 0.5));
+
+// An occupancy grid with no occupied cell: rays march no sample, a training step still runs (every
+// ray shows its background) and changes nothing it should not, and a render is all background.
+TEST(FastModel, EmptyOccupancyGridThroughMarchStepAndRender) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  FastModel model(config, &scene);
+  Checkpoint state;
+  model.SaveState(&state);
+  std::fill(state.extra.begin(), state.extra.end(), 0.0f);
+  model.LoadState(state);
+  ASSERT_EQ(model.occupancy().OccupiedFraction(), 0.0);
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  std::vector<float> t(config.max_samples_per_ray);
+  for (int y = 0; y < view.camera.height; y += 9) {
+    for (int x = 0; x < view.camera.width; x += 9) {
+      const Ray<float> ray = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene.space));
+      ASSERT_EQ(MarchRay(ray, 0.5f, model.box(), model.occupancy(), config.max_samples_per_ray, t.data()), 0);
+    }
+  }
+  const StepStats stats = model.Step();
+  EXPECT_TRUE(stats.non_finite.empty()) << stats.non_finite;
+  EXPECT_TRUE(std::isfinite(stats.loss));
+  EXPECT_GT(stats.loss, 0.0);  // the object is not there to be seen
+  EXPECT_EQ(model.step(), 1);
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
+  for (size_t p = 0; p < image.opacity.size(); ++p) {
+    ASSERT_EQ(image.opacity[p], 0.0f) << p;
+    for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(image.rgb.pixels[3 * p + ch], 1.0f) << p;  // white background
+  }
+}
 
 }  // namespace
 }  // namespace nerf

@@ -81,7 +81,10 @@ void HashGrid::BlockCorners(const float* positions, size_t count, int level, uin
   alignas(64) float frac[3][kBlock];
   for (size_t s = 0; s < count; ++s) {
     for (int k = 0; k < 3; ++k) {
-      const float p = std::clamp(positions[3 * s + k], 0.0f, 1.0f) * scale;
+      // Clamped into [0, 1], with NaN sent to 0 (std::clamp would pass it on, and a NaN cell
+      // index is undefined behaviour): a bad position never indexes outside the tables.
+      const float x = positions[3 * s + k];
+      const float p = (x >= 0.0f ? std::min(x, 1.0f) : 0.0f) * scale;
       const float floor_p = std::floor(p);
       cell[k][s] = static_cast<uint32_t>(floor_p);
       frac[k][s] = p - floor_p;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -108,11 +109,13 @@ TEST(KernelsStability, AlphaOverExtremeDensitiesAndSpacings) {
   }
 }
 
+// Rays almost parallel to the image plane, and rays pointing backwards (d_z > 0), stay finite with
+// finite derivatives; away from the clamp |d_z| >= 1e-6 the Jet derivatives are the numeric ones.
 TEST(KernelsStability, NdcOfGrazingRays) {
   const NdcRay ndc{504, 378, 407.5, 407.5, 1.0};
-  for (double dz : {-1e-3, -1e-9, -1e-14, 0.0}) {
+  for (double dz : {-1e-3, -1e-9, -1e-14, 0.0, 1e-14, 1e-9, 1e-3, 0.5}) {
     for (bool use_float : {false, true}) {
-      const double in[6] = {0.0, 0.0, 0.0, 1.0, 0.5, dz};
+      const double in[6] = {0.1, -0.2, 0.05, 1.0, 0.5, dz};
       double out[6], jacobian[36];
       if (use_float) {
         float in_f[6], out_f[6], jac_f[36];
@@ -127,17 +130,54 @@ TEST(KernelsStability, NdcOfGrazingRays) {
       for (double v : jacobian) EXPECT_TRUE(std::isfinite(v)) << "dz " << dz << " float " << use_float;
     }
   }
+  // Where no clamp applies, the derivative is the true one.
+  // Nearly grazing rays (d_z = -0.05 and -1e-3: derivatives up to 1e6, a 1 / d_z^2 curve that
+  // defeats Ridders' wide first steps): central differences with a step far below |d_z|.
+  for (double dz : {-0.05, -1e-3}) {
+    const double x[6] = {0.1, -0.2, 0.05, 1.0, 0.5, dz};
+    double out[6], jacobian[36];
+    EvaluateWithJacobian<6, 6>(ndc, x, out, jacobian);
+    for (int i = 0; i < 6; ++i) {
+      const double h = i == 5 ? 1e-3 * std::abs(dz) : 1e-6;
+      double plus[6], minus[6], out_plus[6], out_minus[6];
+      std::copy(x, x + 6, plus);
+      std::copy(x, x + 6, minus);
+      plus[i] += h;
+      minus[i] -= h;
+      ndc(plus, out_plus);
+      ndc(minus, out_minus);
+      for (int o = 0; o < 6; ++o) {
+        const double numeric = (out_plus[o] - out_minus[o]) / (2 * h);
+        EXPECT_LT(RelativeError(jacobian[o * 6 + i], numeric, 1.0), 1e-5)
+            << "d_z " << dz << " output " << o << " input " << i;
+      }
+    }
+  }
+  ExpectJetMatchesNumericDiff<6, 6>(ndc, {0.1, -0.2, 0.05, 0.3, 0.5, 0.4}, 1e-6);
+  // Inside the clamp the direction's z is held at -1e-6: the output no longer depends on it.
+  double jacobian[36], out[6];
+  const double in[6] = {0.1, -0.2, 0.05, 1.0, 0.5, -1e-9};
+  EvaluateWithJacobian<6, 6>(ndc, in, out, jacobian);
+  for (int o = 0; o < 6; ++o) EXPECT_EQ(jacobian[o * 6 + 5], 0.0) << o;
 }
 
+// One compositing step at the extremes: exact values, and the Jet Jacobian equals the closed form
+// [[alpha, T], [1 - alpha + 1e-10, -T]] of w = T alpha, T' = T (1 - alpha + 1e-10).
 TEST(KernelsStability, CompositeStepOfOpaqueAndEmptySamples) {
-  for (float transmittance : {1.0f, 1e-30f, 0.0f}) {
-    for (float alpha : {0.0f, 1e-18f, 1.0f}) {
-      const float in[2] = {transmittance, alpha};
-      float out[2], jacobian[4];
+  for (double transmittance : {1.0, 1e-30, 0.0}) {
+    for (double alpha : {0.0, 1e-18, 1.0}) {
+      const double in[2] = {transmittance, alpha};
+      double out[2], jacobian[4];
       EvaluateWithJacobian<2, 2>(CompositeStep(), in, out, jacobian);
-      for (float v : out) EXPECT_TRUE(std::isfinite(v));
-      for (float v : jacobian) EXPECT_TRUE(std::isfinite(v));
-      EXPECT_GE(out[1], 0.0f);
+      EXPECT_EQ(out[0], transmittance * alpha);
+      EXPECT_EQ(out[1], transmittance * (1 - alpha + 1e-10));
+      EXPECT_GE(out[1], 0.0);
+      EXPECT_EQ(jacobian[0], alpha);
+      EXPECT_EQ(jacobian[1], transmittance);
+      EXPECT_EQ(jacobian[2], 1 - alpha + 1e-10);
+      EXPECT_EQ(jacobian[3], -transmittance);
+      // An opaque sample passes on only the 1e-10 floor, never a negative transmittance.
+      if (alpha == 1.0) EXPECT_NEAR(out[1], transmittance * 1e-10, 1e-25);
     }
   }
 }

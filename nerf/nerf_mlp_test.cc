@@ -59,7 +59,6 @@ void CheckMlpGradients(const NerfMlpConfig& config) {
   InitializeNerfMlp(layout, 11, params.data());
   Eigen::MatrixXd pts(config.input_dims, batch), views(config.input_view_dims, batch),
       weights(4, batch);
-  for (double* m : {pts.data(), views.data(), weights.data()}) (void)m;
   pts = pts.unaryExpr([&](double) { return normal(rng); });
   views = views.unaryExpr([&](double) { return normal(rng); });
   weights = weights.unaryExpr([&](double) { return normal(rng); });

@@ -19,6 +19,7 @@
 #include "nerf/random.h"
 #include "nerf/rays.h"
 #include "nerf/sampling.h"
+#include "nerf/scene_contraction.h"
 #include "nerf/volume_rendering.h"
 
 namespace nerf {
@@ -35,6 +36,10 @@ struct NerfModelConfig {
   bool lindisp = false;     // sample linearly in disparity rather than depth
   double raw_noise_std = 0.0;  // std of noise added to raw density while training (1e0 for LLFF)
   bool white_background = false;
+  // Unbounded 360 scene (the scene's RaySpace::contracted): depths stratified in the lattice
+  // parameter s of nerf/scene_contraction.h (linear in depth inside the unit cube, in disparity
+  // beyond, to infinity) and points contracted before the positional encoding, as mip-NeRF 360.
+  bool contract = false;
 
   void Check() const;  // throws std::invalid_argument
   NerfMlpConfig CoarseMlp() const;
@@ -171,8 +176,25 @@ void NerfRenderer<T>::Forward(const T* params, const Ray<T>* rays, int n_rays,
     double norm2 = 0;
     for (int k = 0; k < 3; ++k) norm2 += ValueOf(ray.direction[k]) * ValueOf(ray.direction[k]);
     ws->direction_norms[r] = std::sqrt(norm2);
-    StratifiedDepths(ValueOf(ray.near), ValueOf(ray.far), nc, config_.lindisp, mode.perturb,
-                     &ws->rngs[r], depths.data());
+    if (config_.contract) {
+      // Stratified in s from the near distance to (just short of) infinity, then s -> depth.
+      const float origin[3] = {static_cast<float>(ValueOf(ray.origin[0])), static_cast<float>(ValueOf(ray.origin[1])),
+                               static_cast<float>(ValueOf(ray.origin[2]))};
+      const float unit_direction[3] = {
+          static_cast<float>(ValueOf(ray.direction[0]) / ws->direction_norms[r]),
+          static_cast<float>(ValueOf(ray.direction[1]) / ws->direction_norms[r]),
+          static_cast<float>(ValueOf(ray.direction[2]) / ws->direction_norms[r])};
+      const double inner = UnitCubeExit(origin, unit_direction);
+      const double s_near = UnboundedRayParameter(ValueOf(ray.near) * ws->direction_norms[r], inner);
+      StratifiedDepths(s_near, inner + 1.0 - 1e-3, nc, false, mode.perturb, &ws->rngs[r], depths.data());
+      for (double& z : depths) {
+        UnboundedRayDistance{inner}(&z, &z);
+        z /= ws->direction_norms[r];
+      }
+    } else {
+      StratifiedDepths(ValueOf(ray.near), ValueOf(ray.far), nc, config_.lindisp, mode.perturb,
+                       &ws->rngs[r], depths.data());
+    }
     for (int s = 0; s < nc; ++s) ws->coarse.z[static_cast<size_t>(r) * nc + s] = T(depths[s]);
   }
   RunPass(params, coarse_mlp_, rays, mode, ws, &ws->coarse, coarse);
@@ -214,8 +236,12 @@ void NerfRenderer<T>::RunPass(const T* params, const NerfMlp<T>& mlp, const Ray<
     for (int s = 0; s < n; ++s) {
       const Eigen::Index col = static_cast<Eigen::Index>(r) * n + s;
       const T z = pass->z[col];
-      const T point[3] = {ray.origin[0] + ray.direction[0] * z, ray.origin[1] + ray.direction[1] * z,
-                          ray.origin[2] + ray.direction[2] * z};
+      T point[3] = {ray.origin[0] + ray.direction[0] * z, ray.origin[1] + ray.direction[1] * z,
+                    ray.origin[2] + ray.direction[2] * z};
+      if (config_.contract) {
+        const T world[3] = {point[0], point[1], point[2]};
+        ContractPoint()(world, point);
+      }
       position_encoding_(point, &pass->pts(0, col));
       if (config_.use_viewdirs) {
         std::copy(view_code.begin(), view_code.end(), &pass->views(0, col));

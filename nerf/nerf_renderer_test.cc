@@ -1,10 +1,13 @@
 #include "nerf/nerf_renderer.h"
 
 #include <ceres/jet.h>
+#include <omp.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
+#include "nerf/render_image.h"
 #include "nerf/test_helpers.h"
 
 namespace nerf {
@@ -24,14 +27,21 @@ NerfModelConfig TinyNerf(int n_importance) {
   return config;
 }
 
-std::vector<Ray<double>> SomeRays(bool ndc) {
+enum class Space { kBox, kNdc, kContracted };
+
+std::vector<Ray<double>> SomeRays(Space kind) {
   PinholeCamera camera{16, 12, 14.0, 14.0, 8.0, 6.0};
   Eigen::Matrix4d world_from_cam = Eigen::Matrix4d::Identity();
   world_from_cam.block<3, 3>(0, 0) = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()).toRotationMatrix();
   world_from_cam.block<3, 1>(0, 3) << 0.1, -0.2, 0.3;
   RaySpace space;
-  if (ndc) {
+  if (kind == Space::kNdc) {
     space = {true, 0.0, 1.0, 16, 12, 14.0, 14.0, 1.0};
+  } else if (kind == Space::kContracted) {
+    // From inside the unit cube out to infinity: samples inside and beyond it.
+    space.contracted = true;
+    space.near = 0.05;
+    space.far = std::numeric_limits<double>::infinity();
   } else {
     space.near = 0.5;
     space.far = 2.5;
@@ -61,10 +71,11 @@ T Loss(const NerfRenderer<T>& renderer, const std::vector<T>& params,
   return loss;
 }
 
-void CheckWholeNerfGradients(int n_importance, bool ndc, bool check_finite_differences) {
-  SCOPED_TRACE(testing::Message() << "n_importance " << n_importance << " ndc " << ndc);
-  const NerfModelConfig config = TinyNerf(n_importance);
-  const std::vector<Ray<double>> rays = SomeRays(ndc);
+void CheckWholeNerfGradients(int n_importance, Space space, bool check_finite_differences) {
+  SCOPED_TRACE(testing::Message() << "n_importance " << n_importance << " space " << static_cast<int>(space));
+  NerfModelConfig config = TinyNerf(n_importance);
+  config.contract = space == Space::kContracted;
+  const std::vector<Ray<double>> rays = SomeRays(space);
   std::mt19937 rng(2);
   std::normal_distribution<double> normal;
   std::vector<double> g(6 * rays.size());
@@ -116,10 +127,34 @@ void CheckWholeNerfGradients(int n_importance, bool ndc, bool check_finite_diffe
 }
 
 TEST(NerfRenderer, WholeTinyNerfGradientsMatchJetsAndFiniteDifferences) {
-  for (bool ndc : {false, true}) {
-    CheckWholeNerfGradients(/*n_importance=*/0, ndc, /*check_finite_differences=*/true);
-    CheckWholeNerfGradients(/*n_importance=*/4, ndc, /*check_finite_differences=*/false);
+  for (Space space : {Space::kBox, Space::kNdc, Space::kContracted}) {
+    CheckWholeNerfGradients(/*n_importance=*/0, space, /*check_finite_differences=*/true);
+    CheckWholeNerfGradients(/*n_importance=*/4, space, /*check_finite_differences=*/false);
   }
+}
+
+// A rendered image is the same bit for bit whatever the number of threads that render it (each
+// ray's random numbers come from its own stream).
+TEST(NerfRenderer, RenderedImageDoesNotDependOnTheThreadCount) {
+  const NerfModelConfig config = TinyNerf(4);
+  NerfRenderer<float> renderer(config);
+  std::vector<float> params(renderer.n_params());
+  renderer.Initialize(5, params.data());
+  const PinholeCamera camera{23, 17, 20.0, 20.0, 11.5, 8.5};
+  Eigen::Matrix4d world_from_cam = Eigen::Matrix4d::Identity();
+  world_from_cam.block<3, 1>(0, 3) << 0.1, -0.2, 1.5;
+  RaySpace space;
+  space.near = 0.5;
+  space.far = 2.5;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const RenderedImage one = RenderImage(renderer, params.data(), camera, world_from_cam, space, 8);
+  omp_set_num_threads(std::max(2, threads));
+  const RenderedImage many = RenderImage(renderer, params.data(), camera, world_from_cam, space, 8);
+  omp_set_num_threads(threads);
+  ASSERT_EQ(one.rgb.pixels.size(), many.rgb.pixels.size());
+  for (size_t k = 0; k < one.rgb.pixels.size(); ++k) ASSERT_EQ(one.rgb.pixels[k], many.rgb.pixels[k]) << k;
+  for (size_t k = 0; k < one.depth.size(); ++k) ASSERT_EQ(one.depth[k], many.depth[k]) << k;
 }
 
 TEST(NerfRenderer, RenderIsDeterministicForASeed) {
@@ -128,7 +163,7 @@ TEST(NerfRenderer, RenderIsDeterministicForASeed) {
   std::vector<float> params(renderer.n_params());
   renderer.Initialize(5, params.data());
   std::vector<Ray<float>> rays;
-  for (const Ray<double>& ray : SomeRays(false)) rays.push_back(CastRay<float>(ray));
+  for (const Ray<double>& ray : SomeRays(Space::kBox)) rays.push_back(CastRay<float>(ray));
   std::vector<uint64_t> ids = {1, 2, 3};
   float first[3][3];
   for (int run = 0; run < 2; ++run) {

@@ -42,6 +42,17 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
   RefreshOccupancy();
 }
 
+void OccupancyGrid::SetSampleLengths(const std::function<float(const float* unit_centre)>& length) {
+  const int r = config_.resolution;
+  cell_thresholds_.resize(density_.size());
+  const double min_opacity = -std::log1p(-config_.opacity_threshold);
+  for (size_t c = 0; c < density_.size(); ++c) {
+    const float centre[3] = {(c % r + 0.5f) / r, ((c / r) % r + 0.5f) / r, (c / (static_cast<size_t>(r) * r) + 0.5f) / r};
+    cell_thresholds_[c] = static_cast<float>(min_opacity / length(centre));
+  }
+  RefreshOccupancy();
+}
+
 void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
   const int r = config_.resolution;
   // Visited: the cells of this stride's phase and every occupied cell. Testing the occupied cells at
@@ -98,8 +109,13 @@ void OccupancyGrid::RefreshOccupancy() {
   // densities are all small) keeps its denser half instead of emptying the whole grid.
   double sum = 0;
   for (float d : density_) sum += d;
-  const float threshold = std::min<double>(density_threshold_, sum / density_.size());
-  for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
+  const float mean = static_cast<float>(sum / density_.size());
+  const float threshold = std::min(density_threshold_, mean);
+  if (cell_thresholds_.empty()) {
+    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
+  } else {
+    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > std::min(cell_thresholds_[c], mean);
+  }
   const int r = config_.resolution;
   std::fill(block_occupied_.begin(), block_occupied_.end(), 0);
   for (int z = 0; z < r; ++z) {

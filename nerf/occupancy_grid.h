@@ -54,6 +54,11 @@ class OccupancyGrid {
     }
     return 1 << (k - 1);
   }
+  // Where samples stand for different lengths in different cells (a contracted space: far cells'
+  // samples stand for long stretches of world), the length of a sample in each cell, given at the
+  // cell's centre in [0, 1]^3 box coordinates; the occupancy threshold of a cell is then the density
+  // that makes such a sample opacity_threshold opaque. Default: `step` everywhere.
+  void SetSampleLengths(const std::function<float(const float* unit_centre)>& length);
   // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells, the
   // density evaluated in parallel batches by `density`.
   void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
@@ -67,6 +72,7 @@ class OccupancyGrid {
   OccupancyGridConfig config_;
   Eigen::Vector3f box_min_, box_max_;
   float density_threshold_;
+  std::vector<float> cell_thresholds_;  // per cell when SetSampleLengths was called
   std::vector<float> density_;
   std::vector<uint8_t> occupied_;
   // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the

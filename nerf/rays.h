@@ -35,6 +35,9 @@ struct RaySpace {
   // The camera that defines NDC (width, height, fx, fy); near plane at z = -1 as in nerf-pytorch.
   double ndc_width = 0, ndc_height = 0, ndc_fx = 0, ndc_fy = 0;
   double ndc_near = 1.0;
+  // Unbounded 360 scene: samples are contracted (nerf/scene_contraction.h); the unit cube around
+  // the subject is kept as it is, and rays run from near to far = infinity.
+  bool contracted = false;
 };
 
 Ray<double> CameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i,

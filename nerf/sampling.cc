@@ -1,6 +1,7 @@
 #include "nerf/sampling.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace nerf {
 
@@ -22,10 +23,13 @@ void StratifiedDepths(double near, double far, int n, bool lindisp, bool perturb
 
 void SamplePdf(const double* bins, const double* weights, int n_bins, int n_samples, bool det,
                RandomStream* rng, double* samples) {
+  // Weights that are not finite, or negative, count as 0: the samples stay finite and inside the
+  // bins (such weights mean a diverged step, which training detects and stops at).
+  auto weight = [&](int b) { return std::isfinite(weights[b]) && weights[b] > 0 ? weights[b] : 0.0; };
   std::vector<double> cdf(n_bins + 1, 0.0);
   double total = 0.0;
-  for (int b = 0; b < n_bins; ++b) total += weights[b] + 1e-5;
-  for (int b = 0; b < n_bins; ++b) cdf[b + 1] = cdf[b] + (weights[b] + 1e-5) / total;
+  for (int b = 0; b < n_bins; ++b) total += weight(b) + 1e-5;
+  for (int b = 0; b < n_bins; ++b) cdf[b + 1] = cdf[b] + (weight(b) + 1e-5) / total;
   for (int s = 0; s < n_samples; ++s) {
     const double u = det ? (n_samples > 1 ? static_cast<double>(s) / (n_samples - 1) : 0.0)
                          : rng->Uniform();

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+
+#include <cmath>
 
 namespace nerf {
 namespace {
@@ -69,6 +72,32 @@ TEST(SamplePdf, FollowsThePdf) {
   int first = 0;
   for (double s : samples) first += s < 1.0;
   EXPECT_NEAR(first / 20000.0, 0.75, 0.01);
+}
+
+// Random u on degenerate weights: all zero gives samples spread evenly over the bins; NaN, infinite
+// and negative weights count as zero, so samples stay finite and inside the bins.
+TEST(SamplePdf, RandomSamplesOnZeroAndNonFiniteWeights) {
+  const int n_bins = 8;
+  std::vector<double> bins(n_bins + 1);
+  for (int b = 0; b <= n_bins; ++b) bins[b] = 2.0 + 0.5 * b;
+  const std::vector<double> zero(n_bins, 0.0);
+  std::vector<double> bad(n_bins, 0.0);
+  bad[2] = std::numeric_limits<double>::quiet_NaN();
+  bad[5] = std::numeric_limits<double>::infinity();
+  bad[6] = -3.0;
+  for (const std::vector<double>* weights : {&zero, static_cast<const std::vector<double>*>(&bad)}) {
+    RandomStream rng(7, 1);
+    std::vector<double> samples(4000);
+    SamplePdf(bins.data(), weights->data(), n_bins, samples.size(), /*det=*/false, &rng, samples.data());
+    double mean = 0;
+    for (double v : samples) {
+      ASSERT_TRUE(std::isfinite(v));
+      EXPECT_GE(v, bins.front());
+      EXPECT_LE(v, bins.back());
+      mean += v / samples.size();
+    }
+    EXPECT_NEAR(mean, 0.5 * (bins.front() + bins.back()), 0.05);  // uniform over [2, 6]
+  }
 }
 
 }  // namespace

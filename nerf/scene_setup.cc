@@ -61,17 +61,97 @@ Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector
   return m;
 }
 
-Eigen::Vector3d FocusPoint(const PreparedScene& scene) {
+namespace {
+
+Eigen::Vector3d FocusPointOf(const std::vector<Eigen::Matrix4d>& world_from_cams) {
   Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const PreparedView& view : scene.views) {
-    const Eigen::Vector3d forward = -view.world_from_cam.block<3, 1>(0, 2).normalized();
+  for (const Eigen::Matrix4d& pose : world_from_cams) {
+    const Eigen::Vector3d forward = -pose.block<3, 1>(0, 2).normalized();
     const Eigen::Matrix3d projector = Eigen::Matrix3d::Identity() - forward * forward.transpose();
     a += projector;
-    b += projector * view.world_from_cam.block<3, 1>(0, 3);
+    b += projector * pose.block<3, 1>(0, 3);
   }
   return a.ldlt().solve(b);
 }
+
+// Spread of the camera centres: eigenvalues (ascending) and eigenvectors of their covariance.
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> CentreSpread(const std::vector<Eigen::Matrix4d>& world_from_cams) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Matrix4d& pose : world_from_cams) mean += pose.block<3, 1>(0, 3);
+  mean /= static_cast<double>(world_from_cams.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Matrix4d& pose : world_from_cams) {
+    const Eigen::Vector3d d = pose.block<3, 1>(0, 3) - mean;
+    covariance += d * d.transpose();
+  }
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance);
+}
+
+}  // namespace
+
+Eigen::Vector3d FocusPoint(const PreparedScene& scene) {
+  std::vector<Eigen::Matrix4d> poses;
+  for (const PreparedView& view : scene.views) poses.push_back(view.world_from_cam);
+  return FocusPointOf(poses);
+}
+
+Eigen::Vector3d CameraUpDirection(const std::vector<Eigen::Matrix4d>& world_from_cams, bool* from_plane) {
+  Eigen::Vector3d mean_up = Eigen::Vector3d::Zero();
+  for (const Eigen::Matrix4d& pose : world_from_cams) mean_up += pose.block<3, 1>(0, 1).normalized();
+  mean_up.normalize();
+  const auto spread = CentreSpread(world_from_cams);
+  const bool planar = spread.eigenvalues()(0) < 0.5 * spread.eigenvalues()(1);
+  if (from_plane) *from_plane = planar;
+  if (planar) {
+    const Eigen::Vector3d normal = spread.eigenvectors().col(0);
+    return normal.dot(mean_up) < 0 ? Eigen::Vector3d(-normal) : normal;
+  }
+  return mean_up;
+}
+
+namespace {
+
+// Near distance of unbounded scenes, in the normalised units (the farthest camera at 1).
+constexpr double kUnboundedNear = 0.05;
+
+// Centre on the subject, up axis to +z, farthest camera on the unit cube (see the header).
+void NormaliseUnbounded(std::vector<Eigen::Matrix4d>* poses, PreparedScene* prepared) {
+  const Eigen::Vector3d focus = FocusPointOf(*poses);
+  bool up_from_plane = false;
+  const Eigen::Vector3d up = CameraUpDirection(*poses, &up_from_plane);
+  // +x along the camera centres' widest spread, made horizontal.
+  Eigen::Vector3d x = CentreSpread(*poses).eigenvectors().col(2);
+  x = (x - x.dot(up) * up);
+  if (x.norm() < 1e-6) x = up.unitOrthogonal();
+  x.normalize();
+  Eigen::Matrix3d normalised_from_world_rotation;
+  normalised_from_world_rotation.row(0) = x.transpose();
+  normalised_from_world_rotation.row(1) = up.cross(x).transpose();
+  normalised_from_world_rotation.row(2) = up.transpose();
+  double farthest = 0;
+  for (const Eigen::Matrix4d& pose : *poses) {
+    const Eigen::Vector3d centre = normalised_from_world_rotation * (pose.block<3, 1>(0, 3) - focus);
+    farthest = std::max(farthest, centre.lpNorm<Eigen::Infinity>());
+  }
+  CheckInput(farthest > 0, "scene", "all cameras sit at the point they look at; cannot normalise the scene");
+  prepared->scale = 1.0 / farthest;
+  // x_normalised = normalized_from_world * (scale * x_world), as for the LLFF normalisation.
+  prepared->normalized_from_world = Eigen::Matrix4d::Identity();
+  prepared->normalized_from_world.block<3, 3>(0, 0) = normalised_from_world_rotation;
+  prepared->normalized_from_world.block<3, 1>(0, 3) = -normalised_from_world_rotation * (prepared->scale * focus);
+  for (Eigen::Matrix4d& pose : *poses) {
+    pose.block<3, 1>(0, 3) *= prepared->scale;
+    pose = prepared->normalized_from_world * pose;
+  }
+  prepared->choices.push_back(
+      {"normalisation", "subject-centred",
+       StrCat("centre: the point nearest to all optical axes; up: ",
+              up_from_plane ? "normal of the camera centres' plane; " : "the cameras' mean up; ",
+              "scale: farthest camera at 1 (", farthest, " units of the input)")});
+}
+
+}  // namespace
 
 PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options) {
   options.Check();
@@ -100,7 +180,16 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
   }
   std::vector<Eigen::Matrix4d> poses;
   for (const View& view : scene.views) poses.push_back(view.world_from_cam);
-  if (!synthetic) {
+  const bool forward_facing = scene.kind == SceneKind::kForwardFacing;
+  prepared.space.ndc = options.ndc == Toggle::kAuto ? forward_facing : options.ndc == Toggle::kOn;
+  const bool surround = scene.kind == SceneKind::k360 && !scene.has_alpha;
+  prepared.space.contracted =
+      !prepared.space.ndc && (options.contract == Toggle::kAuto ? surround : options.contract == Toggle::kOn);
+  if (prepared.space.contracted) {
+    NormaliseUnbounded(&poses, &prepared);
+    min_bound *= prepared.scale;
+    max_bound *= prepared.scale;
+  } else if (!synthetic) {
     prepared.scale = 1.0 / (min_bound * options.bd_factor);
     for (Eigen::Matrix4d& pose : poses) pose.block<3, 1>(0, 3) *= prepared.scale;
     min_bound *= prepared.scale;
@@ -117,8 +206,6 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
   prepared.max_bound = max_bound;
 
   // Ray space.
-  const bool forward_facing = scene.kind == SceneKind::kForwardFacing;
-  prepared.space.ndc = options.ndc == Toggle::kAuto ? forward_facing : options.ndc == Toggle::kOn;
   if (prepared.space.ndc) {
     const PinholeCamera& camera = scene.views.front().camera;
     prepared.space.near = 0.0;
@@ -128,6 +215,9 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
     prepared.space.ndc_fx = camera.fx;
     prepared.space.ndc_fy = camera.fy;
     prepared.space.ndc_near = 1.0;
+  } else if (prepared.space.contracted) {
+    prepared.space.near = kUnboundedNear;
+    prepared.space.far = std::numeric_limits<double>::infinity();
   } else if (synthetic) {
     prepared.space.near = scene.near;
     prepared.space.far = scene.far;
@@ -135,13 +225,23 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
     prepared.space.near = 0.9 * min_bound;
     prepared.space.far = max_bound;
   }
+  // One choice for the ray space: NDC, a bounded box, or the contracted unbounded space.
+  std::string space_reason;
+  if (options.ndc != Toggle::kAuto || (!prepared.space.ndc && options.contract != Toggle::kAuto)) {
+    space_reason = "set by option";
+  } else if (prepared.space.ndc) {
+    space_reason = "cameras are forward-facing: unbounded depth maps to [0, 1]";
+  } else if (prepared.space.contracted) {
+    space_reason = "cameras surround the subject and the photos have a background all around: the unit cube "
+                   "around the subject is kept, everything beyond it out to infinity is contracted into the "
+                   "cube of radius 2";
+  } else {
+    space_reason = StrCat(scene.has_alpha ? "RGBA images: nothing exists outside the subject"
+                                          : StrCat(SceneKindName(scene.kind), " scene"),
+                          ": sample depth in [", prepared.space.near, ", ", prepared.space.far, "]");
+  }
   prepared.choices.push_back(
-      {"ndc", prepared.space.ndc ? "on" : "off",
-       options.ndc != Toggle::kAuto
-           ? "set by option"
-           : (forward_facing ? "cameras are forward-facing: unbounded depth maps to [0, 1]"
-                             : StrCat(SceneKindName(scene.kind), " scene: sample depth in [",
-                                      prepared.space.near, ", ", prepared.space.far, "]"))});
+      {"space", prepared.space.ndc ? "ndc" : prepared.space.contracted ? "contracted 360" : "box", space_reason});
 
   // Views with the background applied.
   for (size_t i = 0; i < scene.views.size(); ++i) {

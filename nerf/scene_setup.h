@@ -4,6 +4,10 @@
 // Forward-facing (LLFF) scenes follow nerf-pytorch's load_llff_data: scale so that the nearest bound
 // becomes 1 / bd_factor, re-centre on the average pose, then NDC rays (near 0, far 1). Without NDC:
 // near = 0.9 * min bound, far = max bound. Synthetic scenes keep their poses and bounds (2, 6).
+// 360 captures with a background (contracted space): centred on the subject (the point nearest to
+// all optical axes), turned so that the up axis (the normal of the plane the camera centres lie in,
+// or the cameras' mean up) is +z and the camera centres' main axis is +x, scaled so that the
+// farthest camera sits on the unit cube (max norm 1); rays from near = 0.05 to infinity.
 #ifndef NERF_SCENE_SETUP_H_
 #define NERF_SCENE_SETUP_H_
 
@@ -24,6 +28,9 @@ const char* ToggleName(Toggle toggle);
 
 struct SceneSetupOptions {
   Toggle ndc = Toggle::kAuto;               // auto: NDC exactly for forward-facing scenes
+  // auto: a contracted unbounded space exactly for 360 captures of opaque photos (a background all
+  // around); otherwise a bounded box.
+  Toggle contract = Toggle::kAuto;
   Toggle white_background = Toggle::kAuto;  // auto: on exactly for RGBA images
   double bd_factor = 0.75;                  // LLFF: nearest bound becomes 1 / bd_factor
   bool recenter = true;                     // LLFF: re-centre poses on their average
@@ -69,6 +76,13 @@ Eigen::Matrix4d ViewMatrix(const Eigen::Vector3d& backwards, const Eigen::Vector
 Eigen::Matrix4d AveragePose(const std::vector<Eigen::Matrix4d>& world_from_cams);
 
 PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options);
+
+// The up direction of a set of cameras (world_from_cam): the normal of the plane their centres lie
+// in, signed to agree with their mean up axis, when the centres are spread in a plane (the smallest
+// spread under half the middle one); otherwise the mean up axis.
+// *from_plane (if given) says which.
+Eigen::Vector3d CameraUpDirection(const std::vector<Eigen::Matrix4d>& world_from_cams,
+                                  bool* from_plane = nullptr);
 
 // The point nearest (least squares) to every camera's optical axis: what the cameras look at.
 Eigen::Vector3d FocusPoint(const PreparedScene& scene);

@@ -97,8 +97,18 @@ StepStats NerfTrainer::Step() {
   stats.psnr = -10.0 * std::log10(fine ? mse_fine : mse_coarse);
   stats.learning_rate =
       DecayedLearningRate(options_.learning_rate, options_.lrate_decay, adam_.step());
-  adam_.Step(stats.learning_rate, grads_.data(), params_.data());
+  stats.non_finite = NonFiniteStage(stats.loss, grads_.data(), grads_.size());
+  if (stats.non_finite.empty()) adam_.Step(stats.learning_rate, grads_.data(), params_.data());
   return stats;
+}
+
+std::string NonFiniteStage(double loss, const float* grads, size_t n) {
+  if (!std::isfinite(loss)) return "loss";
+  // A sum is NaN or infinite exactly when some term is (or the finite terms overflow, which is no
+  // better): one pass, no branch per value.
+  float sum = 0.0f;
+  for (size_t i = 0; i < n; ++i) sum += grads[i] * 0.0f;
+  return std::isfinite(sum) ? "" : "gradients";
 }
 
 }  // namespace nerf

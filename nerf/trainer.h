@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "nerf/adam.h"
@@ -34,7 +35,13 @@ struct StepStats {
   double loss = 0;         // coarse + fine MSE
   double psnr = 0;         // of the final (fine, else coarse) colour
   double learning_rate = 0;
+  // Where the step met a value that is not finite ("loss", "gradients"); empty if none. The step
+  // then leaves the parameters as they were.
+  std::string non_finite;
 };
+
+// "loss" if the loss is not finite, else "gradients" if one of the n gradients is not, else "".
+std::string NonFiniteStage(double loss, const float* grads, size_t n);
 
 class NerfTrainer {
  public:
