@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <string>
 
+#include "datasets/scene.h"
+
 namespace nerf {
 
 using Clock = std::chrono::steady_clock;
@@ -16,7 +18,7 @@ struct ConfigOverrides {
   std::string model;
   double minutes = -1;
   int64_t steps = -1;
-  std::string ndc, white_background;
+  std::string ndc, white_background, contract;
   int downsample = -1;
   bool half_res = false;
   int64_t seed = -1;
@@ -33,6 +35,7 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start);
 struct EvalArgs {
   std::string checkpoint, data_dir, split = "test", out_dir;
   bool json = false;
+  bool allow_other_scene = false;  // evaluate on a scene other than the one trained on
 };
 int RunEval(const EvalArgs& args);
 
@@ -41,6 +44,7 @@ struct RenderArgs {
   int frames = 120;
   double scale = 1.0;
   bool png = false;
+  bool allow_other_scene = false;
 };
 int RunRender(const RenderArgs& args);
 
@@ -55,11 +59,13 @@ int RunPoses(const PosesArgs& args);
 struct RunArgs {
   std::string images_dir, out_dir;
   PosesArgs poses;
-  ConfigOverrides overrides;  // minutes: the training budget (default 7)
+  ConfigOverrides overrides;  // minutes: the training budget (default by scene kind, DefaultRunMinutes)
   int frames = 120;
-  double video_scale = 0.5;   // video resolution relative to training
+  double video_scale = 1.0;   // video resolution relative to training
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
+// `nerf run`'s training minutes when --minutes and --steps are not given.
+double DefaultRunMinutes(SceneKind kind);
 
 }  // namespace nerf
 

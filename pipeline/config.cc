@@ -21,6 +21,7 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
   v("blender_test_skip", &c->blender_test_skip, 1, 1000);
   v("ndc", &c->ndc);
   v("white_background", &c->white_background);
+  v("contract", &c->contract);
   v("bd_factor", &c->bd_factor, 1e-3, 100);
   v("minutes", &c->minutes, 0, 1e6);
   v("steps", &c->steps, 0, 1e9);
@@ -52,6 +53,7 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     });
     f("marching_steps", &m.marching_steps, 16, 1 << 16);
     f("ndc_depth_steps", &m.ndc_depth_steps, 16, 1 << 16);
+    f("outer_lattice_scale", &m.outer_lattice_scale, 1, 64);
     f("max_samples_per_ray", &m.max_samples_per_ray, 1, 1 << 16);
     f("batch_samples", &m.batch_samples, 1024, 1 << 24);
     f("initial_batch_rays", &m.initial_batch_rays, 1, 1 << 20);
@@ -61,12 +63,14 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
     f("budget_decay", &m.budget_decay, 1e-6, 1);
     f("adam_beta1", &m.adam_beta1, 0, 1);
     f("adam_beta2", &m.adam_beta2, 0, 1);
-    f("adam_epsilon", &m.adam_epsilon, 0, 1);
+    f("adam_epsilon", &m.adam_epsilon, 1e-30, 1);
     f("min_transmittance", &m.min_transmittance, 0, 1);
     f("random_background", &m.random_background);
     f("random_background_opaque", &m.random_background_opaque);
     f("distortion_weight", &m.distortion_weight, 0, 1e3);
     f("distortion_weight_ndc", &m.distortion_weight_ndc, 0, 1e3);
+    f("distortion_weight_360", &m.distortion_weight_360, 0, 1e3);
+    f("distortion_start_step", &m.distortion_start_step, 0, 1e9);
   });
   v.Object("nerf", [&](Visitor& n) {
     NerfModelConfig& m = c->nerf;
@@ -173,6 +177,7 @@ void PipelineConfig::Check() const {
   }
   ParseToggle(ndc, "ndc");
   ParseToggle(white_background, "white_background");
+  ParseToggle(contract, "contract");
   if (minutes > 0 && steps > 0) throw InputError("give either minutes or steps, not both");
   fast.Check();
   try {

@@ -16,19 +16,20 @@ namespace nerf {
 struct PipelineConfig {
   std::string model = "fast";  // "fast" (hash grid, default) or "nerf" (the paper's MLP)
   // Data.
-  int llff_downsample = 0;     // LLFF image folder images_N; 0: 8 if images_8 exists, else 1
+  int llff_downsample = 0;     // LLFF image folder images_N; 0: DefaultLlffDownsample (<= 0.6 MP)
   bool blender_half_res = false;
   int blender_test_skip = 1;
   // Scene setup (auto decides from the data; see nerf/scene_setup.h).
   std::string ndc = "auto";               // auto | on | off
   std::string white_background = "auto";  // auto | on | off
+  std::string contract = "auto";          // auto | on | off: contracted unbounded space (360 scenes)
   double bd_factor = 0.75;
   // Budget: exactly one of minutes and steps is > 0.
   double minutes = 0;   // wall clock from process start, loading included
   int64_t steps = 0;
   // Reporting.
-  double eval_every_seconds = 60;  // held-out PSNR into report/metrics.csv
-  int eval_views = 1;              // held-out views rendered at each evaluation
+  double eval_every_seconds = 60;  // held-out estimate into report/metrics.csv (pipeline/heldout_eval.h)
+  int eval_views = 0;              // held-out views evaluated during training and at its end; 0: all
   double checkpoint_every_seconds = 300;
   uint64_t seed = 0;
   // Models.

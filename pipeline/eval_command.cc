@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/commands.h"
-#include "pipeline/image_metrics.h"
+#include "pipeline/heldout_eval.h"
 #include "pipeline/report.h"
 #include "pipeline/session.h"
 #include "util/error.h"
@@ -26,43 +26,39 @@ int RunEval(const EvalArgs& args) {
   if (!args.out_dir.empty()) EnsureWritableFolder(args.out_dir);
 
   const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/true);
+  CheckSceneMatchesCheckpoint(checkpoint, args.checkpoint, loaded, args.allow_other_scene);
   const PreparedScene& scene = loaded.prepared;
   std::unique_ptr<TrainableModel> model = MakeModel(info.config, &scene);
   model->LoadState(checkpoint);
   const std::vector<int> views = scene.ViewsInSplit(split);
   CheckInput(!views.empty(), data_dir, "has no ", args.split, " views");
 
+  std::vector<Image> rendered;
+  const HeldOutMetrics metrics = EvaluateFull(*model, scene, views, &rendered);
   json per_view = json::array();
-  double psnr_sum = 0, ssim_sum = 0, mse_sum = 0, seconds = 0;
-  for (int v : views) {
-    const PreparedView& view = scene.views[v];
-    const auto start = std::chrono::steady_clock::now();
-    const RenderedImage rendered = model->Render(view.camera, view.world_from_cam);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double mse = MeanSquaredError(rendered.rgb, view.rgb);
-    const double psnr = Psnr(mse), ssim = Ssim(rendered.rgb, view.rgb);
-    psnr_sum += psnr;
-    ssim_sum += ssim;
-    mse_sum += mse;
-    per_view.push_back({{"name", view.name}, {"psnr", psnr}, {"ssim", ssim}});
-    if (!args.json) std::printf("%-24s PSNR %6.2f dB  SSIM %.4f\n", view.name.c_str(), psnr, ssim);
+  for (size_t k = 0; k < views.size(); ++k) {
+    const PreparedView& view = scene.views[views[k]];
+    per_view.push_back({{"name", view.name}, {"psnr", metrics.view_psnr[k]}, {"ssim", metrics.view_ssim[k]}});
+    if (!args.json) {
+      std::printf("%-24s PSNR %6.2f dB  SSIM %.4f\n", view.name.c_str(), metrics.view_psnr[k], metrics.view_ssim[k]);
+    }
     if (!args.out_dir.empty()) {
-      WriteImage((fs::path(args.out_dir) / (fs::path(view.name).stem().string() + ".png")).string(), rendered.rgb);
+      WriteImage((fs::path(args.out_dir) / (fs::path(view.name).stem().string() + ".png")).string(), rendered[k]);
     }
   }
-  const double n = views.size();
+  const double seconds_per_view = metrics.render_seconds / views.size();
   if (args.json) {
-    json out = {{"psnr", psnr_sum / n},
-                {"ssim", ssim_sum / n},
-                {"psnr_of_mean_mse", Psnr(mse_sum / n)},
+    json out = {{"psnr", metrics.psnr},
+                {"ssim", metrics.ssim},
+                {"psnr_of_mean_mse", metrics.psnr_of_mean_mse},
                 {"split", args.split},
                 {"step", checkpoint.step},
-                {"seconds_per_view", seconds / n},
+                {"seconds_per_view", seconds_per_view},
                 {"views", per_view}};
     std::cout << out.dump() << std::endl;
   } else {
     std::printf("mean over %zu %s views: PSNR %.2f dB  SSIM %.4f  (%.2f s per view)\n", views.size(),
-                args.split.c_str(), psnr_sum / n, ssim_sum / n, seconds / n);
+                args.split.c_str(), metrics.psnr, metrics.ssim, seconds_per_view);
   }
   return 0;
 }

@@ -5,7 +5,10 @@
 
 namespace nerf {
 
-double Ssim(const Image& a, const Image& b) {
+namespace {
+
+// Mean of the SSIM map over `region`, averaged over channels.
+double MeanSsim(const Image& a, const Image& b, const cv::Rect& region) {
   if (a.width != b.width || a.height != b.height || a.channels != b.channels) {
     throw std::invalid_argument("Ssim: images differ in size");
   }
@@ -32,9 +35,25 @@ double Ssim(const Image& a, const Image& b) {
     cv::Mat denominator = (mu_x.mul(mu_x) + mu_y.mul(mu_y) + c1).mul(sxx + syy + c2);
     cv::Mat map;
     cv::divide(numerator, denominator, map);
-    total += cv::mean(map)[0];
+    total += cv::mean(map(region))[0];
   }
   return total / a.channels;
+}
+
+}  // namespace
+
+double Ssim(const Image& a, const Image& b) { return MeanSsim(a, b, cv::Rect(0, 0, a.width, a.height)); }
+
+double SsimInterior(const Image& a, const Image& b, int margin) {
+  if (a.width <= 2 * margin || a.height <= 2 * margin) throw std::invalid_argument("SsimInterior: image too small");
+  return MeanSsim(a, b, cv::Rect(margin, margin, a.width - 2 * margin, a.height - 2 * margin));
+}
+
+double SsimOver(const Image& a, const Image& b, int x, int y, int width, int height) {
+  if (x < 0 || y < 0 || width < 1 || height < 1 || x + width > a.width || y + height > a.height) {
+    throw std::invalid_argument("SsimOver: region outside the image");
+  }
+  return MeanSsim(a, b, cv::Rect(x, y, width, height));
 }
 
 }  // namespace nerf

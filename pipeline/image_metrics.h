@@ -9,6 +9,13 @@ namespace nerf {
 
 double Ssim(const Image& a, const Image& b);
 
+// The mean of SSIM's map over the pixels at least `margin` from the border (images that are a
+// window of a larger image, cut with that margin: the same values as in the larger image's map).
+double SsimInterior(const Image& a, const Image& b, int margin);
+
+// The mean of SSIM's map over the rectangle [x, x + width) x [y, y + height) of the images.
+double SsimOver(const Image& a, const Image& b, int x, int y, int width, int height);
+
 }  // namespace nerf
 
 #endif  // PIPELINE_IMAGE_METRICS_H_

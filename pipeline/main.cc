@@ -14,14 +14,21 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
   app->add_option("--model", o->model, "fast (hash grid, default) or nerf (the paper's MLP)")
       ->check(CLI::IsMember({"fast", "nerf"}));
   if (with_budget) {
-    auto* minutes = app->add_option("--minutes", o->minutes, "wall-clock budget from process start (default: train 10, run 7)");
-    auto* steps = app->add_option("--steps", o->steps, "number of training steps instead of a time budget");
+    auto* minutes = app->add_option("--minutes", o->minutes,
+                                    "wall-clock budget from process start, in (0, 1e6] (default: train 10; run 7, "
+                                    "or 12 for a 360 capture)")
+                        ->check(CLI::Range(1e-3, 1e6));
+    auto* steps = app->add_option("--steps", o->steps, "number of training steps instead of a time budget, >= 1")
+                      ->check(CLI::Range(int64_t{1}, int64_t{1000000000}));
     minutes->excludes(steps);
     steps->excludes(minutes);
   }
   app->add_option("--ndc", o->ndc, "NDC rays: auto (forward-facing scenes), on, off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
   app->add_option("--white-bkgd", o->white_background, "white background: auto (RGBA data), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  app->add_option("--contract", o->contract,
+                  "contracted unbounded space: auto (360 captures of opaque photos), on, off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
   app->add_option("--downsample", o->downsample, "LLFF: read images_N (default 8 where present)")
       ->check(CLI::Range(1, 64));
@@ -39,16 +46,16 @@ int main(int argc, char** argv) {
 
   nerf::RunArgs run;
   auto* run_cmd = app.add_subcommand("run", "poses -> scene setup -> training -> spiral video, end to end");
-  run_cmd->add_option("images", run.images_dir, "folder of photos")->required()->check(CLI::ExistingDirectory);
+  run_cmd->add_option("images", run.images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
   run_cmd->add_option("-o,--out", run.out_dir, "output folder")->required();
   run_cmd->add_option("--frames", run.frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
-  run_cmd->add_option("--video-scale", run.video_scale, "video resolution relative to training (default 0.5)")
+  run_cmd->add_option("--video-scale", run.video_scale, "video resolution relative to training (default 1)")
       ->check(CLI::Range(0.05, 4.0));
   AddConfigOptions(run_cmd, &run.overrides, true);
 
   nerf::PosesArgs poses;
   auto* poses_cmd = app.add_subcommand("poses", "recover camera poses with COLMAP; write a scene folder");
-  poses_cmd->add_option("images", poses.images_dir, "folder of photos")->required()->check(CLI::ExistingDirectory);
+  poses_cmd->add_option("images", poses.images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
   poses_cmd->add_option("-o,--out", poses.scene_dir, "scene folder to write")->required();
   for (CLI::App* cmd : {poses_cmd, run_cmd}) {
     nerf::PosesArgs* target = cmd == poses_cmd ? &poses : &run.poses;
@@ -56,8 +63,10 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(100, 10000));
     cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 4096)")
         ->check(CLI::Range(100, 100000));
-    cmd->add_option("--matcher", target->matcher, "auto, exhaustive or sequential")
-        ->check(CLI::IsMember({"auto", "exhaustive", "sequential"}));
+    cmd->add_option("--matcher", target->matcher,
+                    "auto (exhaustive up to 40 photos, else sequential for photos in capture order and "
+                    "vocab_tree for others), exhaustive, sequential or vocab_tree")
+        ->check(CLI::IsMember({"auto", "exhaustive", "sequential", "vocab_tree"}));
   }
 
   nerf::TrainArgs train;
@@ -75,17 +84,23 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"test", "train", "val"}));
   eval_cmd->add_flag("--json", eval.json, "print one JSON object");
   eval_cmd->add_option("--out", eval.out_dir, "also write the rendered views here");
+  eval_cmd->add_flag("--allow-other-scene", eval.allow_other_scene,
+                     "evaluate on a scene of another kind, format or resolution than the one trained on");
 
   nerf::RenderArgs render;
   auto* render_cmd = app.add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
   render_cmd->add_option("--checkpoint", render.checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
-  render_cmd->add_option("--path", render.path, "auto (spiral for forward-facing, else circle), spiral, circle, test")
-      ->check(CLI::IsMember({"auto", "spiral", "circle", "test"}));
+  render_cmd->add_option("--path", render.path,
+                          "auto (spiral for forward-facing, orbit for 360 captures, circle for synthetic), spiral, "
+                          "orbit, circle, test")
+      ->check(CLI::IsMember({"auto", "spiral", "orbit", "circle", "test"}));
   render_cmd->add_option("-o,--out", render.out_dir, "output folder")->required();
   render_cmd->add_option("--frames", render.frames, "frames on the path (default 120)")->check(CLI::Range(1, 10000));
   render_cmd->add_option("--scale", render.scale, "resolution relative to training (default 1)");
   render_cmd->add_flag("--png", render.png, "also write PNG frames");
   render_cmd->add_option("--data", render.data_dir, "scene folder (default: the one trained on)");
+  render_cmd->add_flag("--allow-other-scene", render.allow_other_scene,
+                       "render with the cameras of a scene other than the one trained on");
 
   CLI11_PARSE(app, argc, argv);
   try {

@@ -20,22 +20,27 @@ int RunRender(const RenderArgs& args) {
   EnsureWritableFolder(args.out_dir);
   const std::string data_dir = args.data_dir.empty() ? info.data_dir : args.data_dir;
   const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/false);
+  CheckSceneMatchesCheckpoint(checkpoint, args.checkpoint, loaded, args.allow_other_scene);
   const PreparedScene& scene = loaded.prepared;
   std::unique_ptr<TrainableModel> model = MakeModel(info.config, &scene);
   model->LoadState(checkpoint);
 
   std::string path = args.path;
-  if (path == "auto") path = scene.kind == SceneKind::kForwardFacing ? "spiral" : "circle";
+  if (path == "auto") {
+    path = scene.kind == SceneKind::kForwardFacing ? "spiral" : scene.kind == SceneKind::k360 ? "orbit" : "circle";
+  }
   std::vector<Eigen::Matrix4d> poses;
   if (path == "spiral") {
     poses = SpiralPath(scene, args.frames);
   } else if (path == "circle") {
     poses = CirclePath(scene, args.frames);
+  } else if (path == "orbit") {
+    poses = OrbitPath(scene, args.frames);
   } else if (path == "test") {
     for (int v : scene.ViewsInSplit(Split::kTest)) poses.push_back(scene.views[v].world_from_cam);
     CheckInput(!poses.empty(), data_dir, "has no test views for --path test");
   } else {
-    throw InputError(StrCat("--path: expected auto, spiral, circle or test, got '", args.path, "'"));
+    throw InputError(StrCat("--path: expected auto, spiral, orbit, circle or test, got '", args.path, "'"));
   }
   PinholeCamera camera = scene.views.front().camera;
   camera.width = std::max(2, static_cast<int>(camera.width * args.scale));

@@ -1,6 +1,6 @@
 // The error-versus-run-time report of a training run: report/metrics.csv (one row per log point:
-// step, wall seconds since process start, train PSNR, held-out PSNR where evaluated) and
-// report/psnr_vs_time.png, rewritten atomically as rows arrive.
+// step, wall seconds since process start, train PSNR, held-out PSNR and SSIM where evaluated, and
+// how they were measured) and report/psnr_vs_time.png, rewritten atomically as rows arrive.
 #ifndef PIPELINE_REPORT_H_
 #define PIPELINE_REPORT_H_
 
@@ -12,11 +12,21 @@
 
 namespace nerf {
 
+// How a row's held-out figures were measured.
+enum class HeldOutMeasure {
+  kNone,      // not evaluated at this row
+  kEstimate,  // HeldOutEstimator: a fixed pixel subset of every held-out view
+  kFull,      // full images of every held-out view: what `nerf eval` reports
+};
+const char* HeldOutMeasureName(HeldOutMeasure measure);
+
 struct MetricsRow {
   int64_t step = 0;
   double wall_seconds = 0;
   double train_psnr = 0;
   double heldout_psnr = -1;  // < 0: not evaluated at this row
+  double heldout_ssim = -1;
+  HeldOutMeasure measure = HeldOutMeasure::kNone;
 };
 
 class TrainingReport {

@@ -1,36 +1,24 @@
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
 
-#include "datasets/llff_loader.h"
+#include <nlohmann/json.hpp>
+
+#include "datasets/scene_loader.h"
 #include "pipeline/commands.h"
+#include "pipeline/report_page.h"
+#include "pipeline/run_summary.h"
 #include "pipeline/session.h"
+#include "util/atomic_file.h"
 
 namespace nerf {
 namespace fs = std::filesystem;
 
-namespace {
-
-// The images_N folder whose width is nearest 504 px, the resolution NeRF is evaluated at on LLFF.
-int ChooseDownsample(const std::string& scene_dir) {
-  int best = 1;
-  double best_gap = std::numeric_limits<double>::infinity();
-  for (int factor : {1, 2, 4, 8}) {
-    const fs::path folder = fs::path(scene_dir) / (factor == 1 ? "images" : "images_" + std::to_string(factor));
-    if (!fs::is_directory(folder)) continue;
-    const std::vector<std::string> files = ListImageFiles(folder.string());
-    if (files.empty()) continue;
-    const double gap = std::abs(ReadImageSize(files.front()).width - 504.0);
-    if (gap < best_gap) {
-      best_gap = gap;
-      best = factor;
-    }
-  }
-  return best;
+double DefaultRunMinutes(SceneKind kind) {
+  // Forward-facing and synthetic scenes converge in 7 minutes to what fern's Quick start shows
+  // (poses ~0.5 min, video ~1 min: ~9 minutes in all). A 360 capture's field holds the whole room
+  // around the subject: 10 minutes (bonsai, 252 photos: poses ~4 min, video ~3.5 min, within 20).
+  return kind == SceneKind::k360 ? 10 : 7;
 }
-
-}  // namespace
 
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   EnsureWritableFolder(args.out_dir);
@@ -48,9 +36,14 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   train.data_dir = scene_dir;
   train.out_dir = train_dir;
   train.overrides = args.overrides;
-  // 7 minutes of training leave room for poses (~1.5 min) and the video (~4 min) in 15 minutes.
-  if (train.overrides.minutes < 0 && train.overrides.steps < 0) train.overrides.minutes = 7;
-  if (train.overrides.downsample < 0) train.overrides.downsample = ChooseDownsample(scene_dir);
+  if (train.overrides.minutes < 0 && train.overrides.steps < 0) {
+    SceneLoadOptions load;
+    load.llff.load_images = false;
+    const SceneKind kind = LoadScene(scene_dir, load).kind;
+    train.overrides.minutes = DefaultRunMinutes(kind);
+    std::printf("Training budget: %.0f minutes (default for a %s scene; --minutes sets it)\n", train.overrides.minutes,
+                SceneKindName(kind));
+  }
   // The training budget counts from the start of training, not of the whole run.
   const int trained = RunTrain(train, Clock::now());
   if (trained != 0) return trained;
@@ -61,10 +54,32 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   render.out_dir = args.out_dir;
   render.frames = args.frames;
   render.scale = args.video_scale;
+  const auto video_start = Clock::now();
   const int rendered = RunRender(render);
   if (rendered != 0) return rendered;
+  const double video_seconds = std::chrono::duration<double>(Clock::now() - video_start).count();
+
+  // The run's page: the training's, with the poses stages before and the video after.
+  ReportPage page = TrainingReportPage(train_dir, args.out_dir);
+  std::vector<StageTime> stages;
+  const fs::path poses_report = fs::path(scene_dir) / "colmap" / "report.json";
+  if (fs::exists(poses_report)) {
+    const nlohmann::json poses_json = nlohmann::json::parse(ReadFileToString(poses_report.string()));
+    if (poses_json.contains("stages")) {
+      for (const auto& [name, seconds] : poses_json["stages"].items()) stages.push_back({"poses: " + name, seconds.get<double>()});
+    }
+  }
+  for (const StageTime& stage : page.stages) stages.push_back({"training run: " + stage.name, stage.seconds});
+  stages.push_back({"video", video_seconds});
+  page.stages = stages;
+  page.peak_memory_gib = PeakMemoryGiB();
+  page.video = "video_rgb.mp4";
+  page.disparity_video = "video_disparity.mp4";
+  const std::string page_path = (fs::path(args.out_dir) / "index.html").string();
+  WriteReportPage(page_path, page);
   const double minutes = std::chrono::duration<double>(Clock::now() - process_start).count() / 60.0;
   std::printf("Done in %.1f min. Video: %s\n", minutes, (fs::path(args.out_dir) / "video_rgb.mp4").string().c_str());
+  std::printf("Report: %s\n", page_path.c_str());
   return 0;
 }
 

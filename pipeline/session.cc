@@ -1,5 +1,6 @@
 #include "pipeline/session.h"
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -27,15 +28,14 @@ LoadedScene LoadSceneForTraining(const std::string& data_dir, const PipelineConf
   options.blender.test_skip = config.blender_test_skip;
   if (loaded.format == SceneFormat::kLlff) {
     loaded.llff_downsample = config.llff_downsample;
-    if (loaded.llff_downsample == 0) {
-      loaded.llff_downsample = fs::is_directory(fs::path(loaded.data_dir) / "images_8") ? 8 : 1;
-    }
+    if (loaded.llff_downsample == 0) loaded.llff_downsample = DefaultLlffDownsample(loaded.data_dir);
     options.llff.downsample = loaded.llff_downsample;
   }
   loaded.scene = LoadScene(loaded.data_dir, options);
   SceneSetupOptions setup;
   setup.ndc = ParseToggle(config.ndc, "ndc");
   setup.white_background = ParseToggle(config.white_background, "white_background");
+  setup.contract = ParseToggle(config.contract, "contract");
   setup.bd_factor = config.bd_factor;
   loaded.prepared = PrepareScene(loaded.scene, setup);
   return loaded;
@@ -45,6 +45,7 @@ std::unique_ptr<TrainableModel> MakeModel(const PipelineConfig& config, const Pr
   if (config.model == "fast") return std::make_unique<FastModel>(config.fast, scene);
   NerfModelConfig model = config.nerf;
   model.white_background = scene->white_background;
+  model.contract = scene->space.contracted;
   return std::make_unique<SeedNerfModel>(model, config.nerf_train, scene);
 }
 
@@ -54,7 +55,36 @@ std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& 
   meta["data"] = loaded.data_dir;
   meta["format"] = loaded.format == SceneFormat::kLlff ? "llff" : "blender";
   meta["llff_downsample"] = loaded.llff_downsample;
+  meta["scene"] = SceneSignature(loaded);
   return meta.dump(2);
+}
+
+json SceneSignature(const LoadedScene& loaded) {
+  const PreparedScene& p = loaded.prepared;
+  return {{"kind", SceneKindName(p.kind)},
+          {"format", loaded.format == SceneFormat::kLlff ? "llff" : "blender"},
+          {"width", p.views.front().camera.width},
+          {"height", p.views.front().camera.height},
+          {"views", p.views.size()}};
+}
+
+void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string& checkpoint_path,
+                                 const LoadedScene& loaded, bool allow_other) {
+  const json meta = json::parse(checkpoint.config_json);
+  const json now = SceneSignature(loaded);
+  std::string differences;
+  if (meta.contains("scene")) {
+    for (const auto& [key, value] : meta["scene"].items()) {
+      if (now.contains(key) && now[key] != value) {
+        differences += StrCat("; ", key, ": trained on ", value.dump(), ", this scene has ", now[key].dump());
+      }
+    }
+  } else if (meta.contains("format") && meta["format"] != now["format"]) {  // checkpoints from before the signature
+    differences += StrCat("; format: trained on ", meta["format"].dump(), ", this scene is ", now["format"].dump());
+  }
+  if (differences.empty() || allow_other) return;
+  throw InputError(StrCat(checkpoint_path, ": was trained on another scene than ", loaded.data_dir,
+                          differences, ". Give --allow-other-scene to use it anyway."));
 }
 
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
@@ -86,12 +116,24 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
   std::vector<SetupChoice> choices = p.choices;
   if (loaded.format == SceneFormat::kLlff) {
     choices.push_back({"images", StrCat("images_", loaded.llff_downsample),
-                       config.llff_downsample == 0 ? "default: the 1/8 set NeRF evaluates LLFF at, when present"
-                                                   : "set by option"});
+                       config.llff_downsample == 0
+                           ? StrCat("default: the largest image set of at most ", kMaxTrainingPixels / 1e6, " megapixels")
+                           : "set by option"});
   }
   if (config.model == "fast") {
     choices.push_back({"empty_space", "occupancy grid",
                        StrCat(config.fast.occupancy.resolution, "^3 cells skip samples where the density is low")});
+    const bool random = TrainsOnRandomBackgrounds(config.fast, p);
+    choices.push_back({"training_background", random ? "random colour per ray" : "none",
+                       random ? (p.has_alpha ? "RGBA images: the field must learn transparency, not paint the background"
+                                             : "opaque photos: any transparency left on a ray costs loss, so rays become opaque")
+                              : (p.space.contracted ? "the contracted space holds the photos' real background out to infinity"
+                                                    : "set by option")});
+    const double distortion = config.fast.distortion_weight_for(p.space);
+    if (distortion > 0) {
+      choices.push_back({"distortion_loss", StrCat("x", distortion),
+                         "mip-NeRF 360's distortion loss turns fog into surfaces that rays cross in few samples"});
+    }
   } else {
     choices.push_back({"empty_space", "hierarchical sampling",
                        "the seed model places its fine samples by the coarse weights"});
@@ -118,6 +160,18 @@ void InstallStopHandler() {
   auto handler = [](int) { StopRequested().store(true); };
   std::signal(SIGINT, handler);
   std::signal(SIGTERM, handler);
+}
+
+void RefuseOutputInsideInput(const std::string& out_dir, const std::string& input_dir) {
+  std::error_code error;
+  auto normal = [&](const std::string& dir) {
+    fs::path path = fs::weakly_canonical(fs::absolute(dir), error).lexically_normal();
+    return path.filename().empty() ? path.parent_path() : path;  // no trailing separator
+  };
+  const fs::path out = normal(out_dir), input = normal(input_dir);
+  const auto [end, unused] = std::mismatch(input.begin(), input.end(), out.begin(), out.end());
+  CheckInput(end != input.end(), out_dir, "is inside the input folder ", input.string(),
+             "; write outputs to a folder outside it so that the scene stays as it is");
 }
 
 void EnsureWritableFolder(const std::string& dir) {

@@ -31,6 +31,12 @@ std::unique_ptr<TrainableModel> MakeModel(const PipelineConfig& config, const Pr
 
 // What a checkpoint's config_json holds: the effective config and where the data came from.
 std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& loaded);
+// What identifies the scene a model was trained on: kind, format, resolution, view count.
+nlohmann::json SceneSignature(const LoadedScene& loaded);
+// Throws InputError saying what differs when `loaded` is not the scene the checkpoint records,
+// unless allow_other.
+void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string& checkpoint_path,
+                                 const LoadedScene& loaded, bool allow_other);
 struct CheckpointInfo {
   PipelineConfig config;
   std::string data_dir;
@@ -43,6 +49,9 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
 // Set by SIGINT / SIGTERM; long loops poll it, save and exit cleanly.
 std::atomic<bool>& StopRequested();
 void InstallStopHandler();
+
+// Fails with a clear message if `out_dir` is `input_dir` or inside it.
+void RefuseOutputInsideInput(const std::string& out_dir, const std::string& input_dir);
 
 // Fails with a clear message if `dir` cannot be created or written.
 void EnsureWritableFolder(const std::string& dir);

@@ -1,5 +1,9 @@
 # End-to-end tests of the `nerf` executable on the embedded scenes.
 nerf_add_test(cli_test SOURCES cli_test.cc LIBS nerf_util nlohmann_json::nlohmann_json)
-nerf_add_test(cli_run_test SOURCES cli_run_test.cc LIBS nerf_util nlohmann_json::nlohmann_json)
+nerf_add_test(cli_run_test SOURCES cli_run_test.cc LIBS nerf_util nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 add_dependencies(cli_test nerf)
 add_dependencies(cli_run_test nerf)
+target_include_directories(cli_run_test PRIVATE ${OpenCV_INCLUDE_DIRS})
+nerf_add_test(cli_reliability_test SOURCES cli_reliability_test.cc
+              LIBS nerf_core nerf_datasets nerf_util nlohmann_json::nlohmann_json)
+add_dependencies(cli_reliability_test nerf)

@@ -3,6 +3,10 @@
 
 #include <filesystem>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/browser_check.h"
 #include "tests/cli_helpers.h"
 #include "util/atomic_file.h"
 
@@ -27,7 +31,34 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
   EXPECT_TRUE(fs::exists(out / "train" / "report" / "psnr_vs_time.png"));
   const std::string csv = ReadFileToString((out / "train" / "report" / "metrics.csv").string());
   EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 2);
-  EXPECT_NE(r.output.find("ndc                on"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("space              ndc"), std::string::npos) << r.output;
+
+  // The report page, printed last, opens in a real browser: no console errors, every picture and
+  // the video loaded (the page's own check says so), and the screenshot shows something.
+  const fs::path page = out / "index.html";
+  EXPECT_NE(r.output.find("Report: " + page.string() + "\n"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.substr(r.output.rfind("Report: ")), "Report: " + page.string() + "\n");
+  ASSERT_TRUE(fs::exists(page));
+  const std::string html = ReadFileToString(page.string());
+  for (const std::string& part : {"<video", "video_rgb.mp4", "psnr_vs_time.png", "cameras.png", "progress_",
+                                  "heldout_", "Scene setup", "poses: ", "peak memory"}) {
+    EXPECT_NE(html.find(part), std::string::npos) << part;
+  }
+  EXPECT_EQ(html.find("http"), std::string::npos) << "the page links outside itself";
+  ASSERT_FALSE(ChromiumBinary().empty()) << "Chromium is needed for this test: bash scripts/install-deps.sh";
+  const BrowserResult browser = LoadInBrowser(page, out / "browser");
+  ASSERT_TRUE(browser.ran) << browser.log;
+  for (const std::string& line : browser.console) {
+    EXPECT_EQ(line.find("rror"), std::string::npos) << line;  // Error / error
+    EXPECT_EQ(line.find("Failed"), std::string::npos) << line;
+  }
+  EXPECT_NE(browser.dom.find("data-broken=\"0\""), std::string::npos) << browser.dom.substr(browser.dom.rfind("load-status") - 40, 400);
+  const cv::Mat shot = cv::imread(browser.screenshot.string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(shot.empty());
+  cv::Scalar mean, deviation;
+  cv::meanStdDev(shot, mean, deviation);
+  EXPECT_GT(deviation[0], 20.0) << "blank screenshot";
+  EXPECT_GT(cv::countNonZero(shot < 200), shot.total() / 50) << "almost nothing drawn";
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // bad input: a clear message, a non-zero exit, and no half-written outputs.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,12 +35,12 @@ TEST(CliLego, TrainEvalRender) {
   EXPECT_TRUE(fs::exists(dir / "config.json"));
   EXPECT_TRUE(fs::exists(dir / "report" / "psnr_vs_time.png"));
   const std::string csv = ReadFileToString((dir / "report" / "metrics.csv").string());
-  EXPECT_EQ(csv.rfind("step,wall_seconds,train_psnr,heldout_psnr\n", 0), 0u);
+  EXPECT_EQ(csv.rfind("step,wall_seconds,train_psnr,heldout_psnr,heldout_ssim,heldout_measured_on\n", 0), 0u);
   const auto setup = nlohmann::json::parse(ReadFileToString((dir / "setup.json").string()));
   EXPECT_EQ(setup["scene_kind"], "synthetic");
   // The setup says what it chose and why.
   EXPECT_NE(train.output.find("white_background   on"), std::string::npos) << train.output;
-  EXPECT_NE(train.output.find("ndc                off"), std::string::npos) << train.output;
+  EXPECT_NE(train.output.find("space              box"), std::string::npos) << train.output;
 
   const CommandResult eval = RunCommand(NerfBinary() + " eval --checkpoint " + (dir / "final.ckpt").string() + " --json");
   ASSERT_EQ(eval.exit_code, 0) << eval.output;
@@ -88,9 +90,8 @@ TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
   std::ofstream(dir / "config2.json") << R"({"leraning_rate": 1})";
   expect("train --data " + kLego + " -o " + (dir / "h").string() + " --config " + (dir / "config2.json").string(),
          "unknown option 'leraning_rate'");
-  // Nothing half-written.
-  EXPECT_FALSE(fs::exists(dir / "g" / "final.ckpt"));
-  EXPECT_FALSE(fs::exists(dir / "f" / "video_rgb.mp4"));
+  // Refused inputs leave nothing behind: no output folder is made before the inputs are checked.
+  for (const char* out : {"a", "b", "e", "f", "g", "h"}) EXPECT_FALSE(fs::exists(dir / out)) << out;
 }
 
 // Ctrl-C (SIGINT) during training saves OUT/last.ckpt and exits with 130 and no final.ckpt; --resume
@@ -134,6 +135,49 @@ TEST(CliLego, CtrlCSavesACheckpointAndResumeContinues) {
   ASSERT_EQ(eval.exit_code, 0) << eval.output;
   const auto json = nlohmann::json::parse(eval.output.substr(eval.output.find('{')));
   EXPECT_EQ(json["step"].get<int>(), total);
+}
+
+// The seed model (--model nerf) through the command line, eval on each split, and every render path
+// with PNG frames.
+TEST(CliLego, SeedModelSplitsAndRenderPaths) {
+  const fs::path dir = MakeTestTempDir();
+  // A small seed model, so that evaluating 125 views stays quick.
+  std::ofstream(dir / "small.json") << R"({"nerf": {"netdepth": 6, "netwidth": 16, "netdepth_fine": 6,
+      "netwidth_fine": 16, "N_samples": 8, "N_importance": 8, "N_rand": 256}})";
+  const CommandResult train = RunCommand(NerfBinary() + " train --data " + kLego + " -o " + (dir / "nerf").string() +
+                                         " --model nerf --steps 3 --half-res --config " + (dir / "small.json").string());
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  EXPECT_NE(train.output.find("hierarchical sampling"), std::string::npos) << train.output;
+  const std::string checkpoint = (dir / "nerf" / "final.ckpt").string();
+  for (const std::string split : {"test", "train", "val"}) {
+    const CommandResult eval = RunCommand(NerfBinary() + " eval --checkpoint " + checkpoint + " --json --split " + split);
+    if (split == "val") {  // lego_small has no validation views
+      EXPECT_NE(eval.exit_code, 0);
+      EXPECT_NE(eval.output.find("has no val views"), std::string::npos) << eval.output;
+      continue;
+    }
+    ASSERT_EQ(eval.exit_code, 0) << eval.output;
+    const auto json = nlohmann::json::parse(eval.output.substr(eval.output.find('{')));
+    EXPECT_EQ(json["split"], split);
+    EXPECT_EQ(json["views"].size(), split == "test" ? 25u : 100u);
+    EXPECT_TRUE(std::isfinite(json["psnr"].get<double>()));
+  }
+  for (const std::string path : {"auto", "spiral", "circle", "orbit", "test"}) {
+    const fs::path out = dir / ("render_" + path);
+    const CommandResult render = RunCommand(NerfBinary() + " render --checkpoint " + checkpoint + " --path " + path +
+                                            " --frames 3 --png -o " + out.string());
+    ASSERT_EQ(render.exit_code, 0) << path << "\n" << render.output;
+    const int frames = path == "test" ? 25 : 3;
+    auto frame = [&](int i) {
+      char name[16];
+      std::snprintf(name, sizeof(name), "%03d.png", i);
+      return out / "frames" / name;
+    };
+    EXPECT_TRUE(fs::exists(out / "video_rgb.mp4")) << path;
+    EXPECT_TRUE(fs::exists(frame(0))) << path;
+    EXPECT_TRUE(fs::exists(frame(frames - 1))) << path;
+    EXPECT_FALSE(fs::exists(frame(frames))) << path;
+  }
 }
 
 TEST(Cli, HelpListsTheSubcommands) {

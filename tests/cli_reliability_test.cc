@@ -1,0 +1,240 @@
+// Bad inputs refused early and runs that cannot silently train nonsense, through the command line:
+// each case checks the exit code, that the message names the file and the problem, and what is left
+// on disk.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "datasets/image.h"
+#include "datasets/npy.h"
+#include "nerf/checkpoint.h"
+#include "tests/cli_helpers.h"
+#include "util/atomic_file.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+namespace fs = std::filesystem;
+
+const std::string kLego = std::string(NERF_DATASETS_DIR) + "/lego_small";
+const std::string kFern = std::string(NERF_DATASETS_DIR) + "/fern";
+
+CommandResult Nerf(const std::string& args) { return RunCommand(NerfBinary() + " " + args); }
+
+// lego_small with 3 training and 2 held-out views: a few training steps leave the occupancy grid
+// full, so each evaluated view costs hundreds of samples per ray; two views keep that cheap.
+fs::path TinyLegoScene(const fs::path& dir) {
+  const fs::path scene = dir / "tiny_lego";
+  fs::create_directories(scene);
+  for (const std::string split : {"train", "test"}) {
+    nlohmann::json root = nlohmann::json::parse(ReadFileToString(kLego + "/transforms_" + split + ".json"));
+    root["frames"].erase(root["frames"].begin() + (split == "train" ? 3 : 2), root["frames"].end());
+    std::ofstream(scene / ("transforms_" + split + ".json")) << root.dump();
+    fs::create_directory_symlink(fs::absolute(kLego + "/" + split), scene / split);
+  }
+  return scene;
+}
+
+// An LLFF scene of fern's first three poses and 8x6 grey pictures `names`; `nan_in` gets a NaN.
+fs::path TinyLlffScene(const fs::path& dir, const std::vector<std::string>& names, const std::string& nan_in = "") {
+  const fs::path scene = dir / "tiny_llff";
+  fs::create_directories(scene / "images");
+  NpyArray poses = ReadNpy(kFern + "/poses_bounds.npy");
+  poses.shape[0] = names.size();
+  poses.data.resize(names.size() * 17);
+  WriteNpy((scene / "poses_bounds.npy").string(), poses);
+  for (const std::string& name : names) {
+    Image image(8, 6, 3);
+    for (float& v : image.pixels) v = 0.5f;
+    if (name == nan_in) image.at(3, 2, 1) = std::numeric_limits<float>::quiet_NaN();
+    WriteImageFloat((scene / "images" / name).string(), image);
+  }
+  return scene;
+}
+
+void ExpectRefused(const CommandResult& r, const std::string& text) {
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(text), std::string::npos) << "expected '" << text << "' in:\n" << r.output;
+}
+
+// Case 1: budgets out of range on the command line, as in a config file.
+TEST(CliReliability, BudgetsOutOfRangeAreRefused) {
+  const fs::path dir = MakeTestTempDir();
+  for (const std::string flag : {"--steps 0", "--steps -5", "--minutes 0", "--minutes -1"}) {
+    const fs::path out = dir / "out";
+    const CommandResult r = Nerf("train --data " + kLego + " -o " + out.string() + " " + flag);
+    ExpectRefused(r, "not in range");
+    EXPECT_FALSE(fs::exists(out)) << flag;
+  }
+}
+
+// Case 2: a checkpoint is refused on a scene of another kind, format or resolution, unless asked.
+TEST(CliReliability, CheckpointOfAnotherSceneIsRefusedUnlessAllowed) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path lego = TinyLegoScene(dir);
+  const CommandResult train = Nerf("train --data " + lego.string() + " -o " + (dir / "lego").string() + " --steps 5");
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  const std::string checkpoint = (dir / "lego" / "final.ckpt").string();
+  const std::string other = TinyLlffScene(dir, {"a.exr", "b.exr", "c.exr"}).string();
+  ExpectRefused(Nerf("eval --checkpoint " + checkpoint + " --data " + kFern), "was trained on another scene");
+  ExpectRefused(Nerf("eval --checkpoint " + checkpoint + " --data " + kFern), "format: trained on \"blender\"");
+  ExpectRefused(Nerf("render --checkpoint " + checkpoint + " --data " + kFern + " -o " + (dir / "video").string()),
+                "--allow-other-scene");
+  ExpectRefused(Nerf("eval --checkpoint " + checkpoint + " --data " + kLego), "was trained on another scene");
+  const CommandResult same = Nerf("eval --checkpoint " + checkpoint + " --data " + lego.string());
+  EXPECT_EQ(same.exit_code, 0) << same.output;
+  const CommandResult allowed = Nerf("eval --checkpoint " + checkpoint + " --data " + other + " --allow-other-scene");
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.output;
+}
+
+// Case 3: rotations that are not rotations, in poses_bounds.npy and transforms.json.
+TEST(CliReliability, PosesThatAreNotRotationsAreRefused) {
+  const fs::path dir = MakeTestTempDir();
+  const NpyArray original = ReadNpy(kFern + "/poses_bounds.npy");
+  for (const double factor : {0.0, 3.0}) {
+    const fs::path scene = dir / ("fern_x" + std::to_string(static_cast<int>(factor)));
+    fs::create_directories(scene);
+    fs::create_directory_symlink(fs::absolute(kFern + "/images"), scene / "images");
+    NpyArray broken = original;
+    for (size_t row = 0; row < broken.shape[0]; ++row) {
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) broken.data[row * 17 + r * 5 + c] *= factor;
+      }
+    }
+    WriteNpy((scene / "poses_bounds.npy").string(), broken);
+    const fs::path out = dir / "out";
+    const CommandResult r = Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 1");
+    ExpectRefused(r, "poses_bounds.npy row 0: camera rotation is not a rotation");
+    EXPECT_FALSE(fs::exists(out));
+  }
+  // A 3-row transform_matrix in a Blender scene.
+  const fs::path blender = dir / "blender";
+  fs::create_directories(blender);
+  for (const std::string split : {"train", "test"}) {
+    nlohmann::json root = nlohmann::json::parse(ReadFileToString(kLego + "/transforms_" + split + ".json"));
+    if (split == "train") root["frames"][0]["transform_matrix"].erase(3);
+    std::ofstream(blender / ("transforms_" + split + ".json")) << root.dump();
+  }
+  fs::create_directory_symlink(fs::absolute(kLego + "/train"), blender / "train");
+  fs::create_directory_symlink(fs::absolute(kLego + "/test"), blender / "test");
+  ExpectRefused(Nerf("train --data " + blender.string() + " -o " + (dir / "out").string() + " --steps 1"),
+                "transforms_train.json frame 0: transform_matrix must be a 4x4 array (3 rows)");
+}
+
+// Case 4: --resume says what it continues from, refuses flags it would drop, and a killed resume
+// leaves a folder whose config.json, last.ckpt and final checkpoints still belong together.
+TEST(CliReliability, ResumeIsExplicitAndAKilledResumeLeavesAConsistentFolder) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path out = dir / "run";
+  const std::string lego = TinyLegoScene(dir).string();
+  ASSERT_EQ(Nerf("train --data " + lego + " -o " + out.string() + " --steps 20 --seed 2").exit_code, 0);
+  ExpectRefused(Nerf("train --data " + lego + " -o " + out.string() + " --resume --steps 30 --seed 3"),
+                "only --minutes or --steps may change, but --seed was given");
+  ExpectRefused(Nerf("train --data " + lego + " -o " + out.string() + " --resume --steps 30 --model nerf"), "--model");
+  const CommandResult resumed = Nerf("train --data " + lego + " -o " + out.string() + " --resume --steps 30");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("Resuming from " + (out / "last.ckpt").string() + ": step 20"), std::string::npos)
+      << resumed.output;
+  EXPECT_TRUE(fs::exists(out / "final_step20.ckpt"));  // the previous run's final, kept
+  auto config_steps = [&] {
+    return nlohmann::json::parse(ReadFileToString((out / "config.json").string()))["steps"].get<int>();
+  };
+  EXPECT_EQ(config_steps(), 30);
+
+  // kill -9 a resume before it writes a checkpoint: config.json still describes last.ckpt's run.
+  const std::string command = "exec " + NerfBinary() + " train --data " + lego + " -o " + out.string() +
+                              " --resume --minutes 5 > " + (dir / "log").string() + " 2>&1";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+  auto log_text = [&] { return fs::exists(dir / "log") ? ReadFileToString((dir / "log").string()) : std::string(); };
+  while (log_text().find("Model:") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_EQ(config_steps(), 30);
+  EXPECT_FALSE(fs::exists(out / "final.ckpt"));  // not this run's: the step-30 final is kept aside
+  EXPECT_TRUE(fs::exists(out / "final_step30.ckpt"));
+  const CommandResult eval = Nerf("eval --checkpoint " + (out / "last.ckpt").string() + " --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_EQ(nlohmann::json::parse(eval.output.substr(eval.output.find('{')))["step"].get<int>(), 30);
+}
+
+// Case 5: a failed load creates no output folder; an output inside the input scene is refused.
+TEST(CliReliability, FailedLoadsLeaveNothingAndOutputsStayOutsideTheScene) {
+  const fs::path dir = MakeTestTempDir();
+  fs::create_directories(dir / "not_a_scene");
+  ExpectRefused(Nerf("train --data " + (dir / "not_a_scene").string() + " -o " + (dir / "out").string()),
+                "not a scene folder");
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  ExpectRefused(Nerf("train --data " + kLego + " -o " + kLego + " --steps 1"), "is inside the input folder");
+  ExpectRefused(Nerf("train --data " + kLego + " -o " + kLego + "/runs/a --steps 1"), "is inside the input folder");
+  EXPECT_FALSE(fs::exists(kLego + "/runs"));
+}
+
+// Case 6: non-finite pixels are refused at load; a run whose loss becomes non-finite stops at
+// that step, keeps its last good checkpoint and exits non-zero.
+TEST(CliReliability, NonFiniteValuesStopTheRun) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path scene = TinyLlffScene(dir, {"a.exr", "b.exr", "c.exr"}, "b.exr");
+  ExpectRefused(Nerf("train --data " + scene.string() + " -o " + (dir / "out").string() + " --steps 1"),
+                "b.exr: pixel (3, 2) channel 1 is not a finite number");
+
+  // A model whose weights hold a NaN (as a diverged run would): resuming it stops at the first
+  // step, names it, keeps last.ckpt as it was and writes no final checkpoint.
+  const std::string lego = TinyLegoScene(dir).string();
+  const fs::path run = dir / "run";
+  ASSERT_EQ(Nerf("train --data " + lego + " -o " + run.string() + " --steps 5").exit_code, 0);
+  Checkpoint checkpoint = LoadCheckpoint((run / "last.ckpt").string());
+  checkpoint.params.back() = std::numeric_limits<float>::quiet_NaN();  // a colour MLP weight
+  SaveCheckpoint((run / "last.ckpt").string(), checkpoint);
+  fs::remove(run / "final.ckpt");
+  const CommandResult r = Nerf("train --data " + lego + " -o " + run.string() + " --resume --steps 50");
+  ExpectRefused(r, "training stopped at step 6: the loss became non-finite");
+  EXPECT_NE(r.output.find("The last good checkpoint is " + (run / "last.ckpt").string() + " (step 5)"),
+            std::string::npos) << r.output;
+  EXPECT_EQ(LoadCheckpoint((run / "last.ckpt").string()).step, 5);
+  EXPECT_FALSE(fs::exists(run / "final.ckpt"));
+}
+
+// Case 7: poses of identical photos fail with COLMAP's reason in plain words, and mark the folder.
+TEST(CliReliability, IdenticalPhotosGetAPlainReason) {
+  const fs::path dir = MakeTestTempDir();
+  fs::create_directories(dir / "photos");
+  for (int k = 0; k < 4; ++k) {
+    fs::copy_file(fs::path(kFern) / "images" / "IMG_4026.JPG", dir / "photos" / ("same_" + std::to_string(k) + ".jpg"));
+  }
+  const CommandResult r = Nerf("poses " + (dir / "photos").string() + " -o " + (dir / "scene").string() +
+                               " --sift-size 640 --max-features 1024");
+  ExpectRefused(r, "COLMAP registered no images");
+  EXPECT_NE(r.output.find("too little baseline"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "scene" / "colmap" / "FAILED.txt"));
+  EXPECT_FALSE(fs::exists(dir / "scene" / "colmap" / "sparse"));
+  EXPECT_FALSE(fs::exists(dir / "scene" / "poses_bounds.npy"));
+}
+
+// Case 8: an Adam epsilon of 0 is refused when the configuration is read.
+TEST(CliReliability, AdamEpsilonZeroIsRefused) {
+  const fs::path dir = MakeTestTempDir();
+  std::ofstream(dir / "config.json") << R"({"fast": {"adam_epsilon": 0}})";
+  ExpectRefused(Nerf("train --data " + kLego + " -o " + (dir / "out").string() + " --config " +
+                     (dir / "config.json").string()),
+                "fast.adam_epsilon: 0 is out of range");
+}
+
+}  // namespace
+}  // namespace nerf
