@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "datasets/blender_loader.h"
 #include "datasets/llff_loader.h"
 #include "nerf/scene_setup.h"
@@ -47,6 +50,52 @@ TEST(Rays, NdcRaysStartOnTheNearPlaneOfForwardFacingScenes) {
   std::vector<Eigen::Matrix4d> poses;
   for (const PreparedView& view : scene.views) poses.push_back(view.world_from_cam);
   EXPECT_TRUE(AveragePose(poses).isApprox(Eigen::Matrix4d::Identity(), 1e-9));
+}
+
+// A ring of 24 cameras looking at (1, 2, 0.5) from radius 3, and one camera that COLMAP placed
+// far away (12 units): the scale comes from the ring, not the stray camera.
+TEST(SceneSetup, UnboundedScaleIgnoresAStrayCamera) {
+  Scene scene;
+  scene.source = "ring";
+  const Eigen::Vector3d subject(1, 2, 0.5);
+  for (int v = 0; v < 25; ++v) {
+    const double angle = 2 * M_PI * v / 24, radius = v == 24 ? 12.0 : 3.0;
+    const Eigen::Vector3d centre = subject + Eigen::Vector3d(radius * std::cos(angle), radius * std::sin(angle),
+                                                             v % 2 ? 0.3 : -0.3);
+    const Eigen::Vector3d backwards = (centre - subject).normalized();
+    const Eigen::Vector3d right = Eigen::Vector3d::UnitZ().cross(backwards).normalized();
+    View view;
+    view.name = "view_" + std::to_string(v);
+    view.world_from_cam = Eigen::Matrix4d::Identity();
+    view.world_from_cam.block<3, 1>(0, 0) = right;
+    view.world_from_cam.block<3, 1>(0, 1) = backwards.cross(right);
+    view.world_from_cam.block<3, 1>(0, 2) = backwards;
+    view.world_from_cam.block<3, 1>(0, 3) = centre;
+    view.camera = {8, 6, 8.0, 8.0, 4.0, 3.0};
+    view.image = Image(8, 6, 3);
+    scene.views.push_back(view);
+  }
+  std::vector<Eigen::Matrix4d> poses;
+  for (const View& view : scene.views) poses.push_back(view.world_from_cam);
+  scene.kind = ClassifyCameraLayout(poses);
+  ASSERT_EQ(scene.kind, SceneKind::k360);
+  scene.near = 1;
+  scene.far = 20;
+  const PreparedScene prepared = PrepareScene(scene, {});
+  ASSERT_TRUE(prepared.space.contracted);
+  double ring_farthest = 0;
+  for (int v = 0; v < 24; ++v) {
+    const Eigen::Vector3d centre = prepared.views[v].world_from_cam.block<3, 1>(0, 3);
+    ring_farthest = std::max(ring_farthest, centre.lpNorm<Eigen::Infinity>());
+  }
+  EXPECT_NEAR(ring_farthest, 1.0, 1e-9);
+  const Eigen::Vector3d stray = prepared.views[24].world_from_cam.block<3, 1>(0, 3);
+  EXPECT_GT(stray.lpNorm<Eigen::Infinity>(), 3.0);
+  bool said = false;
+  for (const SetupChoice& choice : prepared.choices) {
+    if (choice.name == "normalisation") said = choice.reason.find("1 camera(s) beyond twice the median") != std::string::npos;
+  }
+  EXPECT_TRUE(said);
 }
 
 TEST(SceneSetup, ChoosesPerSceneAndSaysWhy) {

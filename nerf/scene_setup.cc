@@ -129,10 +129,26 @@ void NormaliseUnbounded(std::vector<Eigen::Matrix4d>* poses, PreparedScene* prep
   normalised_from_world_rotation.row(0) = x.transpose();
   normalised_from_world_rotation.row(1) = up.cross(x).transpose();
   normalised_from_world_rotation.row(2) = up.transpose();
-  double farthest = 0;
+  // The farthest camera, leaving out cameras more than twice the median distance away: COLMAP
+  // sometimes places one photo far from the rest (bonsai: one camera at 3.9x the median), and
+  // scaling by it would shrink the subject in the hash grid (-1 dB held-out). Cameras left out sit
+  // in the contracted region, where their rays are sampled as well.
+  std::vector<double> distances;
   for (const Eigen::Matrix4d& pose : *poses) {
     const Eigen::Vector3d centre = normalised_from_world_rotation * (pose.block<3, 1>(0, 3) - focus);
-    farthest = std::max(farthest, centre.lpNorm<Eigen::Infinity>());
+    distances.push_back(centre.lpNorm<Eigen::Infinity>());
+  }
+  std::vector<double> sorted = distances;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  double farthest = 0;
+  int outliers = 0;
+  for (double d : distances) {
+    if (d <= 2 * median) {
+      farthest = std::max(farthest, d);
+    } else {
+      ++outliers;
+    }
   }
   CheckInput(farthest > 0, "scene", "all cameras sit at the point they look at; cannot normalise the scene");
   prepared->scale = 1.0 / farthest;
@@ -148,7 +164,9 @@ void NormaliseUnbounded(std::vector<Eigen::Matrix4d>* poses, PreparedScene* prep
       {"normalisation", "subject-centred",
        StrCat("centre: the point nearest to all optical axes; up: ",
               up_from_plane ? "normal of the camera centres' plane; " : "the cameras' mean up; ",
-              "scale: farthest camera at 1 (", farthest, " units of the input)")});
+              "scale: farthest camera at 1 (", farthest, " units of the input",
+              outliers > 0 ? StrCat("; ", outliers, " camera(s) beyond twice the median distance left out") : "",
+              ")")});
 }
 
 }  // namespace

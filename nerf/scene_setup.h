@@ -7,7 +7,8 @@
 // 360 captures with a background (contracted space): centred on the subject (the point nearest to
 // all optical axes), turned so that the up axis (the normal of the plane the camera centres lie in,
 // or the cameras' mean up) is +z and the camera centres' main axis is +x, scaled so that the
-// farthest camera sits on the unit cube (max norm 1); rays from near = 0.05 to infinity.
+// farthest camera sits on the unit cube (max norm 1; strays beyond twice the median distance are
+// left out of that rule); rays from near = 0.05 to infinity.
 #ifndef NERF_SCENE_SETUP_H_
 #define NERF_SCENE_SETUP_H_
 

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 
@@ -67,6 +68,17 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
     const nlohmann::json poses_json = nlohmann::json::parse(ReadFileToString(poses_report.string()));
     if (poses_json.contains("stages")) {
       for (const auto& [name, seconds] : poses_json["stages"].items()) stages.push_back({"poses: " + name, seconds.get<double>()});
+      // report.json keeps the stages by name; the page lists them in the order they ran.
+      auto rank = [](const std::string& name) {
+        const std::vector<std::string> order = {"video_frames", "feature_extractor", "vocab_tree_builder", "_matcher",
+                                                "mapper", "scene_images"};
+        for (size_t k = 0; k < order.size(); ++k) {
+          if (name.find(order[k]) != std::string::npos) return k;
+        }
+        return order.size();
+      };
+      std::stable_sort(stages.begin(), stages.end(),
+                       [&](const StageTime& a, const StageTime& b) { return rank(a.name) < rank(b.name); });
     }
   }
   for (const StageTime& stage : page.stages) stages.push_back({"training run: " + stage.name, stage.seconds});
