@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
   const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
   const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
   nerf::PipelineConfig config = info.config;
-  // Experiments: MIN_T overrides the early-termination transmittance, BF16=0/1 the MLP products
+  // Experiments: MIN_T overrides the early-termination transmittance, OUTER the contracted lattice's
+  // outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
   // (nerf/dense_kernels.h), OCC_ALPHA the occupancy grid's opacity threshold. On the checkpoint's
   // occupancy densities: PRUNE_ALPHA empties the cells whose density gives a step less opacity than
   // that, OCC_DILATE=k gives each cell the largest density within k cells, OCCUPY_ALL=1 occupies
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
   if (const char* v = std::getenv("BF16")) config.fast.field.bf16_mlp = std::stoi(v) != 0;
   if (const char* v = std::getenv("NDC_STEPS")) config.fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config.fast.occupancy.opacity_threshold = std::stod(v);
+  if (const char* v = std::getenv("OUTER")) config.fast.outer_lattice_scale = std::stod(v);
   std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
   nerf::Checkpoint pruned = checkpoint;
   if (const char* v = std::getenv("PRUNE_ALPHA")) {
@@ -132,5 +134,24 @@ int main(int argc, char** argv) {
               n, nerf::Psnr(mse / n), seconds / n, stats.samples / stats.rays, stats.samples / n / 1e6,
               100.0 * stats.composited / stats.samples, stats.march_seconds / n, stats.field_seconds / n,
               stats.composite_seconds / n);
+  if (fast->box().contracted) {
+    // Occupied cells inside the unit cube (the middle half of each axis) and beyond it.
+    const int r = fast->occupancy().config().resolution;
+    size_t inner = 0, inner_occupied = 0, outer_occupied = 0;
+    for (int z = 0; z < r; ++z) {
+      for (int y = 0; y < r; ++y) {
+        for (int x = 0; x < r; ++x) {
+          const bool in = x >= r / 4 && x < 3 * r / 4 && y >= r / 4 && y < 3 * r / 4 && z >= r / 4 && z < 3 * r / 4;
+          const bool occupied = fast->occupancy().OccupiedCell(x, y, z);
+          inner += in;
+          (in ? inner_occupied : outer_occupied) += occupied;
+        }
+      }
+    }
+    const size_t total = static_cast<size_t>(r) * r * r;
+    std::printf("contracted: %.1f %% of samples beyond the unit cube; occupied cells: %.1f %% inside it, %.1f %% beyond\n",
+                100.0 * stats.outer_samples / stats.samples, 100.0 * inner_occupied / inner,
+                100.0 * outer_occupied / (total - inner));
+  }
   return 0;
 }

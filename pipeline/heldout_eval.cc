@@ -49,6 +49,13 @@ Image Crop(const Image& image, int x0, int y0, int width, int height) {
   return out;
 }
 
+// 1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, ..., 21st.
+std::string Ordinal(int n) {
+  const int tens = n % 100, units = n % 10;
+  const char* suffix = (tens >= 11 && tens <= 13) ? "th" : units == 1 ? "st" : units == 2 ? "nd" : units == 3 ? "rd" : "th";
+  return std::to_string(n) + suffix;
+}
+
 double MeanOf(const std::vector<double>& values) {
   double sum = 0;
   for (double v : values) sum += v;
@@ -152,8 +159,8 @@ std::string HeldOutEstimator::Description() const {
   size_t tiles = 0;
   for (const auto& view_tiles : tiles_) tiles += view_tiles.size();
   std::ostringstream out;
-  out << "estimate on all " << views_.size() << " held-out views: PSNR from every " << stride_ << "th pixel of every "
-      << stride_ << "th row, SSIM from " << tiles << " random cells of a " << kTile << "x" << kTile << "-pixel grid";
+  out << "estimate on all " << views_.size() << " held-out views: PSNR from every " << Ordinal(stride_)
+      << " pixel of every " << Ordinal(stride_) << " row, SSIM from " << tiles << " random cells of a " << kTile << "x" << kTile << "-pixel grid";
   return out.str();
 }
 

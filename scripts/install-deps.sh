@@ -15,6 +15,7 @@ PACKAGES=(
   nlohmann-json3-dev   # JSON (transforms.json, configs, reports)
   libcli11-dev         # command-line parsing
   ffmpeg               # MP4 (H.264) encoding of rendered frames
+  chromium             # headless browser for the report page's test
 )
 
 missing=()
