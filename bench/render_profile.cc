@@ -129,10 +129,10 @@ int main(int argc, char** argv) {
                 100.0 * opaque / image.opacity.size());
   }
   std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
-              "(%.2f M per frame, %.1f %% composited before their ray ended); thread-seconds per frame: "
+              "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
               "march %.3f field %.3f composite %.3f\n",
               n, nerf::Psnr(mse / n), seconds / n, stats.samples / stats.rays, stats.samples / n / 1e6,
-              100.0 * stats.composited / stats.samples, stats.march_seconds / n, stats.field_seconds / n,
+              100.0 * stats.composited / stats.samples, 100.0 * stats.coloured / stats.samples, stats.march_seconds / n, stats.field_seconds / n,
               stats.composite_seconds / n);
   if (fast->box().contracted) {
     // Occupied cells inside the unit cube (the middle half of each axis) and beyond it.

@@ -131,6 +131,27 @@ class FastField {
     }
   }
 
+  // After a density-only Forward (directions nullptr) of n samples into ctx and raw: the rgb
+  // logits of the m samples samples[0..m) (indices into that batch), into their slots of raw;
+  // directions: 3m, one per listed sample. Rendering uses it to run the colour MLP (two thirds of
+  // the MLP work) only on samples whose compositing weight is not negligible. Forward only: the
+  // colour context is left holding the subset.
+  void ForwardColourOf(const T* params, const float* directions, const int* samples, size_t m,
+                       Context* ctx, T* raw) const {
+    const int geo = layout_.config().density_outputs;
+    ctx->colour_in.resize(geo + SphericalHarmonics4::kOutputs, m);
+    for (size_t j = 0; j < m; ++j) {
+      ctx->colour_in.col(j).head(geo) = ctx->density_out.col(samples[j]);
+      const T d[3] = {T(directions[3 * j]), T(directions[3 * j + 1]), T(directions[3 * j + 2])};
+      SphericalHarmonics4()(d, &ctx->colour_in(geo, j));
+    }
+    colour_mlp_.Forward(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx,
+                        &ctx->colour_out);
+    for (size_t j = 0; j < m; ++j) {
+      for (int c = 0; c < 3; ++c) raw[4 * samples[j] + c] = ctx->colour_out(c, j);
+    }
+  }
+
   // Accumulates the MLP gradients into grads and writes d loss / d features ((L F) x n) into
   // d_features; the grid part of grads is left to HashGrid::Backward.
   void Backward(const T* params, Context* ctx, const T* d_raw, T* grads, Matrix* d_features) const {

@@ -426,7 +426,9 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
     for (int k = 0; k < pool_rays; ++k) free_slots[k] = pool_rays - 1 - k;
     std::vector<int> alive, sample_count;
     alive.reserve(pool_rays);
-    std::vector<float> sample_param, sample_t, sample_delta, positions, directions, raw;
+    std::vector<float> sample_param, sample_t, sample_delta, positions, raw, weight, colour_directions;
+    std::vector<int> coloured;
+    std::vector<char> ray_done;
     FastRenderStats local;
     double clock = Now();
     auto lap = [&clock](double* stage) {
@@ -484,8 +486,8 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
       sample_t.resize(n_samples);
       sample_delta.resize(n_samples);
       positions.resize(3 * n_samples);
-      directions.resize(3 * n_samples);
       raw.resize(4 * n_samples);
+      weight.resize(n_samples);
       size_t i = 0;
       for (size_t a = 0; a < alive.size(); ++a) {
         const Ray<float>& ray = rays[alive[a]];
@@ -495,19 +497,23 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
           if (lattice.contracted && sample_param[i] > lattice.inner) ++local.outer_samples;
           sample_delta[i] = lattice.Delta(sample_param[i]);
           SamplePosition(ray, sample_t[i], box_, &positions[3 * i]);
-          for (int k = 0; k < 3; ++k) directions[3 * i + k] = ray.viewdir[k];
         }
       }
       lap(&local.march_seconds);
-      if (n_samples > 0) field_.Forward(params_.data(), positions.data(), directions.data(), n_samples, &ctx, raw.data());
+      if (n_samples > 0) field_.Forward(params_.data(), positions.data(), nullptr, n_samples, &ctx, raw.data());
       local.samples += n_samples;
       lap(&local.field_seconds);
-      size_t next_alive = 0;
+      // Densities first: each ray composites its samples' opacity front to back and ends when it is
+      // opaque; only the samples whose weight is not negligible get a colour.
+      coloured.clear();
+      colour_directions.clear();
+      ray_done.resize(alive.size());
       i = 0;
       for (size_t a = 0; a < alive.size(); ++a) {
         const int k = alive[a];
         bool done = sample_count[a] == 0;
         for (int s = 0; s < sample_count[a]; ++s, ++i) {
+          weight[i] = 0.0f;
           if (done) continue;
           ++local.composited;
           float alpha;
@@ -515,17 +521,40 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
           const float step_in[2] = {transmittance[k], alpha};
           float step_out[2];
           CompositeStep()(step_in, step_out);
-          for (int ch = 0; ch < 3; ++ch) {
-            float colour;
-            Sigmoid()(&raw[4 * i + ch], &colour);
-            rgb[3 * k + ch] += step_out[0] * colour;
+          weight[i] = step_out[0];
+          if (step_out[0] >= kMinColourWeight) {
+            coloured.push_back(static_cast<int>(i));
+            colour_directions.insert(colour_directions.end(), rays[k].viewdir, rays[k].viewdir + 3);
           }
           depth[k] += step_out[0] * sample_t[i];
           acc[k] += step_out[0];
           transmittance[k] = step_out[1];
           if (transmittance[k] < min_transmittance) done = true;
         }
-        if (done) {
+        ray_done[a] = done;
+      }
+      lap(&local.composite_seconds);
+      if (!coloured.empty()) {
+        field_.ForwardColourOf(params_.data(), colour_directions.data(), coloured.data(), coloured.size(), &ctx,
+                               raw.data());
+      }
+      local.coloured += coloured.size();
+      lap(&local.field_seconds);
+      i = 0;
+      size_t next_coloured = 0, next_alive = 0;
+      for (size_t a = 0; a < alive.size(); ++a) {
+        const int k = alive[a];
+        const size_t end = i + sample_count[a];
+        for (; next_coloured < coloured.size() && static_cast<size_t>(coloured[next_coloured]) < end; ++next_coloured) {
+          const int c = coloured[next_coloured];
+          for (int ch = 0; ch < 3; ++ch) {
+            float colour;
+            Sigmoid()(&raw[4 * c + ch], &colour);
+            rgb[3 * k + ch] += weight[c] * colour;
+          }
+        }
+        i = end;
+        if (ray_done[a]) {
           finish(k);
         } else {
           alive[next_alive++] = k;
@@ -542,6 +571,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
         stats->composite_seconds += local.composite_seconds;
         stats->samples += local.samples;
         stats->composited += local.composited;
+        stats->coloured += local.coloured;
         stats->rays += local.rays;
         stats->outer_samples += local.outer_samples;
       }

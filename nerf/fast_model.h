@@ -106,11 +106,17 @@ struct FastStepTimings {
   double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
 };
 
+// Rendering gives a sample a colour (runs the colour MLP, two thirds of the MLP work, on it) only
+// when its compositing weight T_i alpha_i is at least this, so a skipped sample would have added
+// less than 1e-4 to each channel of its pixel (bonsai: a fifth of the samples are skipped).
+constexpr float kMinColourWeight = 1e-4f;
+
 // What one rendered image cost (summed over both cores' threads for the seconds).
 struct FastRenderStats {
   double march_seconds = 0, field_seconds = 0, composite_seconds = 0;
   double samples = 0;  // field evaluations
   double composited = 0;  // of those, the ones composited before their ray ended
+  double coloured = 0;    // of those, the ones whose weight is worth a colour (kMinColourWeight)
   double rays = 0;     // rays that entered the sampling box
   double outer_samples = 0;  // contracted space: samples beyond the unit cube
 };
