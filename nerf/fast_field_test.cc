@@ -85,47 +85,58 @@ TEST(FastField, ColourOfASubsetEqualsTheFullPass) {
   }
 }
 
-// Whole field: reverse mode (MLP backward + hash scatter) against Jets over every parameter and
-// against central differences.
-TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
-  const FastFieldLayout layout(TinyField());
-  const int n = 5;
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> uniform(0, 1);
-  std::vector<float> positions(3 * n), directions(3 * n);
-  for (float& p : positions) p = uniform(rng);
-  for (int s = 0; s < n; ++s) {
-    Eigen::Vector3f d(uniform(rng) - 0.5f, uniform(rng) - 0.5f, uniform(rng) - 0.5f);
-    d.normalize();
-    for (int k = 0; k < 3; ++k) directions[3 * s + k] = d[k];
+// A tiny field at random points and directions, with random output weights g: the loss
+// sum_k raw_k g_k, and its reverse-mode gradient in double precision.
+struct TinyFieldProblem {
+  static constexpr int n = 5;
+  FastFieldLayout layout{TinyField()};
+  std::vector<float> positions, directions;
+  std::vector<double> params, g, raw, grads;
+
+  TinyFieldProblem() : positions(3 * n), directions(3 * n), g(4 * n), raw(4 * n) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> uniform(0, 1);
+    for (float& p : positions) p = uniform(rng);
+    for (int s = 0; s < n; ++s) {
+      Eigen::Vector3f d(uniform(rng) - 0.5f, uniform(rng) - 0.5f, uniform(rng) - 0.5f);
+      d.normalize();
+      for (int k = 0; k < 3; ++k) directions[3 * s + k] = d[k];
+    }
+    std::vector<float> init(layout.n_params());
+    InitializeFastField(layout, 4, init.data());
+    params.assign(init.begin(), init.end());
+    // Grid entries of ~1e-4 make the grid's influence tiny; enlarge them so it shows.
+    for (size_t k = 0; k < layout.grid().n_params(); ++k) params[k] *= 3000;
+    for (double& v : g) v = uniform(rng) - 0.5;
+    FastField<double> field(layout);
+    FastField<double>::Context ctx;
+    grads.assign(params.size(), 0.0);
+    field.Forward(params.data(), positions.data(), directions.data(), n, &ctx, raw.data());
+    FastField<double>::Matrix d_features;
+    field.Backward(params.data(), &ctx, g.data(), grads.data(), &d_features);
+    layout.grid().Backward(positions.data(), n, d_features.data(), grads.data(), 0, 1);
   }
-  std::vector<float> init(layout.n_params());
-  InitializeFastField(layout, 4, init.data());
-  std::vector<double> params(init.begin(), init.end());
-  // Grid entries of ~1e-4 make the grid's influence tiny; enlarge them so it shows.
-  for (size_t k = 0; k < layout.grid().n_params(); ++k) params[k] *= 3000;
-  std::vector<double> g(4 * n);
-  for (double& v : g) v = uniform(rng) - 0.5;
 
-  FastField<double> field(layout);
-  FastField<double>::Context ctx;
-  std::vector<double> raw(4 * n), grads(params.size(), 0.0);
-  field.Forward(params.data(), positions.data(), directions.data(), n, &ctx, raw.data());
-  FastField<double>::Matrix d_features;
-  field.Backward(params.data(), &ctx, g.data(), grads.data(), &d_features);
-  layout.grid().Backward(positions.data(), n, d_features.data(), grads.data(), 0, 1);
-
-  auto loss_of = [&](auto& f, const auto& p, auto* c) {
+  template <typename Field, typename Params, typename Context>
+  auto Loss(const Field& f, const Params& p, Context* c) const {
     using T = std::decay_t<decltype(p[0])>;
     std::vector<T> out(4 * n);
     f.Forward(p.data(), positions.data(), directions.data(), n, c, out.data());
     T loss = T(0);
     for (int k = 0; k < 4 * n; ++k) loss += out[k] * g[k];
     return loss;
-  };
+  }
+};
+
+// Whole field: reverse mode (MLP backward + hash scatter) against Jets over every parameter and
+// against central differences.
+TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
+  const TinyFieldProblem problem;
+  const std::vector<double>& params = problem.params;
+  const std::vector<double>& grads = problem.grads;
   constexpr int kChunk = 64;
   using Jet = ceres::Jet<double, kChunk>;
-  FastField<Jet> jet_field(layout);
+  FastField<Jet> jet_field(problem.layout);
   FastField<Jet>::Context jet_ctx;
   std::vector<Jet> jet_params(params.size());
   for (size_t first = 0; first < params.size(); first += kChunk) {
@@ -133,24 +144,30 @@ TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
       jet_params[k] = Jet(params[k]);
       if (k >= first && k < first + kChunk) jet_params[k].v[k - first] = 1.0;
     }
-    const Jet loss = loss_of(jet_field, jet_params, &jet_ctx);
+    const Jet loss = problem.Loss(jet_field, jet_params, &jet_ctx);
     for (size_t k = first; k < std::min(params.size(), first + kChunk); ++k) {
       ASSERT_LT(RelativeError(grads[k], loss.v[k - first], 1e-12), 1e-9) << "parameter " << k;
     }
   }
   const double h = 1e-6;
+  FastField<double> field(problem.layout);
   for (size_t k = 0; k < params.size(); k += 5) {
     std::vector<double> plus = params, minus = params;
     plus[k] += h;
     minus[k] -= h;
     FastField<double>::Context c;
-    const double numeric = (loss_of(field, plus, &c) - loss_of(field, minus, &c)) / (2 * h);
+    const double numeric = (problem.Loss(field, plus, &c) - problem.Loss(field, minus, &c)) / (2 * h);
     EXPECT_LT(RelativeError(grads[k], numeric, 1e-4), 1e-5) << "parameter " << k;
   }
-  // The float path that training and rendering run (nerf/dense_kernels.h) against the checked
-  // double one: to float precision with fp32 products; with bf16 products (the default, whose
-  // kernels are checked against their rounding definition in dense_kernels_test.cc) to the few
-  // 2^-8 relative roundings that a term of this tiny field's sums goes through.
+}
+
+// The float path that training and rendering run (nerf/dense_kernels.h) against the checked
+// double one: to float precision with fp32 products; with bf16 products (the default, whose
+// kernels are checked against their rounding definition in dense_kernels_test.cc) to the few
+// 2^-8 relative roundings that a term of this tiny field's sums goes through.
+TEST(FastField, FloatPathMatchesTheDoubleOne) {
+  const TinyFieldProblem problem;
+  const int n = TinyFieldProblem::n;
   for (const bool bf16 : {false, true}) {
     SCOPED_TRACE(bf16 ? "bf16 products" : "fp32 products");
     FastFieldConfig config_f = TinyField();
@@ -158,19 +175,20 @@ TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
     const FastFieldLayout layout_f(config_f);
     const double output_tolerance = bf16 ? 3e-2 : 1e-5, grad_tolerance = bf16 ? 5e-2 : 1e-4;
     const double floor = bf16 ? 3e-2 : 1e-3;
-    const std::vector<float> params_f(params.begin(), params.end()), g_f(g.begin(), g.end());
+    const std::vector<float> params_f(problem.params.begin(), problem.params.end());
+    const std::vector<float> g_f(problem.g.begin(), problem.g.end());
     FastField<float> field_f(layout_f);
     FastField<float>::Context ctx_f;
-    std::vector<float> raw_f(4 * n), grads_f(params.size(), 0.0f);
-    field_f.Forward(params_f.data(), positions.data(), directions.data(), n, &ctx_f, raw_f.data());
+    std::vector<float> raw_f(4 * n), grads_f(params_f.size(), 0.0f);
+    field_f.Forward(params_f.data(), problem.positions.data(), problem.directions.data(), n, &ctx_f, raw_f.data());
     for (int k = 0; k < 4 * n; ++k) {
-      EXPECT_LT(RelativeError(raw_f[k], raw[k], floor), output_tolerance) << "output " << k;
+      EXPECT_LT(RelativeError(raw_f[k], problem.raw[k], floor), output_tolerance) << "output " << k;
     }
     FastField<float>::Matrix d_features_f;
     field_f.Backward(params_f.data(), &ctx_f, g_f.data(), grads_f.data(), &d_features_f);
-    layout_f.grid().Backward(positions.data(), n, d_features_f.data(), grads_f.data(), 0, 1);
-    for (size_t k = 0; k < params.size(); ++k) {
-      EXPECT_LT(RelativeError(grads_f[k], grads[k], floor), grad_tolerance) << "parameter " << k;
+    layout_f.grid().Backward(problem.positions.data(), n, d_features_f.data(), grads_f.data(), 0, 1);
+    for (size_t k = 0; k < params_f.size(); ++k) {
+      EXPECT_LT(RelativeError(grads_f[k], problem.grads[k], floor), grad_tolerance) << "parameter " << k;
     }
   }
 }

@@ -4,14 +4,13 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <chrono>
 #include <numeric>
 #include <sstream>
 
-#include "nerf/distortion_loss.h"
+#include "nerf/fast_loss.h"
 #include "nerf/jet_eval.h"
 #include "nerf/kernels.h"
 #include "nerf/volume_rendering.h"
@@ -130,9 +129,11 @@ void FastModel::UpdateOccupancy() {
   ++occupancy_updates_;
 }
 
-size_t FastModel::DropOccludedSamples(int n_rays, int dims) {
+size_t FastModel::DropOccludedSamples() {
+  FastSamples& s = samples_;
+  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
   // Densities of every marched sample (density MLP only), in chunks of samples.
-  const size_t total = offsets_[n_rays];
+  const size_t total = s.n_samples();
   densities_.resize(total);
   const size_t chunk = 4096;
   const int n_chunks = static_cast<int>((total + chunk - 1) / chunk);
@@ -155,10 +156,10 @@ size_t FastModel::DropOccludedSamples(int n_rays, int dims) {
   for (int r = 0; r < n_rays; ++r) {
     float transmittance = 1.0f;
     int n = 0;
-    while (n < counts_[r] && transmittance >= config_.min_transmittance) {
-      const size_t i = offsets_[r] + n;
+    while (n < s.counts[r] && transmittance >= config_.min_transmittance) {
+      const size_t i = s.offsets[r] + n;
       float alpha;
-      AlphaFromDensity{deltas_[i]}(&densities_[i], &alpha);
+      AlphaFromDensity{s.deltas[i]}(&densities_[i], &alpha);
       const float step_in[2] = {transmittance, alpha};
       float step_out[2];
       CompositeStep()(step_in, step_out);
@@ -179,207 +180,209 @@ size_t FastModel::DropOccludedSamples(int n_rays, int dims) {
   spare_features_.resize(static_cast<size_t>(dims) * kept);
 #pragma omp parallel for schedule(dynamic, 256)
   for (int r = 0; r < n_rays; ++r) {
-    const size_t from = offsets_[r], to = visible_offsets[r], n = visible[r];
-    std::copy_n(&t_[from], n, &spare_t_[to]);
-    std::copy_n(&deltas_[from], n, &spare_deltas_[to]);
-    std::copy_n(&positions_[3 * from], 3 * n, &spare_positions_[3 * to]);
-    std::copy_n(&directions_[3 * from], 3 * n, &spare_directions_[3 * to]);
+    const size_t from = s.offsets[r], to = visible_offsets[r], n = visible[r];
+    std::copy_n(&s.t[from], n, &spare_t_[to]);
+    std::copy_n(&s.deltas[from], n, &spare_deltas_[to]);
+    std::copy_n(&s.positions[3 * from], 3 * n, &spare_positions_[3 * to]);
+    std::copy_n(&s.directions[3 * from], 3 * n, &spare_directions_[3 * to]);
     std::copy_n(&features_[dims * from], dims * n, &spare_features_[dims * to]);
   }
-  t_.swap(spare_t_);
-  deltas_.swap(spare_deltas_);
-  positions_.swap(spare_positions_);
-  directions_.swap(spare_directions_);
+  s.t.swap(spare_t_);
+  s.deltas.swap(spare_deltas_);
+  s.positions.swap(spare_positions_);
+  s.directions.swap(spare_directions_);
   features_.swap(spare_features_);
-  for (int r = 0; r < n_rays; ++r) counts_[r] = visible[r];
-  offsets_.assign(visible_offsets.begin(), visible_offsets.end());
+  s.counts.assign(visible.begin(), visible.end());
+  s.offsets.assign(visible_offsets.begin(), visible_offsets.end());
   return kept;
 }
 
-StepStats FastModel::Step() {
+int FastModel::DrawRays() {
   if (!sampler_) {
     sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
   }
-  int n_rays = batch_rays_;
-  double clock = Now();
-  auto lap = [&clock](double* stage) {
-    const double now = Now();
-    *stage += now - clock;
-    clock = now;
-  };
+  const int n_rays = batch_rays_;
   sampler_->Sample(n_rays, adam_.step(), &batch_);
-  lap(&timings_.sample);
-
-  // March: count, then place the samples.
-  counts_.resize(n_rays);
-  std::vector<float> jitter(n_rays);
-  const bool white = scene_->white_background;
-  // Per ray: the background it is composited on, and its target seen on that background (the target
-  // pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
+  // Per ray: its lattice's jitter, the background it is composited on, and its target seen on that
+  // background (the target pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
   const bool random_background = TrainsOnRandomBackgrounds();
-  const bool composite_on_background = white || random_background;
-  backgrounds_.resize(3 * n_rays);
-  targets_.assign(batch_.targets.begin(), batch_.targets.end());
+  const bool composite_on_background = scene_->white_background || random_background;
+  jitter_.resize(n_rays);
+  samples_.backgrounds.assign(composite_on_background ? 3 * n_rays : 0, 1.0f);
+  samples_.targets.assign(batch_.targets.begin(), batch_.targets.end());
   for (int r = 0; r < n_rays; ++r) {
     RandomStream random(config_.seed, batch_.ray_ids[r]);
-    jitter[r] = random.Uniform();
+    jitter_[r] = random.Uniform();
+    if (!random_background) continue;
     for (int c = 0; c < 3; ++c) {
-      backgrounds_[3 * r + c] = random_background ? static_cast<float>(random.Uniform()) : 1.0f;
-      targets_[3 * r + c] += (backgrounds_[3 * r + c] - 1.0f) * (1.0f - batch_.alphas[r]);
+      samples_.backgrounds[3 * r + c] = static_cast<float>(random.Uniform());
+      samples_.targets[3 * r + c] += (samples_.backgrounds[3 * r + c] - 1.0f) * (1.0f - batch_.alphas[r]);
     }
   }
+  return n_rays;
+}
+
+int FastModel::MarchSamples(int n_rays) {
+  FastSamples& s = samples_;
+  s.counts.resize(n_rays);
 #pragma omp parallel for schedule(dynamic, 64)
   for (int r = 0; r < n_rays; ++r) {
-    counts_[r] = MarchRay(batch_.rays[r], jitter[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
+    s.counts[r] = MarchRay(batch_.rays[r], jitter_[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
   }
   // At most about twice batch_samples per step: the first steps, while the grid is still fully
   // occupied, would otherwise march ten times that through the initial ray count.
   size_t kept_samples = 0;
   int kept_rays = 0;
   while (kept_rays < n_rays && kept_samples < 2 * static_cast<size_t>(config_.batch_samples)) {
-    kept_samples += counts_[kept_rays++];
+    kept_samples += s.counts[kept_rays++];
   }
   n_rays = kept_rays;
-  offsets_.resize(n_rays + 1);
-  offsets_[0] = 0;
-  for (int r = 0; r < n_rays; ++r) offsets_[r + 1] = offsets_[r] + counts_[r];
-  const int dims = layout_.grid().config().output_dims();
-  {
-    const size_t total = offsets_[n_rays];
-    t_.resize(total);
-    deltas_.resize(total);
-    positions_.resize(3 * total);
-    directions_.resize(3 * total);
-    features_.resize(static_cast<size_t>(dims) * total);
-  }
+  s.counts.resize(n_rays);
+  s.targets.resize(3 * n_rays);
+  if (!s.backgrounds.empty()) s.backgrounds.resize(3 * n_rays);
+  s.offsets.resize(n_rays + 1);
+  s.offsets[0] = 0;
+  for (int r = 0; r < n_rays; ++r) s.offsets[r + 1] = s.offsets[r] + s.counts[r];
+  const size_t total = s.offsets[n_rays];
+  s.t.resize(total);
+  s.deltas.resize(total);
+  s.positions.resize(3 * total);
+  s.directions.resize(3 * total);
 #pragma omp parallel for schedule(dynamic, 64)
   for (int r = 0; r < n_rays; ++r) {
     const Ray<float>& ray = batch_.rays[r];
-    float* t = t_.data() + offsets_[r];
-    MarchRay(ray, jitter[r], box_, occupancy_, config_.max_samples_per_ray, t, deltas_.data() + offsets_[r]);
-    for (int s = 0; s < counts_[r]; ++s) {
-      const size_t i = offsets_[r] + s;
-      SamplePosition(ray, t[s], box_, &positions_[3 * i]);
-      for (int k = 0; k < 3; ++k) directions_[3 * i + k] = ray.viewdir[k];
+    float* t = s.t.data() + s.offsets[r];
+    MarchRay(ray, jitter_[r], box_, occupancy_, config_.max_samples_per_ray, t, s.deltas.data() + s.offsets[r]);
+    for (int k = 0; k < s.counts[r]; ++k) {
+      const size_t i = s.offsets[r] + k;
+      SamplePosition(ray, t[k], box_, &s.positions[3 * i]);
+      for (int c = 0; c < 3; ++c) s.directions[3 * i + c] = ray.viewdir[c];
     }
   }
+  return n_rays;
+}
 
-  // Hash encoding of the whole batch, level by level within each thread's half.
+void FastModel::EncodeSamples() {
+  const int dims = layout_.grid().config().output_dims();
+  const size_t total = samples_.n_samples();
+  features_.resize(static_cast<size_t>(dims) * total);
+  // The whole batch, level by level within each thread's half.
 #pragma omp parallel
   {
-    const size_t total = offsets_[n_rays];
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
     const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
-    layout_.grid().Forward(params_.data(), &positions_[3 * first], last - first, &features_[dims * first]);
+    layout_.grid().Forward(params_.data(), &samples_.positions[3 * first], last - first, &features_[dims * first]);
   }
-  const size_t marched = offsets_[n_rays];
-  const size_t visible = DropOccludedSamples(n_rays, dims);
-  const size_t total = visible;  // from here on, the visible samples
-  d_features_.resize(static_cast<size_t>(dims) * total);
-  lap(&timings_.march);
-  timings_.samples += marched;
-  timings_.occluded += marched - visible;
-  last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - visible) / marched : 0;
+}
+
+void FastModel::SetDistortionTerm(bool on) {
+  FastSamples& s = samples_;
+  s.distortion_weight = on ? distortion_weight_ : 0.0;
+  s.distortion_width = box_.step * distortion_scale_;
+  if (!on) {
+    s.distortion_distance.clear();
+    return;
+  }
+  s.distortion_distance.resize(s.n_samples());
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < s.n_rays(); ++r) {
+    if (s.counts[r] == 0) continue;
+    RayLattice lattice;
+    MakeRayLattice(batch_.rays[r], box_, jitter_[r], &lattice);
+    for (size_t i = s.offsets[r]; i < s.offsets[r + 1]; ++i) {
+      s.distortion_distance[i] = lattice.LatticeDistance(s.t[i]) * distortion_scale_;
+    }
+  }
+}
+
+FastLossTerms FastModel::LossAndMlpBackward() {
+  const FastSamples& s = samples_;
+  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
   // Chunks of whole rays with about 4096 samples each.
   std::vector<int> chunk_first = {0};
   for (int r = 0; r < n_rays; ++r) {
-    if (offsets_[r + 1] - offsets_[chunk_first.back()] >= 4096) chunk_first.push_back(r + 1);
+    if (s.offsets[r + 1] - s.offsets[chunk_first.back()] >= 4096) chunk_first.push_back(r + 1);
   }
   if (chunk_first.back() != n_rays) chunk_first.push_back(n_rays);
   const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
-  std::vector<double> chunk_se(n_chunks, 0.0), chunk_distortion(n_chunks, 0.0);
-  const float inv_count = 1.0f / (3.0f * n_rays);
-  const bool distortion_on = distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step;
+  std::vector<FastLossTerms> chunk_terms(n_chunks);
   const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
-
+  d_features_.resize(static_cast<size_t>(dims) * s.n_samples());
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
     std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
-    std::vector<double> deltas(config_.max_samples_per_ray);
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
       const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
-      const size_t s0 = offsets_[r0], count = offsets_[r1] - s0;
-      state.raw.resize(4 * count);
-      state.d_raw.assign(4 * count, 0.0f);
+      const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
+      const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
+      chunk_terms[c] =
+          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, state.grads.data());
       if (count > 0) {
-        state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
-        field_.ForwardFromFeatures(params_.data(), &directions_[3 * s0], count, &state.ctx, state.raw.data());
-      }
-      double se = 0, distortion_sum = 0;
-      for (int r = r0; r < r1; ++r) {
-        const size_t local = offsets_[r] - s0;
-        RayRenderOutput<float> out;
-        const float* background = composite_on_background ? &backgrounds_[3 * r] : nullptr;
-        std::copy(&deltas_[offsets_[r]], &deltas_[offsets_[r]] + counts_[r], deltas.begin());
-        CompositeRayWithDeltas(state.raw.data() + 4 * local, &t_[offsets_[r]], deltas.data(), counts_[r],
-                               static_cast<const float*>(nullptr), background, &state.composite, &out);
-        float d_rgb[3];
-        for (int ch = 0; ch < 3; ++ch) {
-          float value;
-          d_rgb[ch] = Derivative1(SquaredError{targets_[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
-          se += value;
-        }
-        const float* d_weight = nullptr;
-        if (distortion_on && counts_[r] > 0) {
-          const int n = counts_[r];
-          const float* t = &t_[offsets_[r]];
-          RayLattice lattice;
-          MakeRayLattice(batch_.rays[r], box_, jitter[r], &lattice);
-          state.distance.resize(n);
-          state.d_weight.resize(n);
-          state.widths.assign(n, box_.step * distortion_scale_);
-          for (int s = 0; s < n; ++s) state.distance[s] = lattice.LatticeDistance(t[s]) * distortion_scale_;
-          const float distortion = DistortionLossWithGradient(state.composite.weight.data(), state.distance.data(),
-                                                              state.widths.data(), n, state.d_weight.data());
-          const float d_scale = static_cast<float>(distortion_weight_) / n_rays;
-          for (float& d : state.d_weight) d *= d_scale;
-          distortion_sum += distortion;
-          d_weight = state.d_weight.data();
-        }
-        CompositeRayBackward(state.raw.data() + 4 * local, static_cast<const float*>(nullptr), counts_[r],
-                             background, state.composite, d_rgb, d_weight, state.d_raw.data() + 4 * local);
-      }
-      chunk_se[c] = se;
-      chunk_distortion[c] = distortion_sum;
-      if (count > 0) {
-        field_.Backward(params_.data(), &state.ctx, state.d_raw.data(), state.grads.data(), &state.d_features);
-        std::memcpy(&d_features_[dims * s0], state.d_features.data(), sizeof(float) * dims * count);
+        std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
       }
     }
   }
-  lap(&timings_.field);
-  // Hash tables: each thread scatters its own levels.
-  const size_t grid_params = layout_.grid().n_params();
+  // Sum the per-thread MLP gradients in a fixed order, and the chunks' terms.
+  std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
+  for (const ThreadState& state : threads_) {
+    for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
+  }
+  FastLossTerms terms;
+  for (const FastLossTerms& t : chunk_terms) {
+    terms.squared_error += t.squared_error;
+    terms.distortion += t.distortion;
+  }
+  return terms;
+}
+
+void FastModel::HashBackward() {
+  // Each thread scatters its own levels.
+  const size_t grid_params = layout_.grid().n_params(), total = samples_.n_samples();
 #pragma omp parallel
   {
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
 #pragma omp for schedule(static)
     for (size_t k = 0; k < grid_params; ++k) grads_[k] = 0.0f;
-    layout_.grid().Backward(positions_.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
+    layout_.grid().Backward(samples_.positions.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
   }
+}
+
+StepStats FastModel::Step() {
+  double clock = Now();
+  auto lap = [&clock](double* stage) {
+    const double now = Now();
+    *stage += now - clock;
+    clock = now;
+  };
+  const int drawn_rays = DrawRays();
+  lap(&timings_.sample);
+  const int n_rays = MarchSamples(drawn_rays);
+  EncodeSamples();
+  const size_t marched = samples_.n_samples();
+  const size_t total = DropOccludedSamples();  // from here on, the visible samples
+  SetDistortionTerm(distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step);
+  lap(&timings_.march);
+  timings_.samples += marched;
+  timings_.occluded += marched - total;
+  last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
+  const FastLossTerms terms = LossAndMlpBackward();
+  lap(&timings_.field);
+  HashBackward();
   lap(&timings_.hash_backward);
-  std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
-  for (const ThreadState& state : threads_) {
-    for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
-  }
-  lap(&timings_.reduce);
 
   StepStats stats;
-  double se = 0;
-  for (double v : chunk_se) se += v;
-  stats.loss = se * inv_count;
-  double distortion = 0;
-  for (double v : chunk_distortion) distortion += v;
-  mean_distortion_ = distortion / n_rays;
+  stats.loss = terms.squared_error / (3.0 * n_rays);
+  mean_distortion_ = terms.distortion / n_rays;
   stats.psnr = -10.0 * std::log10(stats.loss);
   stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
                         std::pow(config_.budget_decay, run_progress_);
   // The tables' gradients are finite exactly when d loss / d features is (the scatter multiplies
   // it by trilinear weights in [0, 1]), and that is the smaller buffer to check.
-  stats.non_finite = NonFiniteStage(stats.loss, grads_.data() + mlp_begin, mlp_end - mlp_begin);
-  if (stats.non_finite.empty()) stats.non_finite = NonFiniteStage(0.0, d_features_.data(), dims * total);
+  const size_t mlp_begin = layout_.density_offset();
+  stats.non_finite = NonFiniteStage(stats.loss, grads_.data() + mlp_begin, layout_.n_params() - mlp_begin);
+  if (stats.non_finite.empty()) stats.non_finite = NonFiniteStage(0.0, d_features_.data(), d_features_.size());
   if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
   lap(&timings_.adam);
@@ -392,192 +395,6 @@ StepStats FastModel::Step() {
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
   lap(&timings_.occupancy);
   return stats;
-}
-
-RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
-                                FastRenderStats* stats) const {
-  RenderedImage out(camera.width, camera.height);
-  // Rays enter in tiles of 64 x 32 pixels rather than runs of 2048 pixels in rows: a tile's rays are
-  // more alike, so they end at similar depths (lego, 10-minute model: 7.7 against 8.8 samples per ray,
-  // 5-12 % faster frames in build/bench/render_profile). Each thread marches a pool of live rays in
-  // waves and tops the pool up from the next tile whenever it falls below a tile's worth, so waves
-  // stay large while each ray marches only a few samples per wave: few samples are marched past the
-  // point where their ray ends.
-  const int tile_width = 64, tile_height = 32, tile_rays = tile_width * tile_height;
-  const int pool_rays = 2 * tile_rays;  // live rays stay below a tile's worth plus one tile
-  // With the pool between one and two tiles of rays, 2-4 samples per ray and wave: fern (ndc_depth_steps
-  // 128, 11 samples per ray) marched 7 % of its samples past their ray's end, against 12 % with 4.
-  const int wave_samples = 8192;
-  const int tiles_x = (camera.width + tile_width - 1) / tile_width;
-  const int n_tiles = tiles_x * ((camera.height + tile_height - 1) / tile_height);
-  const bool white = scene_->white_background;
-  const float min_transmittance = config_.min_transmittance;
-  std::atomic<int> next_tile{0};
-#pragma omp parallel
-  {
-    FastField<float>::Context ctx;
-    // Per pool slot.
-    std::vector<Ray<float>> rays(pool_rays);
-    std::vector<RayLattice> lattices(pool_rays);
-    std::vector<float> transmittance(pool_rays);
-    std::vector<int> next_index(pool_rays), pixel(pool_rays);
-    std::vector<float> rgb(3 * pool_rays), depth(pool_rays), acc(pool_rays);
-    std::vector<int> free_slots(pool_rays);
-    for (int k = 0; k < pool_rays; ++k) free_slots[k] = pool_rays - 1 - k;
-    std::vector<int> alive, sample_count;
-    alive.reserve(pool_rays);
-    std::vector<float> sample_param, sample_t, sample_delta, positions, raw, weight, colour_directions;
-    std::vector<int> coloured;
-    std::vector<char> ray_done;
-    FastRenderStats local;
-    double clock = Now();
-    auto lap = [&clock](double* stage) {
-      const double now = Now();
-      *stage += now - clock;
-      clock = now;
-    };
-    // Writes slot k's ray to its pixel and frees the slot.
-    auto finish = [&](int k) {
-      const int p = pixel[k];
-      for (int ch = 0; ch < 3; ++ch) {
-        const float v = white ? rgb[3 * k + ch] + (1.0f - acc[k]) : rgb[3 * k + ch];
-        out.rgb.pixels[3 * p + ch] = std::clamp(v, 0.0f, 1.0f);
-      }
-      out.depth[p] = depth[k];
-      out.opacity[p] = acc[k];
-      out.disparity[p] = acc[k] > 0 ? 1.0f / std::max(1e-10f, depth[k] / acc[k]) : 0.0f;
-      free_slots.push_back(k);
-    };
-    int tile = 0;
-    while (true) {
-      while (static_cast<int>(alive.size()) < tile_rays && (tile = next_tile.fetch_add(1)) < n_tiles) {
-        const int x0 = tile % tiles_x * tile_width, y0 = tile / tiles_x * tile_height;
-        for (int y = y0; y < std::min(camera.height, y0 + tile_height); ++y) {
-          for (int x = x0; x < std::min(camera.width, x0 + tile_width); ++x) {
-            const int k = free_slots.back();
-            free_slots.pop_back();
-            pixel[k] = y * camera.width + x;
-            rays[k] = CastRay<float>(CameraRay(camera, world_from_cam, x, y, scene_->space));
-            transmittance[k] = 1.0f;
-            rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = depth[k] = acc[k] = 0.0f;
-            if (!MakeRayLattice(rays[k], box_, 0.5f, &lattices[k])) {
-              finish(k);
-              continue;
-            }
-            next_index[k] = 0;
-            alive.push_back(k);
-            ++local.rays;
-          }
-        }
-      }
-      if (alive.empty()) break;
-      // One wave: each live ray marches a few samples, the field runs on all of them at once, then
-      // each ray composites its samples front to back and ends when it is opaque.
-      const int per_ray = std::clamp(wave_samples / static_cast<int>(alive.size()), 2, 64);
-      sample_param.resize(alive.size() * per_ray);
-      sample_count.resize(alive.size());
-      size_t n_samples = 0;
-      for (size_t a = 0; a < alive.size(); ++a) {
-        const int k = alive[a];
-        sample_count[a] = MarchSegment(rays[k], lattices[k], &next_index[k], box_, occupancy_, per_ray,
-                                       &sample_param[n_samples]);
-        n_samples += sample_count[a];
-      }
-      sample_t.resize(n_samples);
-      sample_delta.resize(n_samples);
-      positions.resize(3 * n_samples);
-      raw.resize(4 * n_samples);
-      weight.resize(n_samples);
-      size_t i = 0;
-      for (size_t a = 0; a < alive.size(); ++a) {
-        const Ray<float>& ray = rays[alive[a]];
-        const RayLattice& lattice = lattices[alive[a]];
-        for (int s = 0; s < sample_count[a]; ++s, ++i) {
-          sample_t[i] = lattice.T(sample_param[i]);
-          if (lattice.contracted && sample_param[i] > lattice.inner) ++local.outer_samples;
-          sample_delta[i] = lattice.Delta(sample_param[i]);
-          SamplePosition(ray, sample_t[i], box_, &positions[3 * i]);
-        }
-      }
-      lap(&local.march_seconds);
-      if (n_samples > 0) field_.Forward(params_.data(), positions.data(), nullptr, n_samples, &ctx, raw.data());
-      local.samples += n_samples;
-      lap(&local.field_seconds);
-      // Densities first: each ray composites its samples' opacity front to back and ends when it is
-      // opaque; only the samples whose weight is not negligible get a colour.
-      coloured.clear();
-      colour_directions.clear();
-      ray_done.resize(alive.size());
-      i = 0;
-      for (size_t a = 0; a < alive.size(); ++a) {
-        const int k = alive[a];
-        bool done = sample_count[a] == 0;
-        for (int s = 0; s < sample_count[a]; ++s, ++i) {
-          weight[i] = 0.0f;
-          if (done) continue;
-          ++local.composited;
-          float alpha;
-          AlphaFromDensity{sample_delta[i]}(&raw[4 * i + 3], &alpha);
-          const float step_in[2] = {transmittance[k], alpha};
-          float step_out[2];
-          CompositeStep()(step_in, step_out);
-          weight[i] = step_out[0];
-          if (step_out[0] >= kMinColourWeight) {
-            coloured.push_back(static_cast<int>(i));
-            colour_directions.insert(colour_directions.end(), rays[k].viewdir, rays[k].viewdir + 3);
-          }
-          depth[k] += step_out[0] * sample_t[i];
-          acc[k] += step_out[0];
-          transmittance[k] = step_out[1];
-          if (transmittance[k] < min_transmittance) done = true;
-        }
-        ray_done[a] = done;
-      }
-      lap(&local.composite_seconds);
-      if (!coloured.empty()) {
-        field_.ForwardColourOf(params_.data(), colour_directions.data(), coloured.data(), coloured.size(), &ctx,
-                               raw.data());
-      }
-      local.coloured += coloured.size();
-      lap(&local.field_seconds);
-      i = 0;
-      size_t next_coloured = 0, next_alive = 0;
-      for (size_t a = 0; a < alive.size(); ++a) {
-        const int k = alive[a];
-        const size_t end = i + sample_count[a];
-        for (; next_coloured < coloured.size() && static_cast<size_t>(coloured[next_coloured]) < end; ++next_coloured) {
-          const int c = coloured[next_coloured];
-          for (int ch = 0; ch < 3; ++ch) {
-            float colour;
-            Sigmoid()(&raw[4 * c + ch], &colour);
-            rgb[3 * k + ch] += weight[c] * colour;
-          }
-        }
-        i = end;
-        if (ray_done[a]) {
-          finish(k);
-        } else {
-          alive[next_alive++] = k;
-        }
-      }
-      alive.resize(next_alive);
-      lap(&local.composite_seconds);
-    }
-    if (stats) {
-#pragma omp critical
-      {
-        stats->march_seconds += local.march_seconds;
-        stats->field_seconds += local.field_seconds;
-        stats->composite_seconds += local.composite_seconds;
-        stats->samples += local.samples;
-        stats->composited += local.composited;
-        stats->coloured += local.coloured;
-        stats->rays += local.rays;
-        stats->outer_samples += local.outer_samples;
-      }
-    }
-  }
-  return out;
 }
 
 void FastModel::SaveState(Checkpoint* checkpoint) const {

@@ -1,12 +1,13 @@
 // The fast model (`--model fast`): the hash-grid field sampled by marching an occupancy grid, on the
 // same rays, compositing kernels, loss and Adam as the seed model.
 //
-// Training step: draw rays -> march each through occupied cells of the sampling box with a fixed
-// step (jittered per ray) -> field forward in chunks of rays (both cores) -> composite -> MSE ->
-// reverse pass through compositing and the MLPs (per-thread gradient buffers) -> hash-table scatter
-// split by level across threads -> Adam (sparse on the tables). The number of rays per step adapts
-// so that a step holds about `batch_samples` samples. Rendering marches a pool of live rays (topped
-// up tile by tile) in waves of a few samples per ray, with early ray termination.
+// Training step (Step, in stages): draw rays -> march each through occupied cells of the sampling
+// box with a fixed step (jittered per ray) -> hash encoding of all samples -> drop the samples
+// behind opaque ones -> loss and MLP reverse pass in chunks of rays on both cores (nerf/fast_loss.h,
+// per-thread gradient buffers) -> hash-table scatter split by level across threads -> Adam (sparse
+// on the tables). The number of rays per step adapts so that a step holds about `batch_samples`
+// samples. Rendering (nerf/fast_render.cc) marches a pool of live rays, topped up tile by tile, in
+// waves of a few samples per ray, with early ray termination.
 #ifndef NERF_FAST_MODEL_H_
 #define NERF_FAST_MODEL_H_
 
@@ -17,6 +18,7 @@
 
 #include "nerf/adam.h"
 #include "nerf/fast_field.h"
+#include "nerf/fast_loss.h"
 #include "nerf/model.h"
 #include "nerf/occupancy_grid.h"
 #include "nerf/ray_batch.h"
@@ -101,7 +103,7 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
 
 // Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
 struct FastStepTimings {
-  double sample = 0, march = 0, field = 0, hash_backward = 0, reduce = 0, adam = 0, occupancy = 0;
+  double sample = 0, march = 0, field = 0, hash_backward = 0, adam = 0, occupancy = 0;  // field: with the reduction
   double samples = 0;  // samples processed
   double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
 };
@@ -145,21 +147,34 @@ class FastModel : public TrainableModel {
   FloatBuffer& params() { return params_; }
   double mean_samples_per_ray() const { return mean_samples_per_ray_; }
   const FastStepTimings& timings() const { return timings_; }
+  // The last step's samples (after occluded ones were dropped) and the gradient it gave Adam: what
+  // the tests check against FastBatchLossAndGradient.
+  const FastSamples& last_samples() const { return samples_; }
+  const FloatBuffer& last_gradient() const { return grads_; }
 
  private:
   struct ThreadState {
-    FastField<float>::Context ctx;
-    std::vector<float> raw, d_raw, grads;
-    FastField<float>::Matrix d_features;
-    CompositeContext<float> composite;
-    std::vector<float> z;
-    std::vector<float> distance, widths, d_weight;  // distortion loss, per sample of a ray
+    FastField<float>::Context ctx;  // occupancy updates and the dropping of occluded samples
+    std::vector<float> raw, grads;
+    FastLossWorkspace<float> loss;
   };
   void UpdateOccupancy();
+  // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
+  // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
+  // batch_samples are left out); returns the rays kept. EncodeSamples: the samples' hash features.
+  int DrawRays();
+  int MarchSamples(int n_rays);
+  void EncodeSamples();
   // Drops, per ray, the samples behind the point where less than min_transmittance of its light is
-  // left (as rendering stops there), before the MLPs and the reverse pass; updates counts_, offsets_
-  // and the sample buffers. Returns the samples kept.
-  size_t DropOccludedSamples(int n_rays, int dims);
+  // left (as rendering stops there), before the MLPs and the reverse pass. Returns the samples kept.
+  size_t DropOccludedSamples();
+  // The distortion loss's per-sample distances for this step, or none when it is off.
+  void SetDistortionTerm(bool on);
+  // The loss terms (nerf/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
+  // d loss / d features into d_features_.
+  FastLossTerms LossAndMlpBackward();
+  // The hash tables' part of grads_, from d_features_.
+  void HashBackward();
   // RGBA scenes shown on white (config_.random_background) and opaque photos
   // (config_.random_background_opaque) train against random background colours.
   bool TrainsOnRandomBackgrounds() const;
@@ -184,12 +199,11 @@ class FastModel : public TrainableModel {
   float distortion_scale_;  // ray-space distance -> units of the scene's depth range
   double distortion_weight_;  // config_.distortion_weight_for this scene's space
   double run_progress_ = 0;
-  // Per-step sample buffers.
-  std::vector<int> counts_;
-  std::vector<size_t> offsets_;
-  std::vector<float> t_, deltas_, positions_, directions_, features_, d_features_, densities_;
+  // Per-step buffers: the samples, their features and densities, and spares to gather into.
+  FastSamples samples_;
+  std::vector<float> jitter_;  // per ray
+  std::vector<float> features_, d_features_, densities_;
   std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
-  std::vector<float> backgrounds_, targets_;  // 3 per ray
 };
 
 }  // namespace nerf

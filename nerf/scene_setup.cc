@@ -171,26 +171,32 @@ void NormaliseUnbounded(std::vector<Eigen::Matrix4d>* poses, PreparedScene* prep
 
 }  // namespace
 
-PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options) {
-  options.Check();
-  CheckInput(!scene.views.empty(), scene.source, "scene has no views");
-  PreparedScene prepared;
-  prepared.kind = scene.kind;
-  const bool synthetic = scene.kind == SceneKind::kSynthetic;
+namespace {
 
-  // Background.
-  prepared.has_alpha = scene.has_alpha;
-  prepared.white_background = options.white_background == Toggle::kAuto
-                                  ? scene.has_alpha
-                                  : options.white_background == Toggle::kOn;
-  prepared.choices.push_back(
-      {"white_background", prepared.white_background ? "on" : "off",
+void ChooseBackground(const Scene& scene, const SceneSetupOptions& options, PreparedScene* prepared) {
+  prepared->has_alpha = scene.has_alpha;
+  prepared->white_background =
+      options.white_background == Toggle::kAuto ? scene.has_alpha : options.white_background == Toggle::kOn;
+  prepared->choices.push_back(
+      {"white_background", prepared->white_background ? "on" : "off",
        options.white_background != Toggle::kAuto
            ? "set by option"
-           : (scene.has_alpha ? "images are RGBA: composite on white"
-                              : "images are opaque RGB: no background to choose")});
+           : (scene.has_alpha ? "images are RGBA: composite on white" : "images are opaque RGB: no background to choose")});
+}
 
-  // Poses and bounds.
+// NDC for forward-facing captures, the contracted space for 360 captures with a background, a box
+// otherwise (each unless an option says otherwise).
+void ChooseSpace(const Scene& scene, const SceneSetupOptions& options, PreparedScene* prepared) {
+  prepared->space.ndc =
+      options.ndc == Toggle::kAuto ? scene.kind == SceneKind::kForwardFacing : options.ndc == Toggle::kOn;
+  const bool surround = scene.kind == SceneKind::k360 && !scene.has_alpha;
+  prepared->space.contracted =
+      !prepared->space.ndc && (options.contract == Toggle::kAuto ? surround : options.contract == Toggle::kOn);
+}
+
+// The world_from_cam of every view in the normalised world, and the scene's bounds there.
+std::vector<Eigen::Matrix4d> NormalisePoses(const Scene& scene, const SceneSetupOptions& options,
+                                            PreparedScene* prepared) {
   double min_bound = std::numeric_limits<double>::infinity(), max_bound = 0.0;
   for (const View& view : scene.views) {
     min_bound = std::min(min_bound, view.near);
@@ -198,93 +204,104 @@ PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options)
   }
   std::vector<Eigen::Matrix4d> poses;
   for (const View& view : scene.views) poses.push_back(view.world_from_cam);
-  const bool forward_facing = scene.kind == SceneKind::kForwardFacing;
-  prepared.space.ndc = options.ndc == Toggle::kAuto ? forward_facing : options.ndc == Toggle::kOn;
-  const bool surround = scene.kind == SceneKind::k360 && !scene.has_alpha;
-  prepared.space.contracted =
-      !prepared.space.ndc && (options.contract == Toggle::kAuto ? surround : options.contract == Toggle::kOn);
-  if (prepared.space.contracted) {
-    NormaliseUnbounded(&poses, &prepared);
-    min_bound *= prepared.scale;
-    max_bound *= prepared.scale;
-  } else if (!synthetic) {
-    prepared.scale = 1.0 / (min_bound * options.bd_factor);
-    for (Eigen::Matrix4d& pose : poses) pose.block<3, 1>(0, 3) *= prepared.scale;
-    min_bound *= prepared.scale;
-    max_bound *= prepared.scale;
+  if (prepared->space.contracted) {
+    NormaliseUnbounded(&poses, prepared);
+    min_bound *= prepared->scale;
+    max_bound *= prepared->scale;
+  } else if (scene.kind != SceneKind::kSynthetic) {
+    prepared->scale = 1.0 / (min_bound * options.bd_factor);
+    for (Eigen::Matrix4d& pose : poses) pose.block<3, 1>(0, 3) *= prepared->scale;
+    min_bound *= prepared->scale;
+    max_bound *= prepared->scale;
     if (options.recenter) {
-      prepared.normalized_from_world = AveragePose(poses).inverse();
-      for (Eigen::Matrix4d& pose : poses) pose = prepared.normalized_from_world * pose;
+      prepared->normalized_from_world = AveragePose(poses).inverse();
+      for (Eigen::Matrix4d& pose : poses) pose = prepared->normalized_from_world * pose;
     }
-    prepared.choices.push_back({"normalisation", "scale + recenter",
-                                StrCat("real capture: nearest bound scaled to ",
-                                       1.0 / options.bd_factor, ", poses centred on their mean")});
+    prepared->choices.push_back({"normalisation", "scale + recenter",
+                                 StrCat("real capture: nearest bound scaled to ", 1.0 / options.bd_factor,
+                                        ", poses centred on their mean")});
   }
-  prepared.min_bound = min_bound;
-  prepared.max_bound = max_bound;
+  prepared->min_bound = min_bound;
+  prepared->max_bound = max_bound;
+  return poses;
+}
 
-  // Ray space.
-  if (prepared.space.ndc) {
+// The rays' depth range (and NDC's camera) in the chosen space, and the choice's line.
+void SetRaySpace(const Scene& scene, const SceneSetupOptions& options, PreparedScene* prepared) {
+  RaySpace& space = prepared->space;
+  if (space.ndc) {
     const PinholeCamera& camera = scene.views.front().camera;
-    prepared.space.near = 0.0;
-    prepared.space.far = 1.0;
-    prepared.space.ndc_width = camera.width;
-    prepared.space.ndc_height = camera.height;
-    prepared.space.ndc_fx = camera.fx;
-    prepared.space.ndc_fy = camera.fy;
-    prepared.space.ndc_near = 1.0;
-  } else if (prepared.space.contracted) {
-    prepared.space.near = kUnboundedNear;
-    prepared.space.far = std::numeric_limits<double>::infinity();
-  } else if (synthetic) {
-    prepared.space.near = scene.near;
-    prepared.space.far = scene.far;
+    space.near = 0.0;
+    space.far = 1.0;
+    space.ndc_width = camera.width;
+    space.ndc_height = camera.height;
+    space.ndc_fx = camera.fx;
+    space.ndc_fy = camera.fy;
+    space.ndc_near = 1.0;
+  } else if (space.contracted) {
+    space.near = kUnboundedNear;
+    space.far = std::numeric_limits<double>::infinity();
+  } else if (scene.kind == SceneKind::kSynthetic) {
+    space.near = scene.near;
+    space.far = scene.far;
   } else {
-    prepared.space.near = 0.9 * min_bound;
-    prepared.space.far = max_bound;
+    space.near = 0.9 * prepared->min_bound;
+    space.far = prepared->max_bound;
   }
-  // One choice for the ray space: NDC, a bounded box, or the contracted unbounded space.
-  std::string space_reason;
-  if (options.ndc != Toggle::kAuto || (!prepared.space.ndc && options.contract != Toggle::kAuto)) {
-    space_reason = "set by option";
-  } else if (prepared.space.ndc) {
-    space_reason = "cameras are forward-facing: unbounded depth maps to [0, 1]";
-  } else if (prepared.space.contracted) {
-    space_reason = "cameras surround the subject and the photos have a background all around: the unit cube "
-                   "around the subject is kept, everything beyond it out to infinity is contracted into the "
-                   "cube of radius 2";
+  std::string reason;
+  if (options.ndc != Toggle::kAuto || (!space.ndc && options.contract != Toggle::kAuto)) {
+    reason = "set by option";
+  } else if (space.ndc) {
+    reason = "cameras are forward-facing: unbounded depth maps to [0, 1]";
+  } else if (space.contracted) {
+    reason = "cameras surround the subject and the photos have a background all around: the unit cube "
+             "around the subject is kept, everything beyond it out to infinity is contracted into the "
+             "cube of radius 2";
   } else {
-    space_reason = StrCat(scene.has_alpha ? "RGBA images: nothing exists outside the subject"
-                                          : StrCat(SceneKindName(scene.kind), " scene"),
-                          ": sample depth in [", prepared.space.near, ", ", prepared.space.far, "]");
+    reason = StrCat(scene.has_alpha ? "RGBA images: nothing exists outside the subject"
+                                    : StrCat(SceneKindName(scene.kind), " scene"),
+                    ": sample depth in [", space.near, ", ", space.far, "]");
   }
-  prepared.choices.push_back(
-      {"space", prepared.space.ndc ? "ndc" : prepared.space.contracted ? "contracted 360" : "box", space_reason});
+  prepared->choices.push_back({"space", space.ndc ? "ndc" : space.contracted ? "contracted 360" : "box", reason});
+}
 
-  // Views with the background applied.
-  for (size_t i = 0; i < scene.views.size(); ++i) {
-    const View& view = scene.views[i];
-    PreparedView out;
-    out.name = view.name;
-    out.split = view.split;
-    out.camera = view.camera;
-    out.world_from_cam = poses[i];
-    if (!view.image.pixels.empty()) {
-      const Image& image = view.image;
-      out.rgb = Image(image.width, image.height, 3);
-      const size_t n = static_cast<size_t>(image.width) * image.height;
-      if (image.channels == 4) out.alpha.resize(n);
-      for (size_t p = 0; p < n; ++p) {
-        const float alpha = image.channels == 4 ? image.pixels[4 * p + 3] : 1.0f;
-        if (image.channels == 4) out.alpha[p] = alpha;
-        for (int c = 0; c < 3; ++c) {
-          const float colour = image.pixels[image.channels * p + c];
-          out.rgb.pixels[3 * p + c] =
-              colour * alpha + (prepared.white_background ? 1.0f - alpha : 0.0f);
-        }
-      }
+// The view with its pose in the normalised world and its image composited on the background
+// (RGBA: the alpha kept beside it).
+PreparedView PrepareView(const View& view, const Eigen::Matrix4d& world_from_cam, bool white_background) {
+  PreparedView out;
+  out.name = view.name;
+  out.split = view.split;
+  out.camera = view.camera;
+  out.world_from_cam = world_from_cam;
+  if (view.image.pixels.empty()) return out;
+  const Image& image = view.image;
+  out.rgb = Image(image.width, image.height, 3);
+  const size_t n = static_cast<size_t>(image.width) * image.height;
+  if (image.channels == 4) out.alpha.resize(n);
+  for (size_t p = 0; p < n; ++p) {
+    const float alpha = image.channels == 4 ? image.pixels[4 * p + 3] : 1.0f;
+    if (image.channels == 4) out.alpha[p] = alpha;
+    for (int c = 0; c < 3; ++c) {
+      const float colour = image.pixels[image.channels * p + c];
+      out.rgb.pixels[3 * p + c] = colour * alpha + (white_background ? 1.0f - alpha : 0.0f);
     }
-    prepared.views.push_back(std::move(out));
+  }
+  return out;
+}
+
+}  // namespace
+
+PreparedScene PrepareScene(const Scene& scene, const SceneSetupOptions& options) {
+  options.Check();
+  CheckInput(!scene.views.empty(), scene.source, "scene has no views");
+  PreparedScene prepared;
+  prepared.kind = scene.kind;
+  ChooseBackground(scene, options, &prepared);
+  ChooseSpace(scene, options, &prepared);
+  const std::vector<Eigen::Matrix4d> poses = NormalisePoses(scene, options, &prepared);
+  SetRaySpace(scene, options, &prepared);
+  for (size_t i = 0; i < scene.views.size(); ++i) {
+    prepared.views.push_back(PrepareView(scene.views[i], poses[i], prepared.white_background));
   }
   return prepared;
 }

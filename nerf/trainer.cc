@@ -44,10 +44,7 @@ StepStats NerfTrainer::Step() {
   sampler_->Sample(n, adam_.step(), &batch_);
   const int chunk = options_.chunk_rays;
   const int n_chunks = (n + chunk - 1) / chunk;
-  const bool fine = renderer_.has_fine();
-  std::vector<double> chunk_mse_coarse(n_chunks, 0.0), chunk_mse_fine(n_chunks, 0.0);
-  const float inv_count = 1.0f / (3.0f * n);  // MSE averages over rays and channels
-
+  std::vector<SeedLossTerms> chunk_terms(n_chunks);
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
@@ -55,31 +52,8 @@ StepStats NerfTrainer::Step() {
 #pragma omp for schedule(static)
     for (int c = 0; c < n_chunks; ++c) {
       const int first = c * chunk;
-      const int count = std::min(chunk, n - first);
-      state.coarse.resize(count);
-      state.fine.resize(count);
-      state.d_coarse.resize(3 * count);
-      state.d_fine.resize(3 * count);
-      renderer_.Forward(params_.data(), &batch_.rays[first], count, &batch_.ray_ids[first], options_.seed,
-                        RenderMode{true, true}, &state.workspace, state.coarse.data(),
-                        fine ? state.fine.data() : nullptr);
-      double se_coarse = 0, se_fine = 0;
-      for (int r = 0; r < count; ++r) {
-        for (int ch = 0; ch < 3; ++ch) {
-          const SquaredError loss{batch_.targets[3 * (first + r) + ch]};
-          float value;
-          state.d_coarse[3 * r + ch] = Derivative1(loss, state.coarse[r].rgb[ch], &value) * inv_count;
-          se_coarse += value;
-          if (fine) {
-            state.d_fine[3 * r + ch] = Derivative1(loss, state.fine[r].rgb[ch], &value) * inv_count;
-            se_fine += value;
-          }
-        }
-      }
-      chunk_mse_coarse[c] = se_coarse * inv_count;
-      chunk_mse_fine[c] = se_fine * inv_count;
-      renderer_.Backward(params_.data(), &state.workspace, state.d_coarse.data(),
-                         state.d_fine.data(), state.grads.data());
+      chunk_terms[c] = SeedChunkLossAndBackward(renderer_, params_.data(), batch_, first, std::min(chunk, n - first),
+                                                options_.seed, &state.loss, state.grads.data());
     }
   }
   // Sum the per-thread gradients in a fixed order.
@@ -88,13 +62,14 @@ StepStats NerfTrainer::Step() {
     for (size_t i = 0; i < grads_.size(); ++i) grads_[i] += state.grads[i];
   }
   StepStats stats;
-  double mse_coarse = 0, mse_fine = 0;
-  for (int c = 0; c < n_chunks; ++c) {
-    mse_coarse += chunk_mse_coarse[c];
-    mse_fine += chunk_mse_fine[c];
+  double se_coarse = 0, se_fine = 0;
+  for (const SeedLossTerms& terms : chunk_terms) {
+    se_coarse += terms.squared_error_coarse;
+    se_fine += terms.squared_error_fine;
   }
+  const double mse_coarse = se_coarse / (3.0 * n), mse_fine = se_fine / (3.0 * n);
   stats.loss = mse_coarse + mse_fine;
-  stats.psnr = -10.0 * std::log10(fine ? mse_fine : mse_coarse);
+  stats.psnr = -10.0 * std::log10(renderer_.has_fine() ? mse_fine : mse_coarse);
   stats.learning_rate =
       DecayedLearningRate(options_.learning_rate, options_.lrate_decay, adam_.step());
   stats.non_finite = NonFiniteStage(stats.loss, grads_.data(), grads_.size());

@@ -16,6 +16,7 @@
 #include "nerf/nerf_renderer.h"
 #include "nerf/ray_batch.h"
 #include "nerf/scene_setup.h"
+#include "nerf/seed_loss.h"
 
 namespace nerf {
 
@@ -55,13 +56,15 @@ class NerfTrainer {
   Adam& adam() { return adam_; }
   const Adam& adam() const { return adam_; }
   int64_t step() const { return adam_.step(); }
+  // The last step's rays and the gradient it gave Adam: what the tests check against
+  // SeedBatchLossAndGradient.
+  const RayBatch& last_batch() const { return batch_; }
+  const std::vector<float>& last_gradient() const { return grads_; }
 
  private:
   struct ThreadState {
-    NerfRenderer<float>::Workspace workspace;
+    SeedLossWorkspace<float> loss;
     std::vector<float> grads;
-    std::vector<RayRenderOutput<float>> coarse, fine;
-    std::vector<float> d_coarse, d_fine;
   };
 
   NerfModelConfig model_;

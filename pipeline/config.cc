@@ -10,6 +10,73 @@ namespace nerf {
 namespace {
 using json = nlohmann::json;
 
+template <typename Visitor>
+void VisitFastConfig(Visitor& f, FastModelConfig* m) {
+  f.Object("grid", [&](Visitor& g) {
+    g("levels", &m->field.grid.levels, 1, 32);
+    g("features", &m->field.grid.features, 1, 8);
+    g("log2_table_size", &m->field.grid.log2_table_size, 4, 24);
+    g("base_resolution", &m->field.grid.base_resolution, 2, 1 << 16);
+    g("finest_resolution", &m->field.grid.finest_resolution, 2, 1 << 20);
+  });
+  f("density_hidden", &m->field.density_hidden, 1, 1024);
+  f("density_outputs", &m->field.density_outputs, 1, 256);
+  f("colour_hidden", &m->field.colour_hidden, 1, 1024);
+  f("colour_hidden_layers", &m->field.colour_hidden_layers, 0, 16);
+  f("bf16_mlp", &m->field.bf16_mlp);
+  f.Object("occupancy", [&](Visitor& o) {
+    o("resolution", &m->occupancy.resolution, 1, 512);
+    o("decay", &m->occupancy.decay, 0, 1);
+    o("opacity_threshold", &m->occupancy.opacity_threshold, 0, 1);
+    o("update_interval", &m->occupancy.update_interval, 1, 1e6);
+    o("warmup_updates", &m->occupancy.warmup_updates, 0, 1e6);
+    o("update_stride", &m->occupancy.update_stride, 1, 1024);
+  });
+  f("marching_steps", &m->marching_steps, 16, 1 << 16);
+  f("ndc_depth_steps", &m->ndc_depth_steps, 16, 1 << 16);
+  f("outer_lattice_scale", &m->outer_lattice_scale, 1, 64);
+  f("max_samples_per_ray", &m->max_samples_per_ray, 1, 1 << 16);
+  f("batch_samples", &m->batch_samples, 1024, 1 << 24);
+  f("initial_batch_rays", &m->initial_batch_rays, 1, 1 << 20);
+  f("max_batch_rays", &m->max_batch_rays, 1, 1 << 22);
+  f("learning_rate", &m->learning_rate, 0, 10);
+  f("lrate_decay", &m->lrate_decay, 1e-6, 1e9);
+  f("budget_decay", &m->budget_decay, 1e-6, 1);
+  f("adam_beta1", &m->adam_beta1, 0, 1);
+  f("adam_beta2", &m->adam_beta2, 0, 1);
+  f("adam_epsilon", &m->adam_epsilon, 1e-30, 1);
+  f("min_transmittance", &m->min_transmittance, 0, 1);
+  f("random_background", &m->random_background);
+  f("random_background_opaque", &m->random_background_opaque);
+  f("distortion_weight", &m->distortion_weight, 0, 1e3);
+  f("distortion_weight_ndc", &m->distortion_weight_ndc, 0, 1e3);
+  f("distortion_weight_360", &m->distortion_weight_360, 0, 1e3);
+  f("distortion_start_step", &m->distortion_start_step, 0, 1e9);
+}
+
+// nerf-pytorch's option names.
+template <typename Visitor>
+void VisitSeedConfig(Visitor& n, NerfModelConfig* m, TrainOptions* t) {
+  n("multires", &m->position.num_frequencies, 0, 32);
+  n("multires_views", &m->direction.num_frequencies, 0, 32);
+  n("netdepth", &m->depth, 1, 64);
+  n("netwidth", &m->width, 2, 4096);
+  n("netdepth_fine", &m->depth_fine, 1, 64);
+  n("netwidth_fine", &m->width_fine, 2, 4096);
+  n("use_viewdirs", &m->use_viewdirs);
+  n("N_samples", &m->n_samples, 2, 4096);
+  n("N_importance", &m->n_importance, 0, 4096);
+  n("lindisp", &m->lindisp);
+  n("raw_noise_std", &m->raw_noise_std, 0, 1e3);
+  n("N_rand", &t->batch_rays, 1, 1 << 20);
+  n("lrate", &t->learning_rate, 0, 10);
+  n("lrate_decay", &t->lrate_decay, 1e-6, 1e9);
+  n("no_batching", &t->no_batching);
+  n("precrop_iters", &t->precrop_iters, 0, 1e9);
+  n("precrop_frac", &t->precrop_frac, 0, 1);
+  n("chunk_rays", &t->chunk_rays, 1, 1 << 16);
+}
+
 // Visits every option once, so that reading and writing cannot drift apart. `v(key, &field, lo, hi)`
 // for numbers, `v(key, &field)` for strings and booleans, `v.Object(key, fn)` for a nested object.
 template <typename Visitor>
@@ -29,71 +96,8 @@ void VisitConfig(Visitor& v, PipelineConfig* c) {
   v("eval_views", &c->eval_views, 0, 10000);
   v("checkpoint_every_seconds", &c->checkpoint_every_seconds, 1, kInf);
   v("seed", &c->seed, 0, 1e18);
-  v.Object("fast", [&](Visitor& f) {
-    FastModelConfig& m = c->fast;
-    f.Object("grid", [&](Visitor& g) {
-      g("levels", &m.field.grid.levels, 1, 32);
-      g("features", &m.field.grid.features, 1, 8);
-      g("log2_table_size", &m.field.grid.log2_table_size, 4, 24);
-      g("base_resolution", &m.field.grid.base_resolution, 2, 1 << 16);
-      g("finest_resolution", &m.field.grid.finest_resolution, 2, 1 << 20);
-    });
-    f("density_hidden", &m.field.density_hidden, 1, 1024);
-    f("density_outputs", &m.field.density_outputs, 1, 256);
-    f("colour_hidden", &m.field.colour_hidden, 1, 1024);
-    f("colour_hidden_layers", &m.field.colour_hidden_layers, 0, 16);
-    f("bf16_mlp", &m.field.bf16_mlp);
-    f.Object("occupancy", [&](Visitor& o) {
-      o("resolution", &m.occupancy.resolution, 1, 512);
-      o("decay", &m.occupancy.decay, 0, 1);
-      o("opacity_threshold", &m.occupancy.opacity_threshold, 0, 1);
-      o("update_interval", &m.occupancy.update_interval, 1, 1e6);
-      o("warmup_updates", &m.occupancy.warmup_updates, 0, 1e6);
-      o("update_stride", &m.occupancy.update_stride, 1, 1024);
-    });
-    f("marching_steps", &m.marching_steps, 16, 1 << 16);
-    f("ndc_depth_steps", &m.ndc_depth_steps, 16, 1 << 16);
-    f("outer_lattice_scale", &m.outer_lattice_scale, 1, 64);
-    f("max_samples_per_ray", &m.max_samples_per_ray, 1, 1 << 16);
-    f("batch_samples", &m.batch_samples, 1024, 1 << 24);
-    f("initial_batch_rays", &m.initial_batch_rays, 1, 1 << 20);
-    f("max_batch_rays", &m.max_batch_rays, 1, 1 << 22);
-    f("learning_rate", &m.learning_rate, 0, 10);
-    f("lrate_decay", &m.lrate_decay, 1e-6, 1e9);
-    f("budget_decay", &m.budget_decay, 1e-6, 1);
-    f("adam_beta1", &m.adam_beta1, 0, 1);
-    f("adam_beta2", &m.adam_beta2, 0, 1);
-    f("adam_epsilon", &m.adam_epsilon, 1e-30, 1);
-    f("min_transmittance", &m.min_transmittance, 0, 1);
-    f("random_background", &m.random_background);
-    f("random_background_opaque", &m.random_background_opaque);
-    f("distortion_weight", &m.distortion_weight, 0, 1e3);
-    f("distortion_weight_ndc", &m.distortion_weight_ndc, 0, 1e3);
-    f("distortion_weight_360", &m.distortion_weight_360, 0, 1e3);
-    f("distortion_start_step", &m.distortion_start_step, 0, 1e9);
-  });
-  v.Object("nerf", [&](Visitor& n) {
-    NerfModelConfig& m = c->nerf;
-    n("multires", &m.position.num_frequencies, 0, 32);
-    n("multires_views", &m.direction.num_frequencies, 0, 32);
-    n("netdepth", &m.depth, 1, 64);
-    n("netwidth", &m.width, 2, 4096);
-    n("netdepth_fine", &m.depth_fine, 1, 64);
-    n("netwidth_fine", &m.width_fine, 2, 4096);
-    n("use_viewdirs", &m.use_viewdirs);
-    n("N_samples", &m.n_samples, 2, 4096);
-    n("N_importance", &m.n_importance, 0, 4096);
-    n("lindisp", &m.lindisp);
-    n("raw_noise_std", &m.raw_noise_std, 0, 1e3);
-    TrainOptions& t = c->nerf_train;
-    n("N_rand", &t.batch_rays, 1, 1 << 20);
-    n("lrate", &t.learning_rate, 0, 10);
-    n("lrate_decay", &t.lrate_decay, 1e-6, 1e9);
-    n("no_batching", &t.no_batching);
-    n("precrop_iters", &t.precrop_iters, 0, 1e9);
-    n("precrop_frac", &t.precrop_frac, 0, 1);
-    n("chunk_rays", &t.chunk_rays, 1, 1 << 16);
-  });
+  v.Object("fast", [&](Visitor& f) { VisitFastConfig(f, &c->fast); });
+  v.Object("nerf", [&](Visitor& n) { VisitSeedConfig(n, &c->nerf, &c->nerf_train); });
 }
 
 class JsonReader {

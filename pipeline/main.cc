@@ -36,6 +36,75 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
   app->add_option("--seed", o->seed, "random seed (default 0)")->check(CLI::NonNegativeNumber);
 }
 
+void AddPoseOptions(CLI::App* cmd, nerf::PosesArgs* target) {
+  cmd->add_option("--sift-size", target->sift_size, "longest image side for SIFT (default 1600)")
+      ->check(CLI::Range(100, 10000));
+  cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 4096)")
+      ->check(CLI::Range(100, 100000));
+  cmd->add_option("--matcher", target->matcher,
+                  "auto (exhaustive up to 40 photos, else sequential for photos in capture order and "
+                  "vocab_tree for others), exhaustive, sequential or vocab_tree")
+      ->check(CLI::IsMember({"auto", "exhaustive", "sequential", "vocab_tree"}));
+}
+
+CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {
+  auto* cmd = app->add_subcommand("run", "poses -> scene setup -> training -> spiral video, end to end");
+  cmd->add_option("images", run->images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
+  cmd->add_option("-o,--out", run->out_dir, "output folder")->required();
+  cmd->add_option("--frames", run->frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
+  cmd->add_option("--video-scale", run->video_scale, "video resolution relative to training (default 1)")
+      ->check(CLI::Range(0.05, 4.0));
+  AddConfigOptions(cmd, &run->overrides, true);
+  AddPoseOptions(cmd, &run->poses);
+  return cmd;
+}
+
+CLI::App* AddPosesCommand(CLI::App* app, nerf::PosesArgs* poses) {
+  auto* cmd = app->add_subcommand("poses", "recover camera poses with COLMAP; write a scene folder");
+  cmd->add_option("images", poses->images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
+  cmd->add_option("-o,--out", poses->scene_dir, "scene folder to write")->required();
+  AddPoseOptions(cmd, poses);
+  return cmd;
+}
+
+CLI::App* AddTrainCommand(CLI::App* app, nerf::TrainArgs* train) {
+  auto* cmd = app->add_subcommand("train", "train on a scene folder (LLFF or Blender)");
+  cmd->add_option("--data", train->data_dir, "scene folder")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("-o,--out", train->out_dir, "output folder")->required();
+  cmd->add_flag("--resume", train->resume, "continue from OUT/last.ckpt");
+  AddConfigOptions(cmd, &train->overrides, true);
+  return cmd;
+}
+
+CLI::App* AddEvalCommand(CLI::App* app, nerf::EvalArgs* eval) {
+  auto* cmd = app->add_subcommand("eval", "PSNR and SSIM of a checkpoint on held-out views");
+  cmd->add_option("--checkpoint", eval->checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--data", eval->data_dir, "scene folder (default: the one trained on)");
+  cmd->add_option("--split", eval->split, "test (default), train or val")->check(CLI::IsMember({"test", "train", "val"}));
+  cmd->add_flag("--json", eval->json, "print one JSON object");
+  cmd->add_option("--out", eval->out_dir, "also write the rendered views here");
+  cmd->add_flag("--allow-other-scene", eval->allow_other_scene,
+                "evaluate on a scene of another kind, format or resolution than the one trained on");
+  return cmd;
+}
+
+CLI::App* AddRenderCommand(CLI::App* app, nerf::RenderArgs* render) {
+  auto* cmd = app->add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
+  cmd->add_option("--checkpoint", render->checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--path", render->path,
+                  "auto (spiral for forward-facing, orbit for 360 captures, circle for synthetic), spiral, "
+                  "orbit, circle, test")
+      ->check(CLI::IsMember({"auto", "spiral", "orbit", "circle", "test"}));
+  cmd->add_option("-o,--out", render->out_dir, "output folder")->required();
+  cmd->add_option("--frames", render->frames, "frames on the path (default 120)")->check(CLI::Range(1, 10000));
+  cmd->add_option("--scale", render->scale, "resolution relative to training (default 1)");
+  cmd->add_flag("--png", render->png, "also write PNG frames");
+  cmd->add_option("--data", render->data_dir, "scene folder (default: the one trained on)");
+  cmd->add_flag("--allow-other-scene", render->allow_other_scene,
+                "render with the cameras of a scene other than the one trained on");
+  return cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -43,70 +112,19 @@ int main(int argc, char** argv) {
   const auto process_start = nerf::Clock::now();
   CLI::App app{"nerf: a CPU NeRF. Photos in, novel-view video out."};
   app.require_subcommand(1);
-
   nerf::RunArgs run;
-  auto* run_cmd = app.add_subcommand("run", "poses -> scene setup -> training -> spiral video, end to end");
-  run_cmd->add_option("images", run.images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
-  run_cmd->add_option("-o,--out", run.out_dir, "output folder")->required();
-  run_cmd->add_option("--frames", run.frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
-  run_cmd->add_option("--video-scale", run.video_scale, "video resolution relative to training (default 1)")
-      ->check(CLI::Range(0.05, 4.0));
-  AddConfigOptions(run_cmd, &run.overrides, true);
-
   nerf::PosesArgs poses;
-  auto* poses_cmd = app.add_subcommand("poses", "recover camera poses with COLMAP; write a scene folder");
-  poses_cmd->add_option("images", poses.images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
-  poses_cmd->add_option("-o,--out", poses.scene_dir, "scene folder to write")->required();
-  for (CLI::App* cmd : {poses_cmd, run_cmd}) {
-    nerf::PosesArgs* target = cmd == poses_cmd ? &poses : &run.poses;
-    cmd->add_option("--sift-size", target->sift_size, "longest image side for SIFT (default 1600)")
-        ->check(CLI::Range(100, 10000));
-    cmd->add_option("--max-features", target->max_features, "SIFT features per image (default 4096)")
-        ->check(CLI::Range(100, 100000));
-    cmd->add_option("--matcher", target->matcher,
-                    "auto (exhaustive up to 40 photos, else sequential for photos in capture order and "
-                    "vocab_tree for others), exhaustive, sequential or vocab_tree")
-        ->check(CLI::IsMember({"auto", "exhaustive", "sequential", "vocab_tree"}));
-  }
-
   nerf::TrainArgs train;
-  auto* train_cmd = app.add_subcommand("train", "train on a scene folder (LLFF or Blender)");
-  train_cmd->add_option("--data", train.data_dir, "scene folder")->required()->check(CLI::ExistingDirectory);
-  train_cmd->add_option("-o,--out", train.out_dir, "output folder")->required();
-  train_cmd->add_flag("--resume", train.resume, "continue from OUT/last.ckpt");
-  AddConfigOptions(train_cmd, &train.overrides, true);
-
   nerf::EvalArgs eval;
-  auto* eval_cmd = app.add_subcommand("eval", "PSNR and SSIM of a checkpoint on held-out views");
-  eval_cmd->add_option("--checkpoint", eval.checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
-  eval_cmd->add_option("--data", eval.data_dir, "scene folder (default: the one trained on)");
-  eval_cmd->add_option("--split", eval.split, "test (default), train or val")
-      ->check(CLI::IsMember({"test", "train", "val"}));
-  eval_cmd->add_flag("--json", eval.json, "print one JSON object");
-  eval_cmd->add_option("--out", eval.out_dir, "also write the rendered views here");
-  eval_cmd->add_flag("--allow-other-scene", eval.allow_other_scene,
-                     "evaluate on a scene of another kind, format or resolution than the one trained on");
-
   nerf::RenderArgs render;
-  auto* render_cmd = app.add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
-  render_cmd->add_option("--checkpoint", render.checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
-  render_cmd->add_option("--path", render.path,
-                          "auto (spiral for forward-facing, orbit for 360 captures, circle for synthetic), spiral, "
-                          "orbit, circle, test")
-      ->check(CLI::IsMember({"auto", "spiral", "orbit", "circle", "test"}));
-  render_cmd->add_option("-o,--out", render.out_dir, "output folder")->required();
-  render_cmd->add_option("--frames", render.frames, "frames on the path (default 120)")->check(CLI::Range(1, 10000));
-  render_cmd->add_option("--scale", render.scale, "resolution relative to training (default 1)");
-  render_cmd->add_flag("--png", render.png, "also write PNG frames");
-  render_cmd->add_option("--data", render.data_dir, "scene folder (default: the one trained on)");
-  render_cmd->add_flag("--allow-other-scene", render.allow_other_scene,
-                       "render with the cameras of a scene other than the one trained on");
-
+  CLI::App* run_cmd = AddRunCommand(&app, &run);
+  CLI::App* poses_cmd = AddPosesCommand(&app, &poses);
+  CLI::App* train_cmd = AddTrainCommand(&app, &train);
+  CLI::App* eval_cmd = AddEvalCommand(&app, &eval);
+  CLI::App* render_cmd = AddRenderCommand(&app, &render);
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*run_cmd) {
-      return nerf::RunEndToEnd(run, process_start);
-    }
+    if (*run_cmd) return nerf::RunEndToEnd(run, process_start);
     if (*poses_cmd) return nerf::RunPoses(poses);
     if (*train_cmd) return nerf::RunTrain(train, process_start);
     if (*eval_cmd) return nerf::RunEval(eval);

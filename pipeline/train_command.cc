@@ -178,184 +178,243 @@ void RefuseOverridesOnResume(const ConfigOverrides& o) {
                           "may change, but ", list, " was given. Start a new run in another folder instead."));
 }
 
+namespace {
+
+// The run's configuration: a new run's from the defaults, the config file and the flags; a resumed
+// run's from its checkpoint (loaded into *resumed), with only the budget changed.
+PipelineConfig RunConfig(const TrainArgs& args, const std::string& last_path, const std::string& final_path,
+                         Checkpoint* resumed) {
+  if (!args.resume) {
+    // The data format picks the seed model's defaults (nerf-pytorch's fern or lego config).
+    const SceneFormat format = DetectSceneFormat(args.data_dir);
+    return BuildConfig(args.overrides,
+                       format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing);
+  }
+  CheckInput(fs::exists(last_path), last_path, "no checkpoint to resume from");
+  *resumed = LoadCheckpoint(last_path);
+  const CheckpointInfo info = ParseCheckpointMetadata(*resumed, last_path);
+  PipelineConfig config = info.config;
+  if (args.overrides.minutes >= 0) config.minutes = args.overrides.minutes, config.steps = 0;
+  if (args.overrides.steps >= 0) config.steps = args.overrides.steps, config.minutes = 0;
+  config.Check();
+  std::printf("Resuming from %s: step %lld of the run on %s; budget %s\n", last_path.c_str(),
+              static_cast<long long>(resumed->step), info.data_dir.c_str(),
+              config.steps > 0 ? StrCat(config.steps, " steps in all").c_str()
+                               : StrCat(config.minutes, " more minutes").c_str());
+  // The previous run's final checkpoint is kept, under a name that says it is not this run's.
+  if (fs::exists(final_path)) {
+    const fs::path kept = fs::path(args.out_dir) / StrCat("final_step", LoadCheckpoint(final_path).step, ".ckpt");
+    fs::rename(final_path, kept);
+    std::printf("The previous final checkpoint is kept as %s\n", kept.string().c_str());
+  }
+  return config;
+}
+
+// One `nerf train`: load, train to the budget with checkpoints and the held-out curve, then the
+// final evaluation and the report.
+class TrainingRun {
+ public:
+  TrainingRun(const TrainArgs& args, Clock::time_point process_start)
+      : args_(args),
+        process_start_(process_start),
+        last_path_((fs::path(args.out_dir) / "last.ckpt").string()),
+        final_path_((fs::path(args.out_dir) / "final.ckpt").string()),
+        config_path_((fs::path(args.out_dir) / "config.json").string()),
+        report_dir_(fs::path(args.out_dir) / "report"),
+        config_(RunConfig(args, last_path_, final_path_, &resumed_)),
+        loaded_(Load()),
+        model_(MakeModel(config_, &loaded_.prepared)),
+        load_seconds_(Seconds(process_start)),
+        report_(report_dir_.string()),
+        curve_(loaded_.prepared, config_, report_dir_),
+        metadata_(CheckpointMetadata(config_, loaded_)) {
+    if (args.resume) model_->LoadState(resumed_);
+    std::printf("Model: %s\n", model_->Describe().c_str());
+    std::fflush(stdout);
+    std::printf("Held-out curve: %s\n", curve_.Description().c_str());
+    if (args.resume) report_.LoadExisting();
+    time_offset_ = report_.rows().empty() ? 0.0 : report_.rows().back().wall_seconds;
+    saved_step_ = args.resume ? model_->step() : -1;
+  }
+
+  // Trains to the budget and writes final.ckpt; false when stopped by a signal (last.ckpt kept).
+  bool Train() {
+    const double budget_seconds = config_.minutes * 60.0;
+    const int64_t target_steps = config_.steps;
+    Progress progress("train", target_steps > 0 ? static_cast<double>(target_steps - model_->step()) : 0, "steps",
+                      budget_seconds > 0 ? budget_seconds - Now() : 0);
+    const int64_t first_step = model_->step();
+    double last_checkpoint = Now(), last_row = last_checkpoint, last_step_seconds = 0;
+    InstallStopHandler();
+    while (true) {
+      if (target_steps > 0 && model_->step() >= target_steps) break;
+      // Inside a minutes budget, stop when one more step (at the recent rate) and the checkpoint
+      // would not fit: the final checkpoint is what the budget measures.
+      if (budget_seconds > 0 && Now() + last_step_seconds + 1.0 >= budget_seconds) break;
+      if (StopRequested()) return Stopped(&progress);
+      const double step_start = Now();
+      model_->SetRunProgress(budget_seconds > 0  ? step_start / budget_seconds
+                             : target_steps > 0 ? static_cast<double>(model_->step()) / target_steps
+                                                : 0.0);
+      const StepStats stats = model_->Step();
+      if (!stats.non_finite.empty()) RefuseNonFiniteStep(stats, &progress);
+      last_step_seconds = Now() - step_start;
+      if (std::isfinite(stats.psnr)) {
+        recent_psnr_sum_ += stats.psnr;
+        ++recent_count_;
+      }
+      const double now = Now();
+      char extra[96];
+      std::snprintf(extra, sizeof(extra), "step %lld  train PSNR %.2f", static_cast<long long>(model_->step()),
+                    stats.psnr);
+      progress.Update(static_cast<double>(model_->step() - first_step), extra);
+      const bool eval_due = curve_.Due(now);
+      if (eval_due || now - last_row >= 10.0) {
+        AddRow(stats.psnr, now, eval_due);
+        last_row = now;
+      }
+      if (now - last_checkpoint >= config_.checkpoint_every_seconds) {
+        Save(last_path_);
+        last_checkpoint = now;
+      }
+    }
+    Save(last_path_);
+    Save(final_path_);
+    checkpoint_seconds_ = time_offset_ + Now();
+    progress.Finish(StrCat("step ", model_->step()));
+    return true;
+  }
+
+  // The final held-out evaluation, side-by-side views, the camera plot and the report page.
+  void EvaluateAndReport() {
+    MetricsRow row;
+    row.step = model_->step();
+    row.wall_seconds = checkpoint_seconds_;
+    row.train_psnr = recent_count_ ? recent_psnr_sum_ / recent_count_
+                                   : (report_.rows().empty() ? 0 : report_.rows().back().train_psnr);
+    std::printf("Model at the end: %s\n", model_->Describe().c_str());
+    TrainingSummary summary;
+    summary.scene = SceneLine(loaded_);
+    summary.curve_description = curve_.Description();
+    summary.stages = {{"loading", load_seconds_}, {"training", checkpoint_seconds_ - time_offset_ - load_seconds_}};
+    if (curve_.empty()) {
+      std::printf("Trained %lld steps in %.1f s; no held-out views to evaluate\n",
+                  static_cast<long long>(model_->step()), checkpoint_seconds_);
+    } else {
+      EvaluateHeldOut(&row, &summary);
+    }
+    report_.Add(row);
+    report_.Write();
+    summary.peak_memory_gib = PeakMemoryGiB();
+    std::printf("Peak memory: %.2f GiB\n", summary.peak_memory_gib);
+    const auto region = SamplingRegionBounds(loaded_.prepared, config_);
+    WriteCameraPlot((report_dir_ / "cameras.png").string(), loaded_.prepared, region.first, region.second);
+    WriteTrainingSummary(args_.out_dir, summary);
+    const std::string page = (report_dir_ / "index.html").string();
+    WriteReportPage(page, TrainingReportPage(args_.out_dir, report_dir_.string()));
+    std::printf("Final checkpoint: %s\nReport: %s\n", final_path_.c_str(), page.c_str());
+  }
+
+ private:
+  double Now() const { return Seconds(process_start_); }
+
+  LoadedScene Load() {
+    std::fprintf(stderr, "[train] loading %s\n", args_.data_dir.c_str());
+    LoadedScene loaded = LoadSceneForTraining(args_.data_dir, config_, /*load_images=*/true);
+    // The output folder is made only once the inputs have loaded: a failed start leaves nothing.
+    EnsureWritableFolder(args_.out_dir);
+    ReportSetup(loaded, config_, args_.out_dir);
+    // config.json always describes the newest checkpoint in the folder: a new run writes it now (its
+    // checkpoints follow), a resumed one with its first checkpoint.
+    config_text_ = ConfigToJson(config_).dump(2) + "\n";
+    if (!args_.resume) WriteStringAtomically(config_path_, config_text_);
+    return loaded;
+  }
+
+  void Save(const std::string& path) {
+    Checkpoint checkpoint;
+    checkpoint.config_json = metadata_;
+    model_->SaveState(&checkpoint);
+    SaveCheckpoint(path, checkpoint);
+    WriteStringAtomically(config_path_, config_text_);
+    saved_step_ = model_->step();
+  }
+
+  // A row of the curve: the mean training PSNR since the last row and, when due, the estimate.
+  void AddRow(double step_psnr, double now, bool with_estimate) {
+    MetricsRow row;
+    row.step = model_->step();
+    row.train_psnr = recent_count_ ? recent_psnr_sum_ / recent_count_ : step_psnr;
+    recent_psnr_sum_ = 0;
+    recent_count_ = 0;
+    row.wall_seconds = time_offset_ + now;
+    if (with_estimate) curve_.Estimate(*model_, now, &row);
+    report_.Add(row);
+    report_.Write();
+  }
+
+  bool Stopped(Progress* progress) {
+    Save(last_path_);
+    progress->Finish("stopped");
+    std::printf("Stopped at step %lld; checkpoint saved to %s (continue with --resume)\n",
+                static_cast<long long>(model_->step()), last_path_.c_str());
+    report_.Write();
+    return false;
+  }
+
+  [[noreturn]] void RefuseNonFiniteStep(const StepStats& stats, Progress* progress) {
+    progress->Finish("stopped");
+    report_.Write();
+    throw InputError(StrCat(
+        "training stopped at step ", model_->step() + 1, ": the ", stats.non_finite,
+        " became non-finite (NaN or infinite); the parameters were not updated and nothing was saved from this ",
+        "step. ", saved_step_ >= 0 ? StrCat("The last good checkpoint is ", last_path_, " (step ", saved_step_, ").")
+                                   : std::string("No checkpoint had been written yet."),
+        " Try a lower learning rate."));
+  }
+
+  void EvaluateHeldOut(MetricsRow* row, TrainingSummary* summary) {
+    // The estimate once more on the final model, beside the full figure: what the subset's
+    // sampling alone contributes to the gap between the curve and `nerf eval`.
+    MetricsRow last_estimate = *row;
+    curve_.Estimate(*model_, checkpoint_seconds_, &last_estimate, /*progression=*/false);
+    report_.Add(last_estimate);
+    const HeldOutMetrics final_metrics = curve_.Final(*model_, checkpoint_seconds_, row, summary);
+    std::printf("Held-out estimate on the final model: PSNR %.2f dB, SSIM %.4f (full images: %.2f dB, %.4f)\n",
+                last_estimate.heldout_psnr, last_estimate.heldout_ssim, final_metrics.psnr, final_metrics.ssim);
+    summary->stages.push_back({"final evaluation", final_metrics.seconds});
+    std::printf("Trained %lld steps in %.1f s; held-out PSNR %.2f dB, SSIM %.4f over %zu view(s) (%.1f s to evaluate)\n",
+                static_cast<long long>(model_->step()), checkpoint_seconds_, final_metrics.psnr, final_metrics.ssim,
+                curve_.n_views(), final_metrics.seconds);
+  }
+
+  const TrainArgs& args_;
+  const Clock::time_point process_start_;
+  const std::string last_path_, final_path_, config_path_;
+  const fs::path report_dir_;
+  Checkpoint resumed_;
+  const PipelineConfig config_;
+  std::string config_text_;
+  LoadedScene loaded_;
+  std::unique_ptr<TrainableModel> model_;
+  const double load_seconds_;
+  TrainingReport report_;
+  HeldOutCurve curve_;
+  const std::string metadata_;
+  double time_offset_ = 0, checkpoint_seconds_ = 0;
+  int64_t saved_step_ = -1;  // of the last checkpoint written
+  double recent_psnr_sum_ = 0;  // training PSNR since the last row of the curve
+  int recent_count_ = 0;
+};
+
+}  // namespace
+
 int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
   if (args.resume) RefuseOverridesOnResume(args.overrides);
   RefuseOutputInsideInput(args.out_dir, args.data_dir);
-  const std::string last_path = (fs::path(args.out_dir) / "last.ckpt").string();
-  const std::string final_path = (fs::path(args.out_dir) / "final.ckpt").string();
-
-  PipelineConfig config;
-  Checkpoint resumed;
-  if (args.resume) {
-    CheckInput(fs::exists(last_path), last_path, "no checkpoint to resume from");
-    resumed = LoadCheckpoint(last_path);
-    const CheckpointInfo info = ParseCheckpointMetadata(resumed, last_path);
-    config = info.config;
-    if (args.overrides.minutes >= 0) config.minutes = args.overrides.minutes, config.steps = 0;
-    if (args.overrides.steps >= 0) config.steps = args.overrides.steps, config.minutes = 0;
-    config.Check();
-    std::printf("Resuming from %s: step %lld of the run on %s; budget %s\n", last_path.c_str(),
-                static_cast<long long>(resumed.step), info.data_dir.c_str(),
-                config.steps > 0 ? StrCat(config.steps, " steps in all").c_str()
-                                 : StrCat(config.minutes, " more minutes").c_str());
-    // The previous run's final checkpoint is kept, under a name that says it is not this run's.
-    if (fs::exists(final_path)) {
-      const fs::path kept = fs::path(args.out_dir) / StrCat("final_step", LoadCheckpoint(final_path).step, ".ckpt");
-      fs::rename(final_path, kept);
-      std::printf("The previous final checkpoint is kept as %s\n", kept.string().c_str());
-    }
-  } else {
-    // The data format picks the seed model's defaults (nerf-pytorch's fern or lego config).
-    const SceneFormat format = DetectSceneFormat(args.data_dir);
-    config = BuildConfig(args.overrides, format == SceneFormat::kBlender ? SceneKind::kSynthetic
-                                                                         : SceneKind::kForwardFacing);
-  }
-
-  std::fprintf(stderr, "[train] loading %s\n", args.data_dir.c_str());
-  LoadedScene loaded = LoadSceneForTraining(args.data_dir, config, /*load_images=*/true);
-  // The output folder is made only once the inputs have loaded: a failed start leaves nothing.
-  EnsureWritableFolder(args.out_dir);
-  ReportSetup(loaded, config, args.out_dir);
-  // config.json always describes the newest checkpoint in the folder: a new run writes it now (its
-  // checkpoints follow), a resumed one with its first checkpoint.
-  const std::string config_path = (fs::path(args.out_dir) / "config.json").string();
-  const std::string config_text = ConfigToJson(config).dump(2) + "\n";
-  if (!args.resume) WriteStringAtomically(config_path, config_text);
-  const PreparedScene& scene = loaded.prepared;
-  std::unique_ptr<TrainableModel> model = MakeModel(config, &scene);
-  const double load_seconds = Seconds(process_start);
-  if (args.resume) model->LoadState(resumed);
-  std::printf("Model: %s\n", model->Describe().c_str());
-  std::fflush(stdout);
-
-  const fs::path report_dir = fs::path(args.out_dir) / "report";
-  TrainingReport report(report_dir.string());
-  HeldOutCurve curve(scene, config, report_dir);
-  std::printf("Held-out curve: %s\n", curve.Description().c_str());
-  if (args.resume) report.LoadExisting();
-  const double time_offset = report.rows().empty() ? 0.0 : report.rows().back().wall_seconds;
-  const std::string metadata = CheckpointMetadata(config, loaded);
-  int64_t saved_step = args.resume ? model->step() : -1;  // of the last checkpoint written
-  auto save = [&](const std::string& path) {
-    Checkpoint checkpoint;
-    checkpoint.config_json = metadata;
-    model->SaveState(&checkpoint);
-    SaveCheckpoint(path, checkpoint);
-    WriteStringAtomically(config_path, config_text);
-    saved_step = model->step();
-  };
-
-  const double budget_seconds = config.minutes * 60.0;
-  const int64_t target_steps = config.steps;
-  Progress progress("train", target_steps > 0 ? static_cast<double>(target_steps - model->step()) : 0, "steps",
-                    budget_seconds > 0 ? budget_seconds - Seconds(process_start) : 0);
-  const int64_t first_step = model->step();
-  double last_checkpoint = Seconds(process_start), last_row = last_checkpoint;
-  double recent_psnr_sum = 0;
-  int recent_count = 0;
-  bool stopped = false;
-  double last_step_seconds = 0;
-  InstallStopHandler();
-  while (true) {
-    if (target_steps > 0 && model->step() >= target_steps) break;
-    // Inside a minutes budget, stop when one more step (at the recent rate) and the checkpoint
-    // would not fit: the final checkpoint is what the budget measures.
-    if (budget_seconds > 0 && Seconds(process_start) + last_step_seconds + 1.0 >= budget_seconds) break;
-    if (StopRequested()) {
-      stopped = true;
-      break;
-    }
-    const double step_start = Seconds(process_start);
-    model->SetRunProgress(budget_seconds > 0  ? step_start / budget_seconds
-                          : target_steps > 0 ? static_cast<double>(model->step()) / target_steps
-                                             : 0.0);
-    const StepStats stats = model->Step();
-    if (!stats.non_finite.empty()) {
-      progress.Finish("stopped");
-      report.Write();
-      throw InputError(StrCat(
-          "training stopped at step ", model->step() + 1, ": the ", stats.non_finite,
-          " became non-finite (NaN or infinite); the parameters were not updated and nothing was saved from this ",
-          "step. ", saved_step >= 0 ? StrCat("The last good checkpoint is ", last_path, " (step ", saved_step, ").")
-                                    : std::string("No checkpoint had been written yet."),
-          " Try a lower learning rate."));
-    }
-    last_step_seconds = Seconds(process_start) - step_start;
-    if (std::isfinite(stats.psnr)) {
-      recent_psnr_sum += stats.psnr;
-      ++recent_count;
-    }
-    const double now = Seconds(process_start);
-    char extra[96];
-    std::snprintf(extra, sizeof(extra), "step %lld  train PSNR %.2f", static_cast<long long>(model->step()), stats.psnr);
-    progress.Update(static_cast<double>(model->step() - first_step), extra);
-    const bool eval_due = curve.Due(now);
-    if (eval_due || now - last_row >= 10.0) {
-      MetricsRow row;
-      row.step = model->step();
-      row.train_psnr = recent_count ? recent_psnr_sum / recent_count : stats.psnr;
-      recent_psnr_sum = 0;
-      recent_count = 0;
-      row.wall_seconds = time_offset + now;
-      if (eval_due) curve.Estimate(*model, now, &row);
-      report.Add(row);
-      report.Write();
-      last_row = now;
-    }
-    if (now - last_checkpoint >= config.checkpoint_every_seconds) {
-      save(last_path);
-      last_checkpoint = now;
-    }
-  }
-  save(last_path);
-  if (stopped) {
-    progress.Finish("stopped");
-    std::printf("Stopped at step %lld; checkpoint saved to %s (continue with --resume)\n",
-                static_cast<long long>(model->step()), last_path.c_str());
-    report.Write();
-    return 130;
-  }
-  save(final_path);
-  const double checkpoint_seconds = time_offset + Seconds(process_start);
-  progress.Finish(StrCat("step ", model->step()));
-
-  // Final held-out evaluation and side-by-side views.
-  MetricsRow row;
-  row.step = model->step();
-  row.wall_seconds = checkpoint_seconds;
-  row.train_psnr = recent_count ? recent_psnr_sum / recent_count : (report.rows().empty() ? 0 : report.rows().back().train_psnr);
-  std::printf("Model at the end: %s\n", model->Describe().c_str());
-  TrainingSummary summary;
-  summary.scene = SceneLine(loaded);
-  summary.curve_description = curve.Description();
-  summary.stages = {{"loading", load_seconds}, {"training", checkpoint_seconds - time_offset - load_seconds}};
-  if (curve.empty()) {
-    std::printf("Trained %lld steps in %.1f s; no held-out views to evaluate\n", static_cast<long long>(model->step()),
-                checkpoint_seconds);
-  } else {
-    // The estimate once more on the final model, beside the full figure: what the subset's
-    // sampling alone contributes to the gap between the curve and `nerf eval`.
-    MetricsRow last_estimate = row;
-    curve.Estimate(*model, checkpoint_seconds, &last_estimate, /*progression=*/false);
-    report.Add(last_estimate);
-    const HeldOutMetrics final_metrics = curve.Final(*model, checkpoint_seconds, &row, &summary);
-    std::printf("Held-out estimate on the final model: PSNR %.2f dB, SSIM %.4f (full images: %.2f dB, %.4f)\n",
-                last_estimate.heldout_psnr, last_estimate.heldout_ssim, final_metrics.psnr, final_metrics.ssim);
-    summary.stages.push_back({"final evaluation", final_metrics.seconds});
-    std::printf("Trained %lld steps in %.1f s; held-out PSNR %.2f dB, SSIM %.4f over %zu view(s) (%.1f s to evaluate)\n",
-                static_cast<long long>(model->step()), checkpoint_seconds, final_metrics.psnr, final_metrics.ssim,
-                curve.n_views(), final_metrics.seconds);
-  }
-  report.Add(row);
-  report.Write();
-  summary.peak_memory_gib = PeakMemoryGiB();
-  std::printf("Peak memory: %.2f GiB\n", summary.peak_memory_gib);
-  const auto region = SamplingRegionBounds(scene, config);
-  WriteCameraPlot((report_dir / "cameras.png").string(), scene, region.first, region.second);
-  WriteTrainingSummary(args.out_dir, summary);
-  const std::string page = (report_dir / "index.html").string();
-  WriteReportPage(page, TrainingReportPage(args.out_dir, report_dir.string()));
-  std::printf("Final checkpoint: %s\nReport: %s\n", final_path.c_str(), page.c_str());
+  TrainingRun run(args, process_start);
+  if (!run.Train()) return 130;  // stopped by a signal: --resume continues
+  run.EvaluateAndReport();
   return 0;
 }
 

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cctype>
 #include <filesystem>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
@@ -39,72 +40,37 @@ void RecreateFolder(const fs::path& folder) {
   fs::create_directories(folder);
 }
 
-}  // namespace
-
-SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
-                                   const std::string& scene_dir, const SceneImagesOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  SceneImagesReport report;
-  report.max_shift_px = lens.IsPinhole() ? 0.0 : MaxDistortionShift(lens);
-  report.undistorted = report.max_shift_px > options.max_ignored_shift_px;
+// The pinhole camera the scene's images are written for: the undistorted one, or the lens's own
+// (focal: the geometric mean, principal point centred) when its distortion is small enough to ignore.
+UndistortedPinhole TrainingPinhole(const LensCamera& lens, bool undistort) {
+  if (undistort) return MakeUndistortedPinhole(lens);
   UndistortedPinhole pinhole;
-  if (report.undistorted) {
-    pinhole = MakeUndistortedPinhole(lens);
-  } else {
-    pinhole.width = lens.width;
-    pinhole.height = lens.height;
-    pinhole.focal = std::sqrt(lens.fx * lens.fy);
-    pinhole.cx = 0.5 * lens.width;
-    pinhole.cy = 0.5 * lens.height;
-  }
-  report.zoom = pinhole.zoom;
-  report.intrinsics = {pinhole.width, pinhole.height, pinhole.focal, pinhole.focal, pinhole.cx, pinhole.cy, "PINHOLE"};
-  report.training_factor = TrainingDownscaleFactor(pinhole.width, pinhole.height);
-  const int factor = report.training_factor;
-  const int small_width = pinhole.width / factor, small_height = pinhole.height / factor;
+  pinhole.width = lens.width;
+  pinhole.height = lens.height;
+  pinhole.focal = std::sqrt(lens.fx * lens.fy);
+  pinhole.cx = 0.5 * lens.width;
+  pinhole.cy = 0.5 * lens.height;
+  return pinhole;
+}
 
-  const fs::path scene(scene_dir);
+// images/ emptied, every images_N removed, and the images_N of `factor` (if > 1) made.
+void PrepareImageFolders(const fs::path& scene, int factor) {
   RecreateFolder(scene / "images");
   for (const auto& entry : fs::directory_iterator(scene)) {
     const std::string name = entry.path().filename().string();
     if (entry.is_directory() && name.rfind("images_", 0) == 0) fs::remove_all(entry.path());
   }
   if (factor > 1) fs::create_directories(scene / StrCat("images_", factor));
-  for (const std::string& photo : photos) {
-    const fs::path path(photo);
-    // Undistorted copies that are the training set are lossless.
-    const bool keep_name = !report.undistorted || (factor > 1 && IsJpeg(path));
-    report.file_names.push_back(keep_name ? path.filename().string() : path.stem().string() + ".png");
-  }
+}
 
-  cv::Mat map_x, map_y;
-  if (report.undistorted) UndistortionMaps(lens, pinhole, &map_x, &map_y);
-  std::vector<std::string> errors(photos.size());
+// Runs job(i) for i in [0, n) on every core; the first error, if any, is thrown after all ended.
+void ForEachInParallel(size_t n, const std::function<void(size_t)>& job) {
+  std::vector<std::string> errors(n);
   std::atomic<size_t> next{0};
   auto work = [&] {
-    for (size_t i = next++; i < photos.size(); i = next++) {
+    for (size_t i = next++; i < n; i = next++) {
       try {
-        const fs::path target = scene / "images" / report.file_names[i];
-        if (!report.undistorted) {
-          std::error_code error;
-          fs::create_hard_link(photos[i], target, error);
-          if (error) fs::copy_file(photos[i], target, fs::copy_options::overwrite_existing);
-          if (factor == 1) continue;
-        }
-        // The photos as COLMAP saw them (they were staged upright, without an orientation tag).
-        cv::Mat image = cv::imread(photos[i], cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-        CheckInput(!image.empty(), photos[i], "cannot read image");
-        CheckInput(image.cols == lens.width && image.rows == lens.height, photos[i], "is ", image.cols, "x",
-                   image.rows, " but COLMAP's camera is ", lens.width, "x", lens.height);
-        if (report.undistorted) {
-          image = UndistortPhoto(image, map_x, map_y);
-          WriteMat(target.string(), image);
-        }
-        if (factor > 1) {
-          cv::Mat small;
-          cv::resize(image, small, cv::Size(small_width, small_height), 0, 0, cv::INTER_AREA);
-          WriteMat((scene / StrCat("images_", factor) / (fs::path(photos[i]).stem().string() + ".png")).string(), small);
-        }
+        job(i);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -122,6 +88,57 @@ SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const
   for (const std::string& error : errors) {
     if (!error.empty()) throw InputError(error);
   }
+}
+
+}  // namespace
+
+SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
+                                   const std::string& scene_dir, const SceneImagesOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  SceneImagesReport report;
+  report.max_shift_px = lens.IsPinhole() ? 0.0 : MaxDistortionShift(lens);
+  report.undistorted = report.max_shift_px > options.max_ignored_shift_px;
+  const UndistortedPinhole pinhole = TrainingPinhole(lens, report.undistorted);
+  report.zoom = pinhole.zoom;
+  report.intrinsics = {pinhole.width, pinhole.height, pinhole.focal, pinhole.focal, pinhole.cx, pinhole.cy, "PINHOLE"};
+  report.training_factor = TrainingDownscaleFactor(pinhole.width, pinhole.height);
+  const int factor = report.training_factor;
+  const cv::Size small_size(pinhole.width / factor, pinhole.height / factor);
+
+  const fs::path scene(scene_dir);
+  PrepareImageFolders(scene, factor);
+  for (const std::string& photo : photos) {
+    const fs::path path(photo);
+    // Undistorted copies that are the training set are lossless.
+    const bool keep_name = !report.undistorted || (factor > 1 && IsJpeg(path));
+    report.file_names.push_back(keep_name ? path.filename().string() : path.stem().string() + ".png");
+  }
+
+  cv::Mat map_x, map_y;
+  if (report.undistorted) UndistortionMaps(lens, pinhole, &map_x, &map_y);
+  ForEachInParallel(photos.size(), [&](size_t i) {
+    const fs::path target = scene / "images" / report.file_names[i];
+    if (!report.undistorted) {
+      std::error_code error;
+      fs::create_hard_link(photos[i], target, error);
+      if (error) fs::copy_file(photos[i], target, fs::copy_options::overwrite_existing);
+      if (factor == 1) return;
+    }
+    // The photos as COLMAP saw them (they were staged upright, without an orientation tag).
+    cv::Mat image = cv::imread(photos[i], cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+    CheckInput(!image.empty(), photos[i], "cannot read image");
+    CheckInput(image.cols == lens.width && image.rows == lens.height, photos[i], "is ", image.cols, "x", image.rows,
+               " but COLMAP's camera is ", lens.width, "x", lens.height);
+    if (report.undistorted) {
+      image = UndistortPhoto(image, map_x, map_y);
+      WriteMat(target.string(), image);
+    }
+    if (factor > 1) {
+      cv::Mat small;
+      cv::resize(image, small, small_size, 0, 0, cv::INTER_AREA);
+      WriteMat((scene / StrCat("images_", factor) / (fs::path(photos[i]).stem().string() + ".png")).string(), small);
+    }
+  });
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
 }
