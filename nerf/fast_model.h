@@ -71,10 +71,11 @@ struct FastModelConfig {
   // 27.02 dB and 1.73 s per frame (44.6 samples per ray without the opaque backgrounds: 26.29 dB,
   // 1.96 s); 0: 26.88 dB, 6.13 s.
   double distortion_weight_ndc = 0.01;
-  // Contracted (unbounded 360) scenes, with distances measured in the lattice parameter s. Bonsai,
-  // 10 minutes, 32 held-out views: 0.1 gave 25.44 dB, SSIM 0.707, 1.1-1.3 s per 800x533 frame;
-  // 0.03: 25.28 dB, 0.703, 1.9 s (5 minutes: 0 gave 23.79 dB and 2.74 s, 0.03 24.88 dB and 1.48 s).
-  double distortion_weight_360 = 0.1;
+  // Contracted (unbounded 360) scenes, with distances measured in the lattice parameter s. Fog in
+  // the room around the subject costs samples on every ray; a stronger weight clears it (bonsai: 0.2
+  // scored best of 0.03, 0.1, 0.2 and 0.3 at 10 minutes, with a quarter fewer samples per ray than
+  // 0.1; figures in README's Results).
+  double distortion_weight_360 = 0.2;
   // The distortion loss acts from this step on. From the first step, while the field is still
   // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera:
   // on the synthetic 360 scene (fast_training_360_test, 400 steps) held-out views stayed at 20 dB
