@@ -46,45 +46,6 @@ TEST(FastField, TruncatedExpStaysFinite) {
   EXPECT_DOUBLE_EQ(Derivative1(TruncatedExp(), 0.5), std::exp(0.5));
 }
 
-// Rendering's colour on demand: a density-only pass, then the colour MLP on a subset of the
-// samples, gives exactly the rgb logits of a full pass for that subset, and leaves the others alone.
-TEST(FastField, ColourOfASubsetEqualsTheFullPass) {
-  const FastFieldLayout layout(TinyField());
-  const int n = 7;
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<float> uniform(0, 1);
-  std::vector<float> positions(3 * n), directions(3 * n);
-  for (float& p : positions) p = uniform(rng);
-  for (int s = 0; s < n; ++s) {
-    Eigen::Vector3f d(uniform(rng) - 0.5f, uniform(rng) - 0.5f, uniform(rng) - 0.5f);
-    d.normalize();
-    for (int k = 0; k < 3; ++k) directions[3 * s + k] = d[k];
-  }
-  std::vector<float> params(layout.n_params());
-  InitializeFastField(layout, 4, params.data());
-  for (size_t k = 0; k < layout.grid().n_params(); ++k) params[k] *= 3000;
-  FastField<float> field(layout);
-  FastField<float>::Context full_ctx, ctx;
-  std::vector<float> full(4 * n), raw(4 * n, -7.0f);
-  field.Forward(params.data(), positions.data(), directions.data(), n, &full_ctx, full.data());
-  field.Forward(params.data(), positions.data(), nullptr, n, &ctx, raw.data());
-  const std::vector<int> subset = {1, 4, 5};
-  std::vector<float> subset_directions;
-  for (int s : subset) subset_directions.insert(subset_directions.end(), &directions[3 * s], &directions[3 * s + 3]);
-  field.ForwardColourOf(params.data(), subset_directions.data(), subset.data(), subset.size(), &ctx, raw.data());
-  for (int s = 0; s < n; ++s) {
-    EXPECT_EQ(raw[4 * s + 3], full[4 * s + 3]) << "density of sample " << s;
-    const bool in_subset = std::find(subset.begin(), subset.end(), s) != subset.end();
-    for (int c = 0; c < 3; ++c) {
-      if (in_subset) {
-        EXPECT_NEAR(raw[4 * s + c], full[4 * s + c], 1e-6f) << "sample " << s << " channel " << c;
-      } else {
-        EXPECT_EQ(raw[4 * s + c], -7.0f) << "sample " << s << " was not asked for";
-      }
-    }
-  }
-}
-
 // A tiny field at random points and directions, with random output weights g: the loss
 // sum_k raw_k g_k, and its reverse-mode gradient in double precision.
 struct TinyFieldProblem {
@@ -127,6 +88,37 @@ struct TinyFieldProblem {
     return loss;
   }
 };
+
+// Rendering's colour on demand: a density-only pass, then the colour MLP on a subset of the
+// samples, gives exactly the rgb logits of a full pass for that subset, and leaves the others alone.
+TEST(FastField, ColourOfASubsetEqualsTheFullPass) {
+  const TinyFieldProblem problem;
+  const int n = TinyFieldProblem::n;
+  const std::vector<float>& positions = problem.positions;
+  const std::vector<float>& directions = problem.directions;
+  const std::vector<float> params(problem.params.begin(), problem.params.end());
+  const FastFieldLayout& layout = problem.layout;
+  FastField<float> field(layout);
+  FastField<float>::Context full_ctx, ctx;
+  std::vector<float> full(4 * n), raw(4 * n, -7.0f);
+  field.Forward(params.data(), positions.data(), directions.data(), n, &full_ctx, full.data());
+  field.Forward(params.data(), positions.data(), nullptr, n, &ctx, raw.data());
+  const std::vector<int> subset = {1, 3, 4};
+  std::vector<float> subset_directions;
+  for (int s : subset) subset_directions.insert(subset_directions.end(), &directions[3 * s], &directions[3 * s + 3]);
+  field.ForwardColourOf(params.data(), subset_directions.data(), subset.data(), subset.size(), &ctx, raw.data());
+  for (int s = 0; s < n; ++s) {
+    EXPECT_EQ(raw[4 * s + 3], full[4 * s + 3]) << "density of sample " << s;
+    const bool in_subset = std::find(subset.begin(), subset.end(), s) != subset.end();
+    for (int c = 0; c < 3; ++c) {
+      if (in_subset) {
+        EXPECT_NEAR(raw[4 * s + c], full[4 * s + c], 1e-6f) << "sample " << s << " channel " << c;
+      } else {
+        EXPECT_EQ(raw[4 * s + c], -7.0f) << "sample " << s << " was not asked for";
+      }
+    }
+  }
+}
 
 // Whole field: reverse mode (MLP backward + hash scatter) against Jets over every parameter and
 // against central differences.
