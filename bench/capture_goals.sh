@@ -4,7 +4,7 @@
 #      the held-out photos (every 8th) and the render time of one frame.
 #   2. `nerf poses` on a copy whose files are renamed in a random order (hard links, seed 7): the
 #      matcher must not depend on the file order.
-# Run by hand from the repository root after building; writes bench/results/capture/. Takes ~30 min.
+# Run by hand from the repository root after building; writes bench/results/capture/. Takes ~22 min.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${DATA:-../shared/data}
