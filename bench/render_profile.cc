@@ -40,83 +40,69 @@ std::vector<float> Dilated(const std::vector<float>& grid, int k) {
   return out;
 }
 
-}  // namespace
+// Experiments on the configuration: MIN_T overrides the early-termination transmittance, OUTER the
+// contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
+// (nerf/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
+// threshold.
+void ApplyConfigExperiments(nerf::PipelineConfig* config) {
+  if (const char* v = std::getenv("MIN_T")) config->fast.min_transmittance = std::stod(v);
+  if (const char* v = std::getenv("BF16")) config->fast.field.bf16_mlp = std::stoi(v) != 0;
+  if (const char* v = std::getenv("NDC_STEPS")) config->fast.ndc_depth_steps = std::stoi(v);
+  if (const char* v = std::getenv("OCC_ALPHA")) config->fast.occupancy.opacity_threshold = std::stod(v);
+  if (const char* v = std::getenv("OUTER")) config->fast.outer_lattice_scale = std::stod(v);
+}
 
-int main(int argc, char** argv) {
-  nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
-  if (argc < 2) {
-    std::cerr << "usage: render_profile CHECKPOINT [n_views] [data_dir]\n";
-    return 2;
-  }
-  const nerf::Checkpoint checkpoint = nerf::LoadCheckpoint(argv[1]);
-  const nerf::CheckpointInfo info = nerf::ParseCheckpointMetadata(checkpoint, argv[1]);
-  const int n_views = argc > 2 ? std::stoi(argv[2]) : 3;
-  const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
-  const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
-  nerf::PipelineConfig config = info.config;
-  // Experiments: MIN_T overrides the early-termination transmittance, OUTER the contracted lattice's
-  // outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
-  // (nerf/dense_kernels.h), OCC_ALPHA the occupancy grid's opacity threshold. On the checkpoint's
-  // occupancy densities: PRUNE_ALPHA empties the cells whose density gives a step less opacity than
-  // that, OCC_DILATE=k gives each cell the largest density within k cells, OCCUPY_ALL=1 occupies
-  // every cell (what the grid's skipping costs in PSNR).
-  if (const char* v = std::getenv("MIN_T")) config.fast.min_transmittance = std::stod(v);
-  if (const char* v = std::getenv("BF16")) config.fast.field.bf16_mlp = std::stoi(v) != 0;
-  if (const char* v = std::getenv("NDC_STEPS")) config.fast.ndc_depth_steps = std::stoi(v);
-  if (const char* v = std::getenv("OCC_ALPHA")) config.fast.occupancy.opacity_threshold = std::stod(v);
-  if (const char* v = std::getenv("OUTER")) config.fast.outer_lattice_scale = std::stod(v);
-  std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
+// Experiments on the checkpoint's occupancy densities: PRUNE_ALPHA empties the cells whose density
+// gives a step less opacity than that, OCC_DILATE=k gives each cell the largest density within k
+// cells, OCCUPY_ALL=1 occupies every cell (what the grid's skipping costs in PSNR).
+nerf::Checkpoint WithOccupancyExperiments(const nerf::Checkpoint& checkpoint, double step) {
   nerf::Checkpoint pruned = checkpoint;
   if (const char* v = std::getenv("PRUNE_ALPHA")) {
-    const double step = dynamic_cast<const nerf::FastModel&>(*model).box().step;
     const double threshold = -std::log1p(-std::stod(v)) / step;
     for (float& d : pruned.extra) d = d > threshold ? d : 0.0f;
   }
   if (const char* v = std::getenv("OCC_DILATE")) pruned.extra = Dilated(checkpoint.extra, std::stoi(v));
-  if (std::getenv("OCCUPY_ALL")) {  // every cell occupied: what the occupancy grid's skipping costs
+  if (std::getenv("OCCUPY_ALL")) {
     for (float& d : pruned.extra) d = 1e6f;
   }
-  model->LoadState(pruned);
-  const auto* fast = dynamic_cast<const nerf::FastModel*>(model.get());
-  if (!fast) {
-    std::cerr << "render_profile: not a fast-model checkpoint\n";
-    return 2;
+  return pruned;
+}
+
+void PrintOccupancyDensities(const std::vector<float>& density, double step) {
+  double mean = 0;
+  for (float d : density) mean += d;
+  mean /= density.size();
+  std::printf("occupancy densities: mean %.3g; cells with alpha(step) above", mean);
+  for (double alpha : {1e-4, 1e-3, 1e-2, 3e-2, 1e-1}) {
+    const double threshold = -std::log1p(-alpha) / step;
+    size_t n = 0;
+    for (float d : density) n += d > threshold;
+    std::printf("  %.0e: %.2f%%", alpha, 100.0 * n / density.size());
   }
-  std::printf("%s\n", fast->Describe().c_str());
-  {
-    const std::vector<float>& density = checkpoint.extra;
-    double mean = 0;
-    for (float d : density) mean += d;
-    mean /= density.size();
-    const double step = fast->box().step;
-    std::printf("occupancy densities: mean %.3g; cells with alpha(step) above", mean);
-    for (double alpha : {1e-4, 1e-3, 1e-2, 3e-2, 1e-1}) {
-      const double threshold = -std::log1p(-alpha) / step;
-      size_t n = 0;
-      for (float d : density) n += d > threshold;
-      std::printf("  %.0e: %.2f%%", alpha, 100.0 * n / density.size());
+  std::printf("\n");
+  const int r = static_cast<int>(std::lround(std::cbrt(static_cast<double>(density.size()))));
+  const double threshold = -std::log1p(-0.01) / step;
+  std::printf("cells above alpha 0.01 by z slab (of 8):");
+  for (int slab = 0; slab < 8; ++slab) {
+    size_t n = 0, total = 0;
+    for (int z = slab * r / 8; z < (slab + 1) * r / 8; ++z) {
+      for (size_t k = 0; k < static_cast<size_t>(r) * r; ++k, ++total) n += density[z * r * r + k] > threshold;
     }
-    std::printf("\n");
-    const int r = static_cast<int>(std::lround(std::cbrt(static_cast<double>(density.size()))));
-    const double threshold = -std::log1p(-0.01) / step;
-    std::printf("cells above alpha 0.01 by z slab (of 8):");
-    for (int slab = 0; slab < 8; ++slab) {
-      size_t n = 0, total = 0;
-      for (int z = slab * r / 8; z < (slab + 1) * r / 8; ++z) {
-        for (size_t k = 0; k < static_cast<size_t>(r) * r; ++k, ++total) n += density[z * r * r + k] > threshold;
-      }
-      std::printf(" %.1f%%", 100.0 * n / total);
-    }
-    std::printf("\n");
+    std::printf(" %.1f%%", 100.0 * n / total);
   }
-  const std::vector<int> views = loaded.prepared.ViewsInSplit(nerf::Split::kTest);
+  std::printf("\n");
+}
+
+// Renders the first n_views held-out views, printing each one's opacity and then the totals.
+void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene, int n_views,
+                  nerf::FastRenderStats* stats) {
+  const std::vector<int> views = scene.ViewsInSplit(nerf::Split::kTest);
   double mse = 0, seconds = 0;
-  nerf::FastRenderStats stats;
   int n = 0;
   for (; n < n_views && n < static_cast<int>(views.size()); ++n) {
-    const nerf::PreparedView& view = loaded.prepared.views[views[n]];
+    const nerf::PreparedView& view = scene.views[views[n]];
     const auto start = std::chrono::steady_clock::now();
-    const nerf::RenderedImage image = fast->Render(view.camera, view.world_from_cam, &stats);
+    const nerf::RenderedImage image = fast.Render(view.camera, view.world_from_cam, stats);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     mse += nerf::MeanSquaredError(image.rgb, view.rgb);
     double acc = 0;
@@ -131,27 +117,58 @@ int main(int argc, char** argv) {
   std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
               "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
               "march %.3f field %.3f composite %.3f\n",
-              n, nerf::Psnr(mse / n), seconds / n, stats.samples / stats.rays, stats.samples / n / 1e6,
-              100.0 * stats.composited / stats.samples, 100.0 * stats.coloured / stats.samples, stats.march_seconds / n, stats.field_seconds / n,
-              stats.composite_seconds / n);
-  if (fast->box().contracted) {
-    // Occupied cells inside the unit cube (the middle half of each axis) and beyond it.
-    const int r = fast->occupancy().config().resolution;
-    size_t inner = 0, inner_occupied = 0, outer_occupied = 0;
-    for (int z = 0; z < r; ++z) {
-      for (int y = 0; y < r; ++y) {
-        for (int x = 0; x < r; ++x) {
-          const bool in = x >= r / 4 && x < 3 * r / 4 && y >= r / 4 && y < 3 * r / 4 && z >= r / 4 && z < 3 * r / 4;
-          const bool occupied = fast->occupancy().OccupiedCell(x, y, z);
-          inner += in;
-          (in ? inner_occupied : outer_occupied) += occupied;
-        }
+              n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
+              100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples,
+              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n);
+}
+
+// Contracted space: samples beyond the unit cube, and occupied cells inside it (the middle half of
+// each axis) and beyond it.
+void PrintContractedStats(const nerf::FastModel& fast, const nerf::FastRenderStats& stats) {
+  const int r = fast.occupancy().config().resolution;
+  size_t inner = 0, inner_occupied = 0, outer_occupied = 0;
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        const bool in = x >= r / 4 && x < 3 * r / 4 && y >= r / 4 && y < 3 * r / 4 && z >= r / 4 && z < 3 * r / 4;
+        const bool occupied = fast.occupancy().OccupiedCell(x, y, z);
+        inner += in;
+        (in ? inner_occupied : outer_occupied) += occupied;
       }
     }
-    const size_t total = static_cast<size_t>(r) * r * r;
-    std::printf("contracted: %.1f %% of samples beyond the unit cube; occupied cells: %.1f %% inside it, %.1f %% beyond\n",
-                100.0 * stats.outer_samples / stats.samples, 100.0 * inner_occupied / inner,
-                100.0 * outer_occupied / (total - inner));
   }
+  const size_t total = static_cast<size_t>(r) * r * r;
+  std::printf("contracted: %.1f %% of samples beyond the unit cube; occupied cells: %.1f %% inside it, %.1f %% beyond\n",
+              100.0 * stats.outer_samples / stats.samples, 100.0 * inner_occupied / inner,
+              100.0 * outer_occupied / (total - inner));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
+  if (argc < 2) {
+    std::cerr << "usage: render_profile CHECKPOINT [n_views] [data_dir]\n";
+    return 2;
+  }
+  const nerf::Checkpoint checkpoint = nerf::LoadCheckpoint(argv[1]);
+  const nerf::CheckpointInfo info = nerf::ParseCheckpointMetadata(checkpoint, argv[1]);
+  const int n_views = argc > 2 ? std::stoi(argv[2]) : 3;
+  const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
+  const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
+  nerf::PipelineConfig config = info.config;
+  ApplyConfigExperiments(&config);
+  std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
+  const auto* fast = dynamic_cast<const nerf::FastModel*>(model.get());
+  if (!fast) {
+    std::cerr << "render_profile: not a fast-model checkpoint\n";
+    return 2;
+  }
+  model->LoadState(WithOccupancyExperiments(checkpoint, fast->box().step));
+  std::printf("%s\n", fast->Describe().c_str());
+  PrintOccupancyDensities(checkpoint.extra, fast->box().step);
+  nerf::FastRenderStats stats;
+  ProfileViews(*fast, loaded.prepared, n_views, &stats);
+  if (fast->box().contracted) PrintContractedStats(*fast, stats);
   return 0;
 }
