@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
     config.distortion_weight = config.distortion_weight_ndc = std::stod(d);
   }
   if (const char* b = std::getenv("BF16")) config.field.bf16_mlp = std::stoi(b) != 0;
+  if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();
@@ -47,8 +48,9 @@ int main(int argc, char** argv) {
   }
   const double train_seconds = std::chrono::duration<double>(Clock::now() - train_start).count();
   const nerf::FastStepTimings& t = model.timings();
-  std::printf("load %.1f s, train %.1f s: sample %.2f march %.2f field %.2f hash-bwd %.2f adam %.2f occupancy %.2f\n",
-              load_seconds, train_seconds, t.sample, t.march, t.field, t.hash_backward, t.adam, t.occupancy);
+  std::printf("load %.1f s, train %.1f s: sample %.2f march %.2f field %.2f hash-bwd %.2f cameras %.2f adam %.2f "
+              "occupancy %.2f\n",
+              load_seconds, train_seconds, t.sample, t.march, t.field, t.hash_backward, t.cameras, t.adam, t.occupancy);
   std::printf("%.2f M samples/s (training, all stages)\n", t.samples / train_seconds / 1e6);
   const int n_test = argc > 4 ? std::stoi(argv[4]) : 3;
   const std::vector<int> test = prepared.ViewsInSplit(nerf::Split::kTest);

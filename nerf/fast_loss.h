@@ -63,11 +63,13 @@ struct FastLossWorkspace {
 // Rays [r0, r1) of `samples`, whose samples' hash-grid features (dims x count, sample-major) are
 // `features`: forward through the MLPs and compositing to their terms of L, then backward. Adds
 // the MLP part of d L / d params to `grads` and leaves d L / d features in ws->d_features (the
-// hash scatter is the caller's, so that it can be split by level).
+// hash scatter is the caller's, so that it can be split by level). d_sh (if not null; 16 per ray,
+// indexed by ray) receives d L / d SH4(view direction) of each ray of the chunk, summed over its
+// samples (camera refinement).
 template <typename T>
 FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* params, const FastSamples& samples,
                                        int r0, int r1, const Eigen::Ref<const typename FastField<T>::Matrix>& features,
-                                       FastLossWorkspace<T>* ws, T* grads) {
+                                       FastLossWorkspace<T>* ws, T* grads, T* d_sh = nullptr) {
   const size_t s0 = samples.offsets[r0], count = samples.offsets[r1] - s0;
   const T inv_count = T(1) / T(3 * samples.n_rays());
   const T distortion_scale = T(samples.distortion_weight / samples.n_rays());
@@ -108,6 +110,16 @@ FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* param
                          d_rgb, d_weight, ws->d_raw.data() + 4 * local);
   }
   if (count > 0) field.Backward(params, &ws->ctx, ws->d_raw.data(), grads, &ws->d_features);
+  if (d_sh != nullptr) {
+    const int geo = field.layout().config().density_outputs;
+    for (int r = r0; r < r1; ++r) {
+      T* out = d_sh + SphericalHarmonics4::kOutputs * r;
+      std::fill(out, out + SphericalHarmonics4::kOutputs, T(0));
+      for (size_t i = samples.offsets[r] - s0; i < samples.offsets[r + 1] - s0; ++i) {
+        for (int k = 0; k < SphericalHarmonics4::kOutputs; ++k) out[k] += ws->ctx.d_colour_in(geo + k, i);
+      }
+    }
+  }
   return terms;
 }
 

@@ -37,6 +37,9 @@ void FastModelConfig::Check() const {
   if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0) || !(distortion_weight_360 >= 0)) {
     throw InputError("distortion_weight, distortion_weight_ndc and distortion_weight_360 must be >= 0");
   }
+  ParseToggle(refine_cameras, "fast.refine_cameras");
+  cameras.Check();
+  if (pose_fit_steps < 1 || pose_fit_rays < 1) throw InputError("pose_fit_steps and pose_fit_rays must be >= 1");
 }
 
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
@@ -106,6 +109,12 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
   adam_.set_sparse_range(0, layout_.grid().n_params());
   threads_.resize(omp_get_max_threads());
   for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
+  if (RefinesCameras(config_, *scene_)) {
+    camera_of_view_.assign(scene_->views.size(), -1);
+    const std::vector<int> train = scene_->ViewsInSplit(Split::kTrain);
+    for (size_t k = 0; k < train.size(); ++k) camera_of_view_[train[k]] = static_cast<int>(k);
+    cameras_ = std::make_unique<CameraCorrections>(static_cast<int>(train.size()), config_.cameras);
+  }
 }
 
 bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene) {
@@ -295,7 +304,7 @@ void FastModel::SetDistortionTerm(bool on) {
   }
 }
 
-FastLossTerms FastModel::LossAndMlpBackward() {
+FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient) {
   const FastSamples& s = samples_;
   const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
   // Chunks of whole rays with about 4096 samples each.
@@ -308,6 +317,8 @@ FastLossTerms FastModel::LossAndMlpBackward() {
   std::vector<FastLossTerms> chunk_terms(n_chunks);
   const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
   d_features_.resize(static_cast<size_t>(dims) * s.n_samples());
+  if (with_view_gradient) d_sh_.resize(SphericalHarmonics4::kOutputs * n_rays);
+  float* d_sh = with_view_gradient ? d_sh_.data() : nullptr;
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
@@ -318,7 +329,7 @@ FastLossTerms FastModel::LossAndMlpBackward() {
       const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
       const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
       chunk_terms[c] =
-          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, state.grads.data());
+          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, state.grads.data(), d_sh);
       if (count > 0) {
         std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
       }
@@ -357,6 +368,8 @@ StepStats FastModel::Step() {
     clock = now;
   };
   const int drawn_rays = DrawRays();
+  const bool refine_cameras = cameras_ && adam_.step() >= config_.cameras.start_step;
+  if (refine_cameras) CorrectRays(*cameras_);
   lap(&timings_.sample);
   const int n_rays = MarchSamples(drawn_rays);
   EncodeSamples();
@@ -367,10 +380,12 @@ StepStats FastModel::Step() {
   timings_.samples += marched;
   timings_.occluded += marched - total;
   last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
-  const FastLossTerms terms = LossAndMlpBackward();
+  const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
   lap(&timings_.field);
   HashBackward();
   lap(&timings_.hash_backward);
+  const bool cameras_finite = !refine_cameras || CameraBackward(cameras_.get());
+  lap(&timings_.cameras);
 
   StepStats stats;
   stats.loss = terms.squared_error / (3.0 * n_rays);
@@ -383,8 +398,10 @@ StepStats FastModel::Step() {
   const size_t mlp_begin = layout_.density_offset();
   stats.non_finite = NonFiniteStage(stats.loss, grads_.data() + mlp_begin, layout_.n_params() - mlp_begin);
   if (stats.non_finite.empty()) stats.non_finite = NonFiniteStage(0.0, d_features_.data(), d_features_.size());
+  if (stats.non_finite.empty() && !cameras_finite) stats.non_finite = "camera gradients";
   if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
+  if (refine_cameras) cameras_->Step(stats.learning_rate / config_.learning_rate);
   lap(&timings_.adam);
 
   // Rays per step follow the cost of each ray: its visible samples, and half of its occluded ones
@@ -395,44 +412,6 @@ StepStats FastModel::Step() {
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
   lap(&timings_.occupancy);
   return stats;
-}
-
-void FastModel::SaveState(Checkpoint* checkpoint) const {
-  checkpoint->params.assign(params_.begin(), params_.end());
-  checkpoint->adam_m.assign(adam_.first_moment().begin(), adam_.first_moment().end());
-  checkpoint->adam_v.assign(adam_.second_moment().begin(), adam_.second_moment().end());
-  checkpoint->step = adam_.step();
-  checkpoint->extra = occupancy_.density();
-}
-
-void FastModel::LoadState(const Checkpoint& checkpoint) {
-  CheckInput(checkpoint.params.size() == params_.size(), "checkpoint", "has ", checkpoint.params.size(),
-             " parameters but the fast model configured here has ", params_.size());
-  CheckInput(checkpoint.extra.size() == occupancy_.density().size(), "checkpoint",
-             "occupancy grid size does not match the configuration");
-  CheckInput(checkpoint.adam_m.size() == params_.size() && checkpoint.adam_v.size() == params_.size(),
-             "checkpoint", "optimiser state does not match the parameters");
-  params_.assign(checkpoint.params.begin(), checkpoint.params.end());
-  adam_.first_moment().assign(checkpoint.adam_m.begin(), checkpoint.adam_m.end());
-  adam_.second_moment().assign(checkpoint.adam_v.begin(), checkpoint.adam_v.end());
-  adam_.set_step(checkpoint.step);
-  occupancy_.density() = checkpoint.extra;
-  occupancy_.RefreshOccupancy();
-}
-
-std::string FastModel::Describe() const {
-  std::ostringstream out;
-  out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
-      << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
-      << " samples/ray (" << 100.0 * last_occluded_fraction_ << "% behind opaque), occupancy "
-      << 100.0 * occupancy_.OccupiedFraction() << "%";
-  if (TrainsOnRandomBackgrounds()) {
-    out << ", trained on random backgrounds";
-  }
-  if (distortion_weight_ > 0) {
-    out << ", distortion loss x" << distortion_weight_ << " (last step's mean " << mean_distortion_ << ")";
-  }
-  return out.str();
 }
 
 }  // namespace nerf

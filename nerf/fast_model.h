@@ -17,6 +17,8 @@
 #include <vector>
 
 #include "nerf/adam.h"
+#include "nerf/camera_gradient.h"
+#include "nerf/camera_refinement.h"
 #include "nerf/fast_field.h"
 #include "nerf/fast_loss.h"
 #include "nerf/model.h"
@@ -85,9 +87,21 @@ struct FastModelConfig {
   double distortion_weight_for(const RaySpace& space) const {
     return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
   }
+  // Camera refinement (nerf/camera_refinement.h): a pose correction per training camera and a
+  // shared focal scale, learned with the field. auto | on | off; auto is off (RefinesCameras says
+  // why).
+  std::string refine_cameras = "auto";
+  CameraRefinementOptions cameras;
+  // nerf eval --refine-test-poses: steps per held-out camera, and rays per step (six parameters
+  // need far fewer rays than the field).
+  int pose_fit_steps = 200;
+  int pose_fit_rays = 1024;
   uint64_t seed = 0;
   void Check() const;  // throws InputError
 };
+
+// Whether the fast model refines `scene`'s cameras, and why (for the setup report).
+bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);
 
 // Whether the fast model trains `scene` on random background colours per ray: RGBA scenes shown
 // on white (config.random_background), opaque photos (config.random_background_opaque) except in
@@ -105,6 +119,7 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
 // Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
 struct FastStepTimings {
   double sample = 0, march = 0, field = 0, hash_backward = 0, adam = 0, occupancy = 0;  // field: with the reduction
+  double cameras = 0;  // camera refinement: corrected rays and the cameras' reverse pass
   double samples = 0;  // samples processed
   double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
 };
@@ -135,6 +150,8 @@ class FastModel : public TrainableModel {
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override {
     return Render(camera, world_from_cam, nullptr);
   }
+  bool RefinedCameras(std::vector<Eigen::Matrix4d>* world_from_cams, double* focal_scale) const override;
+  Eigen::Matrix4d FitViewPose(int view, int steps) override;
   // As Render, adding what it cost to *stats (if not null).
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                        FastRenderStats* stats) const;
@@ -152,6 +169,11 @@ class FastModel : public TrainableModel {
   // the tests check against FastBatchLossAndGradient.
   const FastSamples& last_samples() const { return samples_; }
   const FloatBuffer& last_gradient() const { return grads_; }
+  // Camera refinement: the corrections (null when off), and the last step's rays with their
+  // sources (what the tests check against FastBatchCameraGradient).
+  const CameraCorrections* cameras() const { return cameras_.get(); }
+  const std::vector<Ray<float>>& last_rays() const { return batch_.rays; }
+  RayCameras LastRayCameras() const;
 
  private:
   struct ThreadState {
@@ -173,9 +195,14 @@ class FastModel : public TrainableModel {
   void SetDistortionTerm(bool on);
   // The loss terms (nerf/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
   // d loss / d features into d_features_.
-  FastLossTerms LossAndMlpBackward();
+  FastLossTerms LossAndMlpBackward(bool with_view_gradient = false);
   // The hash tables' part of grads_, from d_features_.
   void HashBackward();
+  // Camera refinement (nerf/fast_model_cameras.cc). CorrectRays: the drawn rays from the corrected
+  // cameras. CameraBackward: d L / d camera parameters into *cameras, from d_features_ and d_sh_;
+  // false when they are not finite.
+  void CorrectRays(const CameraCorrections& cameras);
+  bool CameraBackward(CameraCorrections* cameras);
   // RGBA scenes shown on white (config_.random_background) and opaque photos
   // (config_.random_background_opaque) train against random background colours.
   bool TrainsOnRandomBackgrounds() const;
@@ -205,6 +232,12 @@ class FastModel : public TrainableModel {
   std::vector<float> jitter_;  // per ray
   std::vector<float> features_, d_features_, densities_;
   std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
+  // Camera refinement: the corrections of the training views (null when off), each view's slot in
+  // them (-1: not refined), and per step d L / d SH(view direction) per ray and d L / d positions.
+  std::unique_ptr<CameraCorrections> cameras_;
+  std::vector<int> camera_of_view_;
+  std::vector<float> d_sh_, d_positions_;
+  std::vector<std::vector<double>> thread_camera_grads_;
 };
 
 }  // namespace nerf

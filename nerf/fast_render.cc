@@ -272,14 +272,16 @@ void AddStats(const FastRenderStats& from, FastRenderStats* to) {
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
   RenderedImage out(camera.width, camera.height);
+  // With camera refinement, every camera has the focal scale the training views learned.
+  const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->focal_log_scale()) : camera;
   const RenderInputs inputs{field_,          params_.data(),
                             box_,            occupancy_,
                             scene_->space,   static_cast<float>(config_.min_transmittance),
                             scene_->white_background};
-  TileQueue tiles(camera);
+  TileQueue tiles(used);
 #pragma omp parallel
   {
-    RayPool pool(inputs, camera, world_from_cam, &out);
+    RayPool pool(inputs, used, world_from_cam, &out);
     while (pool.Refill(&tiles)) pool.Wave();
     if (stats) {
 #pragma omp critical

@@ -75,7 +75,7 @@ void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t c
 }
 
 void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,
-                            float* weight) const {
+                            float* weight, float* frac_out) const {
   const float scale = static_cast<float>(scales_[level]);
   alignas(64) uint32_t cell[3][kBlock];
   alignas(64) float frac[3][kBlock];
@@ -89,6 +89,9 @@ void HashGrid::BlockCorners(const float* positions, size_t count, int level, uin
       cell[k][s] = static_cast<uint32_t>(floor_p);
       frac[k][s] = p - floor_p;
     }
+  }
+  if (frac_out != nullptr) {
+    for (int k = 0; k < 3; ++k) std::copy_n(frac[k], count, frac_out + k * kBlock);
   }
   // Same products, in the same order, as TrilinearWeights.
   for (int c = 0; c < 8; ++c) {

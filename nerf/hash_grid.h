@@ -61,7 +61,9 @@ class HashGrid {
   // already times F) and their trilinear weights (the products TrilinearWeights forms), corner-major
   // (index[c * kBlock + s]), written as loops over the samples so that the compiler vectorises them.
   static constexpr size_t kBlock = 256;
-  void BlockCorners(const float* positions, size_t count, int level, uint32_t* index, float* weight) const;
+  // frac (if not null): 3 x kBlock, each sample's fractional position in its cell (axis-major).
+  void BlockCorners(const float* positions, size_t count, int level, uint32_t* index, float* weight,
+                    float* frac = nullptr) const;
 
   // positions: 3 x n (sample-major), features: (L * F) x n column-major.
   // Level by level, so that one level's table stays in cache while all samples read it, and in
@@ -135,6 +137,55 @@ class HashGrid {
     }
   }
 
+  // d_positions += (d features / d positions)^T d_features: per level, the trilinear weights'
+  // derivatives (d w_c / d f_k: TrilinearWeights' products with the k-th factor replaced by its
+  // sign) times the corner entries and the level's resolution. Positions outside [0, 1] (clamped
+  // by the encoding) get no gradient along the clamped axis. d_positions: 3 x n, sample-major.
+  template <typename T>
+  void PositionBackward(const T* params, const float* positions, size_t n, const T* d_features,
+                        T* d_positions) const {
+    const int F = config_.features;
+    const int dims = config_.output_dims();
+    alignas(64) uint32_t index[kBlock * 8];
+    alignas(64) float weight[kBlock * 8];
+    alignas(64) float frac[3 * kBlock];
+    for (int l = 0; l < config_.levels; ++l) {
+      const T scale = T(scales_[l]);
+      for (size_t first = 0; first < n; first += kBlock) {
+        const size_t count = std::min(kBlock, n - first);
+        BlockCorners(positions + 3 * first, count, l, index, weight, frac);
+        if constexpr (std::is_same_v<T, float>) {
+          PrefetchEntries</*kForWrite=*/0>(params, index, count);
+          if (F == 2) {  // the default: corner by corner over the block, so the arithmetic vectorises
+            PositionGradientPairs(params, index, frac, count, d_features + first * dims + l * F, dims,
+                                  static_cast<float>(scales_[l]), positions + 3 * first, d_positions + 3 * first);
+            continue;
+          }
+        }
+        for (size_t s = 0; s < count; ++s) {
+          const T* d = d_features + (first + s) * dims + l * F;
+          const float f[3] = {frac[s], frac[kBlock + s], frac[2 * kBlock + s]};
+          T g[3] = {T(0), T(0), T(0)};
+          for (int c = 0; c < 8; ++c) {
+            T dot = T(0);  // d loss / d w_c
+            for (int j = 0; j < F; ++j) dot += d[j] * params[index[c * kBlock + s] + j];
+            float side[3];
+            for (int k = 0; k < 3; ++k) side[k] = ((c >> k) & 1) ? f[k] : 1.0f - f[k];
+            for (int k = 0; k < 3; ++k) {
+              const float sign = ((c >> k) & 1) ? 1.0f : -1.0f;
+              g[k] += dot * T(sign * side[(k + 1) % 3] * side[(k + 2) % 3]);
+            }
+          }
+          T* out = d_positions + 3 * (first + s);
+          for (int k = 0; k < 3; ++k) {
+            const float x = positions[3 * (first + s) + k];
+            if (x >= 0.0f && x <= 1.0f) out[k] += g[k] * scale;
+          }
+        }
+      }
+    }
+  }
+
  private:
   // Prefetches the table entries of one block's 8 corners before they are read (or updated). The
   // hashed levels' entries are random reads into tables of megabytes; without being told, the core
@@ -145,6 +196,31 @@ class HashGrid {
   static void PrefetchEntries(const float* table, const uint32_t* index, size_t count) {
     for (size_t s = 0; s < count; ++s) {  // in the order the samples are then read
       for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * kBlock + s], kForWrite);
+    }
+  }
+  // PositionBackward's float F = 2 case for one block at one level (the same products).
+  static void PositionGradientPairs(const float* params, const uint32_t* index, const float* frac, size_t count,
+                                    const float* d, int d_stride, float scale, const float* positions,
+                                    float* d_positions) {
+    alignas(64) float g[3][kBlock] = {};
+    for (int c = 0; c < 8; ++c) {
+      const bool ux = c & 1, uy = (c >> 1) & 1, uz = (c >> 2) & 1;
+      const float sx = ux ? 1.0f : -1.0f, sy = uy ? 1.0f : -1.0f, sz = uz ? 1.0f : -1.0f;
+      for (size_t s = 0; s < count; ++s) {
+        const float* entry = params + index[c * kBlock + s];
+        const float dot = d[s * d_stride] * entry[0] + d[s * d_stride + 1] * entry[1];
+        const float fx = frac[s], fy = frac[kBlock + s], fz = frac[2 * kBlock + s];
+        const float wx = ux ? fx : 1.0f - fx, wy = uy ? fy : 1.0f - fy, wz = uz ? fz : 1.0f - fz;
+        g[0][s] += dot * sx * wy * wz;
+        g[1][s] += dot * sy * wx * wz;
+        g[2][s] += dot * sz * wx * wy;
+      }
+    }
+    for (size_t s = 0; s < count; ++s) {
+      for (int k = 0; k < 3; ++k) {
+        const float x = positions[3 * s + k];
+        if (x >= 0.0f && x <= 1.0f) d_positions[3 * s + k] += g[k][s] * scale;
+      }
     }
   }
   // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).

@@ -7,11 +7,13 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "nerf/checkpoint.h"
 #include "nerf/render_image.h"
 #include "nerf/scene_setup.h"
 #include "nerf/trainer.h"
+#include "util/error.h"
 
 namespace nerf {
 
@@ -31,6 +33,17 @@ class TrainableModel {
   virtual void LoadState(const Checkpoint& checkpoint) = 0;
   // One line for logs: parameter count, sampling state.
   virtual std::string Describe() const = 0;
+  // Camera refinement: every view's pose (normalised frame) with the model's corrections (training
+  // views; others as given) and the focal scale it learned; false for a model that keeps the
+  // cameras as given.
+  virtual bool RefinedCameras(std::vector<Eigen::Matrix4d>* /*world_from_cams*/, double* /*focal_scale*/) const {
+    return false;
+  }
+  // The pose of view `view` (an index into the scene) fitted to its own photo in `steps` steps with
+  // the model frozen (BARF's protocol for held-out cameras). Models without camera gradients throw.
+  virtual Eigen::Matrix4d FitViewPose(int /*view*/, int /*steps*/) {
+    throw InputError("this model cannot fit camera poses (use --model fast)");
+  }
 };
 
 }  // namespace nerf

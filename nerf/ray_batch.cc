@@ -7,7 +7,8 @@
 namespace nerf {
 
 RayBatchSampler::RayBatchSampler(const PreparedScene* scene, const RayBatchOptions& options)
-    : scene_(scene), options_(options), train_views_(scene->ViewsInSplit(Split::kTrain)),
+    : scene_(scene), options_(options),
+      train_views_(options.views.empty() ? scene->ViewsInSplit(Split::kTrain) : options.views),
       rng_(options.seed, 0xFFFFFFFFull) {
   CheckInput(!train_views_.empty(), "scene", "has no training views");
   for (int v : train_views_) {
@@ -43,6 +44,8 @@ void RayBatchSampler::Sample(int n, int64_t step, RayBatch* batch) {
   batch->targets.resize(3 * n);
   batch->alphas.resize(n);
   batch->ray_ids.resize(n);
+  batch->views.resize(n);
+  batch->pixels.resize(2 * n);
   auto add = [&](int slot, int view_index, int x, int y) {
     const PreparedView& view = scene_->views[view_index];
     batch->rays[slot] = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene_->space));
@@ -50,6 +53,9 @@ void RayBatchSampler::Sample(int n, int64_t step, RayBatch* batch) {
     const size_t pixel = static_cast<size_t>(y) * view.camera.width + x;
     batch->alphas[slot] = view.alpha.empty() ? 1.0f : view.alpha[pixel];
     batch->ray_ids[slot] = next_id_++;
+    batch->views[slot] = view_index;
+    batch->pixels[2 * slot] = static_cast<float>(x);
+    batch->pixels[2 * slot + 1] = static_cast<float>(y);
   };
   if (!options_.no_batching) {
     for (int k = 0; k < n; ++k) {

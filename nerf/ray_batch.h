@@ -19,6 +19,7 @@ struct RayBatchOptions {
   int precrop_iters = 0;
   double precrop_frac = 0.5;
   uint64_t seed = 0;
+  std::vector<int> views;  // the views to draw from (indices into the scene); empty: the training split
 };
 
 struct RayBatch {
@@ -26,6 +27,8 @@ struct RayBatch {
   std::vector<float> targets;     // 3 per ray
   std::vector<float> alphas;      // 1 per ray: the target pixel's alpha (1 where the data has none)
   std::vector<uint64_t> ray_ids;  // unique per ray and step: keys of the per-ray random streams
+  std::vector<int> views;         // 1 per ray: the view (index into the scene) it comes from
+  std::vector<float> pixels;      // 2 per ray: its pixel (i, j)
 };
 
 class RayBatchSampler {

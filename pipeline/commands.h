@@ -36,6 +36,9 @@ struct EvalArgs {
   std::string checkpoint, data_dir, split = "test", out_dir;
   bool json = false;
   bool allow_other_scene = false;  // evaluate on a scene other than the one trained on
+  // Fit each held-out camera's pose to its photo with the model frozen before scoring it (BARF's
+  // protocol for models trained with camera refinement); the JSON says which poses were used.
+  bool refine_test_poses = false;
 };
 int RunEval(const EvalArgs& args);
 

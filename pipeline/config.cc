@@ -52,6 +52,15 @@ void VisitFastConfig(Visitor& f, FastModelConfig* m) {
   f("distortion_weight_ndc", &m->distortion_weight_ndc, 0, 1e3);
   f("distortion_weight_360", &m->distortion_weight_360, 0, 1e3);
   f("distortion_start_step", &m->distortion_start_step, 0, 1e9);
+  f("refine_cameras", &m->refine_cameras);
+  f.Object("cameras", [&](Visitor& c) {
+    c("learning_rate", &m->cameras.learning_rate, 1e-9, 1);
+    c("start_step", &m->cameras.start_step, 0, 1e9);
+    c("refine_focal", &m->cameras.refine_focal);
+    c("max_rays", &m->cameras.max_rays, 1, 1 << 22);
+  });
+  f("pose_fit_steps", &m->pose_fit_steps, 1, 1e6);
+  f("pose_fit_rays", &m->pose_fit_rays, 1, 1 << 20);
 }
 
 // nerf-pytorch's option names.

@@ -65,14 +65,14 @@ double MeanOf(const std::vector<double>& values) {
 }  // namespace
 
 HeldOutMetrics EvaluateFull(const TrainableModel& model, const PreparedScene& scene, const std::vector<int>& views,
-                            std::vector<Image>* rendered) {
+                            std::vector<Image>* rendered, const std::vector<Eigen::Matrix4d>* poses) {
   const auto start = std::chrono::steady_clock::now();
   HeldOutMetrics metrics;
   double mse_sum = 0;
-  for (int v : views) {
-    const PreparedView& view = scene.views[v];
+  for (size_t k = 0; k < views.size(); ++k) {
+    const PreparedView& view = scene.views[views[k]];
     const auto render_start = std::chrono::steady_clock::now();
-    RenderedImage image = model.Render(view.camera, view.world_from_cam);
+    RenderedImage image = model.Render(view.camera, poses ? (*poses)[k] : view.world_from_cam);
     metrics.render_seconds += Seconds(render_start);
     const double mse = MeanSquaredError(image.rgb, view.rgb);
     mse_sum += mse;

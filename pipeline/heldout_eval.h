@@ -32,8 +32,11 @@ struct HeldOutMetrics {
 };
 
 // Full images of `views` (what `nerf eval` prints). `rendered` (if not null) receives the images.
+// poses (if not null): one world_from_cam per entry of `views` to render it from, instead of the
+// scene's (nerf eval --refine-test-poses).
 HeldOutMetrics EvaluateFull(const TrainableModel& model, const PreparedScene& scene, const std::vector<int>& views,
-                            std::vector<Image>* rendered = nullptr);
+                            std::vector<Image>* rendered = nullptr,
+                            const std::vector<Eigen::Matrix4d>* poses = nullptr);
 
 class HeldOutEstimator {
  public:

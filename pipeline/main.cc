@@ -83,6 +83,8 @@ CLI::App* AddEvalCommand(CLI::App* app, nerf::EvalArgs* eval) {
   cmd->add_option("--split", eval->split, "test (default), train or val")->check(CLI::IsMember({"test", "train", "val"}));
   cmd->add_flag("--json", eval->json, "print one JSON object");
   cmd->add_option("--out", eval->out_dir, "also write the rendered views here");
+  cmd->add_flag("--refine-test-poses", eval->refine_test_poses,
+                "fit each held-out camera's pose to its photo (model frozen, fast.pose_fit_steps steps) before scoring");
   cmd->add_flag("--allow-other-scene", eval->allow_other_scene,
                 "evaluate on a scene of another kind, format or resolution than the one trained on");
   return cmd;

@@ -129,6 +129,9 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
                                              : "opaque photos: any transparency left on a ray costs loss, so rays become opaque")
                               : (p.space.contracted ? "the contracted space holds the photos' real background out to infinity"
                                                     : "set by option")});
+    std::string camera_reason;
+    const bool refine = RefinesCameras(config.fast, p, &camera_reason);
+    choices.push_back({"camera_refinement", refine ? "on" : "off", camera_reason});
     const double distortion = config.fast.distortion_weight_for(p.space);
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "nerf/model.h"
+#include "pipeline/camera_export.h"
 #include "pipeline/commands.h"
 #include "pipeline/config.h"
 #include "pipeline/heldout_eval.h"
@@ -307,6 +308,8 @@ class TrainingRun {
     report_.Write();
     summary.peak_memory_gib = PeakMemoryGiB();
     std::printf("Peak memory: %.2f GiB\n", summary.peak_memory_gib);
+    const std::string cameras = WriteRefinedCameras(args_.out_dir, loaded_, *model_);
+    if (!cameras.empty()) std::printf("Refined cameras: %s (poses_bounds.npy, transforms.json)\n", cameras.c_str());
     const auto region = SamplingRegionBounds(loaded_.prepared, config_);
     WriteCameraPlot((report_dir_ / "cameras.png").string(), loaded_.prepared, region.first, region.second);
     WriteTrainingSummary(args_.out_dir, summary);

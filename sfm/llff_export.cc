@@ -50,7 +50,7 @@ ExportedPoses ExportLlffPoses(const ColmapModel& model, const SceneIntrinsics& i
 }
 
 std::string TransformsJson(const SceneIntrinsics& intrinsics, const ExportedPoses& poses,
-                           const std::vector<std::string>& file_names) {
+                           const std::vector<std::string>& file_names, const std::string& folder) {
   CheckInput(file_names.size() == poses.names.size(), "transforms.json", "needs one image file per pose");
   nlohmann::json root;
   root["fl_x"] = intrinsics.fx;
@@ -66,7 +66,7 @@ std::string TransformsJson(const SceneIntrinsics& intrinsics, const ExportedPose
     const Eigen::Matrix4d m = OpenGlFromWorldFromCam(WorldFromCamFromLlff(poses.poses_bounds.poses[i]));
     nlohmann::json matrix = nlohmann::json::array();
     for (int r = 0; r < 4; ++r) matrix.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-    frames.push_back({{"file_path", "images/" + file_names[i]}, {"transform_matrix", matrix}});
+    frames.push_back({{"file_path", folder + file_names[i]}, {"transform_matrix", matrix}});
   }
   root["frames"] = frames;
   return root.dump(2) + "\n";

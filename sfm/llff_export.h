@@ -32,10 +32,10 @@ struct ExportedPoses {
 ExportedPoses ExportLlffPoses(const ColmapModel& model, const SceneIntrinsics& intrinsics);
 
 // transforms.json: fl_x, fl_y, cx, cy, w, h, camera_angle_x, camera_model and per frame
-// "images/NAME" (file_names: the scene's image files, in the order of poses.names) with the 4x4
-// camera-to-world in OpenGL axes.
+// "images/NAME" (file_names: the scene's image files, in the order of poses.names; the prefix is
+// `folder`) with the 4x4 camera-to-world in OpenGL axes.
 std::string TransformsJson(const SceneIntrinsics& intrinsics, const ExportedPoses& poses,
-                           const std::vector<std::string>& file_names);
+                           const std::vector<std::string>& file_names, const std::string& folder = "images/");
 
 }  // namespace nerf
 

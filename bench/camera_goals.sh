@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Camera refinement on fern (15 minutes per run, four runs: ~70 min). Run by hand from the
+# repository root after building; writes bench/results/cameras/.
+#   perturbed: ../shared/data/fern/poses_bounds.npy with every training view turned by 1 degree
+#              about a random axis and moved by 1 % of the camera spread (fixed seed), by
+#              build/bench/camera_poses perturb; refinement on, then off.
+#   clean:     the reference poses; refinement on, then off.
+# Each run: `nerf eval` with the stored poses and with --refine-test-poses, and the refined
+# cameras against the reference (build/bench/camera_poses compare, after a similarity alignment).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data=${DATA:-../shared/data}
+out=bench/results/cameras
+minutes=${MINUTES:-15}
+mkdir -p "$out"
+build/bench/camera_poses perturb "$data/fern" "$out/fern_perturbed"
+echo '{"fast": {"refine_cameras": "off"}}' > "$out/off.json"
+echo '{"fast": {"refine_cameras": "on"}}' > "$out/on.json"
+
+run() {  # name, scene dir, on|off
+  local name=$1 scene=$2 refine=$3
+  build/nerf train --data "$scene" -o "$out/$name" --minutes "$minutes" --config "$out/$refine.json" 2>&1 |
+    tee "$out/$name.train.log" | grep -vE '^\[train\]'
+  build/nerf eval --checkpoint "$out/$name/final.ckpt" --json > "$out/$name.eval.json"
+  build/nerf eval --checkpoint "$out/$name/final.ckpt" --json --refine-test-poses 2>/dev/null > "$out/$name.eval_fitted.json"
+  python3 - "$out/$name.eval.json" "$out/$name.eval_fitted.json" <<'PY'
+import json, sys
+stored, fitted = (json.load(open(p)) for p in sys.argv[1:3])
+print(f"{sys.argv[1]}: PSNR {stored['psnr']:.2f} dB (SSIM {stored['ssim']:.4f}) with stored test poses, "
+      f"{fitted['psnr']:.2f} dB (SSIM {fitted['ssim']:.4f}) with fitted test poses ({fitted['pose_fit_seconds']:.0f} s)")
+PY
+  if [ -f "$out/$name/cameras/poses_bounds.npy" ]; then
+    echo "$name refined cameras against the reference: $(build/bench/camera_poses compare "$out/$name/cameras/poses_bounds.npy" "$data/fern/poses_bounds.npy")"
+  fi
+}
+
+echo "perturbed poses against the reference: $(build/bench/camera_poses compare "$out/fern_perturbed/poses_bounds.npy" "$data/fern/poses_bounds.npy")"
+run perturbed_on "$out/fern_perturbed" on
+run perturbed_off "$out/fern_perturbed" off
+run clean_on "$data/fern" on
+run clean_off "$data/fern" off

@@ -1,0 +1,115 @@
+#include "nerf/camera_refinement.h"
+
+#include <algorithm>
+
+#include "util/error.h"
+
+namespace nerf {
+
+Ray<float> CorrectedCameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i, double j,
+                              const RaySpace& space, const double* p) {
+  double out[kCorrectedRayOutputs];
+  CorrectedRayFunctor{camera, world_from_cam, i, j, space}(p, out);
+  // The view direction is the normalised world direction (before NDC), as CameraRay's.
+  const Eigen::Matrix4d pose = CorrectedPose(world_from_cam, p);
+  const Eigen::Vector3d dir_cam((i + 0.5 - camera.cx) / (camera.fx * std::exp(p[6])),
+                                -(j + 0.5 - camera.cy) / (camera.fy * std::exp(p[6])), -1.0);
+  const Eigen::Vector3d viewdir = (pose.block<3, 3>(0, 0) * dir_cam).normalized();
+  Ray<float> ray;
+  for (int k = 0; k < 3; ++k) {
+    ray.origin[k] = static_cast<float>(out[k]);
+    ray.direction[k] = static_cast<float>(out[3 + k]);
+    ray.viewdir[k] = static_cast<float>(viewdir[k]);
+  }
+  ray.near = static_cast<float>(space.near);
+  ray.far = static_cast<float>(space.far);
+  return ray;
+}
+
+Eigen::Matrix4d CorrectedPose(const Eigen::Matrix4d& world_from_cam, const double* p) {
+  double rotation[9];  // column-major
+  ceres::AngleAxisToRotationMatrix(p, rotation);
+  const Eigen::Map<const Eigen::Matrix3d> correction(rotation);
+  Eigen::Matrix4d pose = world_from_cam;
+  pose.block<3, 3>(0, 0) = correction * world_from_cam.block<3, 3>(0, 0);
+  for (int k = 0; k < 3; ++k) pose(k, 3) += p[3 + k];
+  return pose;
+}
+
+PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
+  PinholeCamera out = camera;
+  out.fx *= std::exp(phi);
+  out.fy *= std::exp(phi);
+  return out;
+}
+
+void CameraRefinementOptions::Check() const {
+  if (!(learning_rate > 0 && learning_rate <= 1)) throw InputError("camera_learning_rate must be in (0, 1]");
+  if (start_step < 0) throw InputError("camera_start_step must be >= 0");
+  if (max_rays < 1) throw InputError("cameras.max_rays must be >= 1");
+}
+
+CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
+    : n_cameras_(n_cameras),
+      options_((options.Check(), options)),
+      params_(6 * n_cameras + 1, 0.0f),
+      grads_(params_.size(), 0.0),
+      grads_float_(params_.size(), 0.0f),
+      adam_(params_.size(), AdamOptions{0.9, 0.99, 1e-15}) {}
+
+void CameraCorrections::CameraParams(int k, double* p) const {
+  for (int i = 0; i < 6; ++i) p[i] = params_[6 * k + i];
+  p[6] = params_.back();
+}
+
+void CameraCorrections::ZeroGradient() { std::fill(grads_.begin(), grads_.end(), 0.0); }
+
+void CameraCorrections::AddGradient(int k, const double* d_p) {
+  for (int i = 0; i < 6; ++i) grads_[6 * k + i] += d_p[i];
+  grads_.back() += d_p[6];
+}
+
+void CameraCorrections::AddFlatGradient(const double* d_params) {
+  for (size_t i = 0; i < grads_.size(); ++i) grads_[i] += d_params[i];
+}
+
+bool CameraCorrections::GradientIsFinite() const {
+  for (double g : grads_) {
+    if (!std::isfinite(g)) return false;
+  }
+  return true;
+}
+
+void CameraCorrections::Step(double lr_factor) {
+  for (size_t i = 0; i < grads_.size(); ++i) grads_float_[i] = static_cast<float>(grads_[i]);
+  if (!options_.refine_focal) grads_float_.back() = 0.0f;
+  adam_.Step(options_.learning_rate * lr_factor, grads_float_.data(), params_.data());
+  if (n_cameras_ < 2) return;
+  double mean[6] = {0, 0, 0, 0, 0, 0};
+  for (int k = 0; k < n_cameras_; ++k) {
+    for (int i = 0; i < 6; ++i) mean[i] += params_[6 * k + i];
+  }
+  for (int k = 0; k < n_cameras_; ++k) {
+    for (int i = 0; i < 6; ++i) params_[6 * k + i] -= static_cast<float>(mean[i] / n_cameras_);
+  }
+}
+
+}  // namespace nerf
+
+namespace nerf {
+
+std::string DescribeCorrections(const CameraCorrections& corrections) {
+  double rotation = 0, translation = 0;
+  const int n = corrections.n_cameras();
+  for (int k = 0; k < n; ++k) {
+    double p[kCameraParams];
+    corrections.CameraParams(k, p);
+    rotation += Eigen::Vector3d(p[0], p[1], p[2]).norm();
+    translation += Eigen::Vector3d(p[3], p[4], p[5]).norm();
+  }
+  return StrCat("cameras refined (", n, " views: mean correction ", rotation / std::max(n, 1) * 180.0 / M_PI,
+                " deg, ", translation / std::max(n, 1), " scene units; focal x", std::exp(corrections.focal_log_scale()),
+                ")");
+}
+
+}  // namespace nerf

@@ -1,0 +1,191 @@
+// The camera-refinement kernels: the corrected ray functor (identity at zero, Jets against numeric
+// differences) and the hash grid's gradient with respect to positions.
+#include "nerf/camera_refinement.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "nerf/hash_grid.h"
+#include "nerf/jet_eval.h"
+#include "nerf/test_helpers.h"
+
+namespace nerf {
+namespace {
+
+PinholeCamera TestCamera() {
+  PinholeCamera camera;
+  camera.width = 64;
+  camera.height = 48;
+  camera.fx = camera.fy = 60;
+  camera.cx = 31.5;
+  camera.cy = 24.5;
+  return camera;
+}
+
+Eigen::Matrix4d TestPose() {
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+  pose.block<3, 3>(0, 0) = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1.0, -0.4).normalized()).toRotationMatrix();
+  pose.block<3, 1>(0, 3) = Eigen::Vector3d(0.3, -0.2, 1.5);
+  return pose;
+}
+
+RaySpace NdcSpace(const PinholeCamera& camera) {
+  RaySpace space;
+  space.ndc = true;
+  space.near = 0;
+  space.far = 1;
+  space.ndc_width = camera.width;
+  space.ndc_height = camera.height;
+  space.ndc_fx = camera.fx;
+  space.ndc_fy = camera.fy;
+  return space;
+}
+
+TEST(CameraRefinement, ZeroCorrectionGivesTheCameraRay) {
+  const PinholeCamera camera = TestCamera();
+  const Eigen::Matrix4d pose = TestPose();
+  RaySpace box;
+  box.near = 2;
+  box.far = 6;
+  for (const RaySpace& space : {box, NdcSpace(camera)}) {
+    const double zero[kCameraParams] = {0, 0, 0, 0, 0, 0, 0};
+    const Ray<float> corrected = CorrectedCameraRay(camera, pose, 10, 40, space, zero);
+    const Ray<float> plain = CastRay<float>(CameraRay(camera, pose, 10, 40, space));
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(corrected.origin[k], plain.origin[k], 1e-6);
+      EXPECT_NEAR(corrected.direction[k], plain.direction[k], 1e-6);
+      EXPECT_NEAR(corrected.viewdir[k], plain.viewdir[k], 1e-6);
+    }
+    EXPECT_EQ(corrected.near, plain.near);
+    EXPECT_EQ(corrected.far, plain.far);
+  }
+}
+
+TEST(CameraRefinement, CorrectedPoseRotatesAboutTheCentreAndMovesIt) {
+  const Eigen::Matrix4d pose = TestPose();
+  const double p[kCameraParams] = {0.0, 0.0, 0.1, 0.01, -0.02, 0.03, 0.05};
+  const Eigen::Matrix4d corrected = CorrectedPose(pose, p);
+  const Eigen::Matrix3d expected = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                                   pose.block<3, 3>(0, 0);
+  EXPECT_LT((corrected.block<3, 3>(0, 0) - expected).norm(), 1e-12);
+  EXPECT_LT((corrected.block<3, 1>(0, 3) - pose.block<3, 1>(0, 3) - Eigen::Vector3d(0.01, -0.02, 0.03)).norm(),
+            1e-12);
+  // The ray with the correction is the ray of the corrected pose and focal length.
+  RaySpace space;
+  space.near = 2;
+  space.far = 6;
+  const Ray<float> ray = CorrectedCameraRay(TestCamera(), pose, 5, 7, space, p);
+  const Ray<float> plain = CastRay<float>(CameraRay(CorrectedCamera(TestCamera(), p[6]), corrected, 5, 7, space));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(ray.origin[k], plain.origin[k], 1e-6);
+    EXPECT_NEAR(ray.direction[k], plain.direction[k], 1e-6);
+    EXPECT_NEAR(ray.viewdir[k], plain.viewdir[k], 1e-6);
+  }
+}
+
+// d ray / d camera parameters from Jets against central numeric differences, at a non-zero
+// correction, for pinhole and NDC rays.
+TEST(CameraRefinement, RayJacobianMatchesNumericDifferences) {
+  const PinholeCamera camera = TestCamera();
+  const Eigen::Matrix4d pose = TestPose();
+  RaySpace box;
+  box.near = 2;
+  box.far = 6;
+  const std::vector<double> p = {0.01, -0.02, 0.015, 0.02, 0.01, -0.03, 0.04};
+  for (const RaySpace& space : {box, NdcSpace(camera)}) {
+    ExpectJetMatchesNumericDiff<kCameraParams, kCorrectedRayOutputs>(CorrectedRayFunctor{camera, pose, 12, 33, space},
+                                                                     p, 1e-6);
+  }
+}
+
+// The gauge: after a step the corrections' mean rotation and translation are zero.
+TEST(CameraRefinement, StepKeepsTheMeanCorrectionAtZero) {
+  CameraCorrections corrections(3, CameraRefinementOptions{});
+  corrections.ZeroGradient();
+  const double g0[kCameraParams] = {1, 2, 3, 4, 5, 6, 1}, g1[kCameraParams] = {-1, 0.5, 2, 0, 1, -2, 1};
+  corrections.AddGradient(0, g0);
+  corrections.AddGradient(1, g1);
+  corrections.Step(1.0);
+  for (int i = 0; i < 6; ++i) {
+    double mean = 0;
+    for (int k = 0; k < 3; ++k) mean += corrections.params()[6 * k + i];
+    EXPECT_NEAR(mean, 0.0, 1e-7) << "component " << i;
+  }
+  EXPECT_NE(corrections.params()[0], 0.0f);
+  EXPECT_LT(corrections.focal_log_scale(), 0.0);  // a positive gradient lowers it
+}
+
+// HashGrid::PositionBackward against (a) the Jet derivative of TrilinearWeights, contracted with
+// the corner entries by hand, and (b) central differences of the double forward.
+TEST(HashGrid, PositionBackwardMatchesJetsAndCentralDifferences) {
+  HashGridConfig config;
+  config.levels = 3;
+  config.features = 2;
+  config.log2_table_size = 8;  // level 2 is hashed
+  config.base_resolution = 3;
+  config.finest_resolution = 12;
+  const HashGrid grid(config);
+  std::vector<double> params(grid.n_params());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  for (double& v : params) v = uniform(rng);
+  const int n = 20, dims = config.output_dims();
+  std::vector<float> positions(3 * n);
+  for (float& x : positions) x = static_cast<float>(0.05 + 0.9 * (uniform(rng) * 0.5 + 0.5));
+  std::vector<double> d_features(dims * n);
+  for (double& v : d_features) v = uniform(rng);
+  std::vector<double> d_positions(3 * n, 0.0);
+  grid.PositionBackward(params.data(), positions.data(), n, d_features.data(), d_positions.data());
+
+  // (a) Jets of TrilinearWeights, per level, with the corner entries from BlockCorners.
+  for (int s = 0; s < n; ++s) {
+    double expected[3] = {0, 0, 0};
+    for (int l = 0; l < config.levels; ++l) {
+      uint32_t index[HashGrid::kBlock * 8];
+      float weight[HashGrid::kBlock * 8], frac[3 * HashGrid::kBlock];
+      grid.BlockCorners(&positions[3 * s], 1, l, index, weight, frac);
+      const double f[3] = {frac[0], frac[HashGrid::kBlock], frac[2 * HashGrid::kBlock]};
+      double w[8], dw[8 * 3];
+      EvaluateWithJacobian<3, 8>(TrilinearWeights(), f, w, dw);
+      for (int c = 0; c < 8; ++c) {
+        double dot = 0;
+        for (int j = 0; j < 2; ++j) dot += d_features[s * dims + 2 * l + j] * params[index[c * HashGrid::kBlock] + j];
+        for (int k = 0; k < 3; ++k) expected[k] += dot * dw[c * 3 + k] * grid.resolution(l);
+      }
+    }
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(d_positions[3 * s + k], expected[k], 1e-5 * (1 + std::abs(expected[k])));
+  }
+  // (b) Central differences of sum(d_features . features) in the positions (float positions, so
+  // a step of 1e-3: cells are 1/12 wide, and the test positions keep off their faces or not, the
+  // interpolation is smooth inside a cell).
+  auto objective = [&](const std::vector<float>& x, int s) {
+    std::vector<double> features(dims);
+    grid.Forward(params.data(), &x[3 * s], 1, features.data());
+    double sum = 0;
+    for (int d = 0; d < dims; ++d) sum += d_features[s * dims + d] * features[d];
+    return sum;
+  };
+  int compared = 0;
+  for (int s = 0; s < n; ++s) {
+    for (int k = 0; k < 3; ++k) {
+      const float h = 1e-3f;
+      std::vector<float> plus = positions, minus = positions;
+      plus[3 * s + k] += h;
+      minus[3 * s + k] -= h;
+      // Skip coordinates whose step crosses a cell face at some level (the interpolant has a kink there).
+      bool crosses = false;
+      for (int l = 0; l < config.levels; ++l) {
+        crosses |= std::floor(plus[3 * s + k] * grid.resolution(l)) != std::floor(minus[3 * s + k] * grid.resolution(l));
+      }
+      if (crosses) continue;
+      const double numeric = (objective(plus, s) - objective(minus, s)) / (plus[3 * s + k] - minus[3 * s + k]);
+      EXPECT_NEAR(d_positions[3 * s + k], numeric, 1e-3 * (1 + std::abs(numeric))) << "sample " << s << " axis " << k;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 20);
+}
+
+}  // namespace
+}  // namespace nerf

@@ -1,0 +1,53 @@
+#include "pipeline/camera_export.h"
+
+#include <filesystem>
+
+#include "datasets/camera_conventions.h"
+#include "datasets/llff_loader.h"
+#include "sfm/llff_export.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+
+Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen::Matrix4d& normalised_from_cam) {
+  // normalised = N D world D^-1 (nerf/scene_setup.h: x_normalised = N (scale x_world), the camera
+  // frame scaled alike), so world = D^-1 N^-1 normalised D.
+  Eigen::Matrix4d scale = Eigen::Matrix4d::Identity(), unscale = Eigen::Matrix4d::Identity();
+  scale.block<3, 3>(0, 0) *= scene.scale;
+  unscale.block<3, 3>(0, 0) /= scene.scale;
+  return unscale * scene.normalized_from_world.inverse() * normalised_from_cam * scale;
+}
+
+std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model) {
+  std::vector<Eigen::Matrix4d> poses;
+  double focal_scale = 1;
+  if (!model.RefinedCameras(&poses, &focal_scale)) return "";
+  const PreparedScene& prepared = loaded.prepared;
+  const PinholeCamera& camera = prepared.views.front().camera;
+  SceneIntrinsics intrinsics;
+  intrinsics.width = camera.width;
+  intrinsics.height = camera.height;
+  intrinsics.fx = camera.fx * focal_scale;
+  intrinsics.fy = camera.fy * focal_scale;
+  intrinsics.cx = camera.cx;
+  intrinsics.cy = camera.cy;
+  ExportedPoses exported;
+  std::vector<std::string> paths;
+  for (size_t v = 0; v < prepared.views.size(); ++v) {
+    const View& view = loaded.scene.views[v];
+    exported.names.push_back(view.name);
+    paths.push_back(fs::absolute(view.image_path).string());
+    exported.poses_bounds.poses.push_back(LlffFromWorldFromCam(WorldPoseFromNormalised(prepared, poses[v]),
+                                                               intrinsics.height, intrinsics.width, intrinsics.fx));
+    exported.poses_bounds.bounds.emplace_back(view.near, view.far);
+  }
+  const fs::path folder = fs::path(out_dir) / "cameras";
+  fs::create_directories(folder);
+  WriteLlffPosesBounds((folder / "poses_bounds.npy").string(), exported.poses_bounds);
+  WriteStringAtomically((folder / "transforms.json").string(), TransformsJson(intrinsics, exported, paths, ""));
+  return folder.string();
+}
+
+}  // namespace nerf

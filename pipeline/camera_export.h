@@ -1,0 +1,26 @@
+// The cameras a training run refined, written in the layouts the poses step writes
+// (OUT/cameras/poses_bounds.npy and OUT/cameras/transforms.json), in the input's world frame.
+#ifndef PIPELINE_CAMERA_EXPORT_H_
+#define PIPELINE_CAMERA_EXPORT_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "nerf/model.h"
+#include "pipeline/session.h"
+
+namespace nerf {
+
+// The inverse of the scene setup's normalisation: a pose of the prepared (normalised) scene in
+// the loaded scene's world frame.
+Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen::Matrix4d& normalised_from_cam);
+
+// Writes OUT/cameras/ when the model refined its cameras; returns the folder, or "" when it did not.
+// Every view is written (the held-out ones as given), in the scene's view order, with the learned
+// focal scale; frame paths are the images' absolute paths.
+std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model);
+
+}  // namespace nerf
+
+#endif  // PIPELINE_CAMERA_EXPORT_H_

@@ -1,0 +1,86 @@
+#include "pipeline/camera_export.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "datasets/camera_conventions.h"
+#include "datasets/llff_loader.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+namespace fs = std::filesystem;
+
+// A model whose refined cameras are the scene's own poses, each turned by `degrees` about z.
+class FixedCamerasModel : public TrainableModel {
+ public:
+  FixedCamerasModel(const PreparedScene& scene, double degrees) : scene_(scene), degrees_(degrees) {}
+  StepStats Step() override { return {}; }
+  int64_t step() const override { return 0; }
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d&) const override {
+    return RenderedImage(camera.width, camera.height);
+  }
+  void SaveState(Checkpoint*) const override {}
+  void LoadState(const Checkpoint&) override {}
+  std::string Describe() const override { return "fixed cameras"; }
+  bool RefinedCameras(std::vector<Eigen::Matrix4d>* poses, double* focal_scale) const override {
+    poses->clear();
+    for (const PreparedView& view : scene_.views) {
+      Eigen::Matrix4d pose = view.world_from_cam;
+      pose.block<3, 3>(0, 0) =
+          Eigen::AngleAxisd(degrees_ * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix() * pose.block<3, 3>(0, 0);
+      poses->push_back(pose);
+    }
+    *focal_scale = 1.0;
+    return true;
+  }
+
+ private:
+  const PreparedScene& scene_;
+  double degrees_;
+};
+
+LoadedScene EmbeddedFern() {
+  PipelineConfig config;
+  config.llff_downsample = 1;
+  return LoadSceneForTraining(EmbeddedDataDir() + "/fern", config, /*load_images=*/false);
+}
+
+// The normalisation's inverse takes every prepared pose back to the loaded one (LLFF: scaled,
+// re-centred; NDC does not change poses).
+TEST(CameraExport, NormalisedPosesMapBackToTheInputFrame) {
+  const LoadedScene loaded = EmbeddedFern();
+  ASSERT_NE(loaded.prepared.scale, 1.0);
+  for (size_t v = 0; v < loaded.scene.views.size(); ++v) {
+    const Eigen::Matrix4d back = WorldPoseFromNormalised(loaded.prepared, loaded.prepared.views[v].world_from_cam);
+    EXPECT_LT((back - loaded.scene.views[v].world_from_cam).norm(), 1e-9) << loaded.scene.views[v].name;
+  }
+}
+
+// Unchanged cameras are written as the input's poses and bounds; a change in the normalised frame
+// shows up in the written file.
+TEST(CameraExport, WritesTheInputPosesWhenNothingChanged) {
+  const LoadedScene loaded = EmbeddedFern();
+  const fs::path out = MakeTestTempDir();
+  ASSERT_EQ(WriteRefinedCameras(out.string(), loaded, FixedCamerasModel(loaded.prepared, 0.0)),
+            (out / "cameras").string());
+  const LlffPosesBounds written = ReadLlffPosesBounds((out / "cameras" / "poses_bounds.npy").string());
+  const LlffPosesBounds input = ReadLlffPosesBounds(EmbeddedDataDir() + "/fern/poses_bounds.npy");
+  ASSERT_EQ(written.poses.size(), input.poses.size());
+  for (size_t v = 0; v < input.poses.size(); ++v) {
+    EXPECT_LT((WorldFromCamFromLlff(written.poses[v]) - WorldFromCamFromLlff(input.poses[v])).norm(), 1e-6);
+    EXPECT_NEAR(written.bounds[v].x(), input.bounds[v].x(), 1e-9);
+    EXPECT_NEAR(written.bounds[v].y(), input.bounds[v].y(), 1e-9);
+  }
+  EXPECT_TRUE(fs::exists(out / "cameras" / "transforms.json"));
+
+  ASSERT_FALSE(WriteRefinedCameras(out.string(), loaded, FixedCamerasModel(loaded.prepared, 0.5)).empty());
+  const LlffPosesBounds turned = ReadLlffPosesBounds((out / "cameras" / "poses_bounds.npy").string());
+  const Eigen::Matrix3d relative = WorldFromCamFromLlff(turned.poses[3]).block<3, 3>(0, 0) *
+                                   WorldFromCamFromLlff(input.poses[3]).block<3, 3>(0, 0).transpose();
+  EXPECT_NEAR(Eigen::AngleAxisd(relative).angle() * 180 / M_PI, 0.5, 1e-6);
+}
+
+}  // namespace
+}  // namespace nerf
