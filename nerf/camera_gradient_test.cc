@@ -12,24 +12,14 @@
 #include "datasets/blender_loader.h"
 #include "nerf/camera_gradient.h"
 #include "nerf/fast_model.h"
+#include "nerf/tiny_fast_config.h"
 #include "util/test_util.h"
 
 namespace nerf {
 namespace {
 
 FastModelConfig SmallFastConfig() {
-  FastModelConfig config;
-  config.field.grid.levels = 4;
-  config.field.grid.log2_table_size = 10;
-  config.field.grid.base_resolution = 4;
-  config.field.grid.finest_resolution = 32;
-  config.field.density_hidden = 16;
-  config.field.density_outputs = 8;
-  config.field.colour_hidden = 16;
-  config.field.colour_hidden_layers = 1;
-  config.field.bf16_mlp = false;
-  config.batch_samples = 1 << 12;
-  config.initial_batch_rays = 256;
+  FastModelConfig config = TinyFastModelConfig();
   config.refine_cameras = "on";
   config.cameras.start_step = 0;
   config.cameras.max_rays = 1 << 20;  // every ray of the step, as the reference takes them

@@ -14,6 +14,7 @@
 #include "nerf/fast_loss.h"
 #include "nerf/fast_model.h"
 #include "nerf/seed_loss.h"
+#include "nerf/tiny_fast_config.h"
 #include "nerf/trainer.h"
 #include "util/test_util.h"
 
@@ -77,18 +78,7 @@ PreparedScene EmbeddedLego(bool half_res) {
 // objective is in play.
 TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
   const PreparedScene scene = EmbeddedLego(false);
-  FastModelConfig config;
-  config.field.grid.levels = 4;
-  config.field.grid.log2_table_size = 10;
-  config.field.grid.base_resolution = 4;
-  config.field.grid.finest_resolution = 32;
-  config.field.density_hidden = 16;
-  config.field.density_outputs = 8;
-  config.field.colour_hidden = 16;
-  config.field.colour_hidden_layers = 1;
-  config.field.bf16_mlp = false;  // fp32 products: float and double then differ by rounding only
-  config.batch_samples = 1 << 12;
-  config.initial_batch_rays = 256;
+  FastModelConfig config = TinyFastModelConfig();
   config.distortion_weight = 0.1;
   config.distortion_start_step = 0;
   config.seed = 5;

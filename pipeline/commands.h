@@ -19,6 +19,7 @@ struct ConfigOverrides {
   double minutes = -1;
   int64_t steps = -1;
   std::string ndc, white_background, contract;
+  std::string refine_cameras;  // fast.refine_cameras
   int downsample = -1;
   bool half_res = false;
   int64_t seed = -1;

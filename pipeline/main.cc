@@ -30,6 +30,9 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
   app->add_option("--contract", o->contract,
                   "contracted unbounded space: auto (360 captures of opaque photos), on, off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
+  app->add_option("--refine-cameras", o->refine_cameras,
+                  "fast model: refine the training cameras with the field: auto (off), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   app->add_option("--downsample", o->downsample, "LLFF: read images_N (default 8 where present)")
       ->check(CLI::Range(1, 64));
   app->add_flag("--half-res", o->half_res, "Blender: train at half resolution");

@@ -53,6 +53,7 @@ PipelineConfig BuildConfig(const ConfigOverrides& o, SceneKind kind) {
   if (!o.ndc.empty()) config.ndc = o.ndc;
   if (!o.white_background.empty()) config.white_background = o.white_background;
   if (!o.contract.empty()) config.contract = o.contract;
+  if (!o.refine_cameras.empty()) config.fast.refine_cameras = o.refine_cameras;
   if (o.downsample >= 0) config.llff_downsample = o.downsample;
   if (o.half_res) config.blender_half_res = true;
   if (o.seed >= 0) config.seed = static_cast<uint64_t>(o.seed);
@@ -169,6 +170,7 @@ void RefuseOverridesOnResume(const ConfigOverrides& o) {
   if (!o.ndc.empty()) given.push_back("--ndc");
   if (!o.white_background.empty()) given.push_back("--white-bkgd");
   if (!o.contract.empty()) given.push_back("--contract");
+  if (!o.refine_cameras.empty()) given.push_back("--refine-cameras");
   if (o.downsample >= 0) given.push_back("--downsample");
   if (o.half_res) given.push_back("--half-res");
   if (o.seed >= 0) given.push_back("--seed");

@@ -188,5 +188,38 @@ TEST(Cli, HelpListsTheSubcommands) {
   }
 }
 
+// Camera refinement end to end on the embedded lego (small and quick; its cameras are exact, so this
+// checks the plumbing): the setup says it is on, training writes the refined cameras in the poses
+// step's layouts, and eval fits the held-out poses on request and says so.
+TEST(CliLego, RefineCamerasWritesCamerasAndEvalFitsTestPoses) {
+  const fs::path dir = fs::temp_directory_path() / "nerf_cli_test_refine";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  WriteStringAtomically((dir / "small.json").string(),
+                        R"({"blender_test_skip": 5, "fast": {"cameras": {"start_step": 10}, "pose_fit_steps": 5}})");
+  const fs::path out = dir / "train";
+  const CommandResult train =
+      RunCommand(NerfBinary() + " train --data " + kLego + " -o " + out.string() +
+                 " --steps 40 --refine-cameras on --config " + (dir / "small.json").string());
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  EXPECT_NE(train.output.find("camera_refinement  on"), std::string::npos) << train.output;
+  EXPECT_TRUE(fs::exists(out / "cameras" / "poses_bounds.npy"));
+  const auto transforms = nlohmann::json::parse(ReadFileToString((out / "cameras" / "transforms.json").string()));
+  EXPECT_EQ(transforms["frames"].size(), 105u);  // every view: 100 training, every 5th of 25 held out
+
+  const std::string checkpoint = (out / "final.ckpt").string();
+  const CommandResult stored = RunCommand(NerfBinary() + " eval --checkpoint " + checkpoint + " --json");
+  ASSERT_EQ(stored.exit_code, 0) << stored.output;
+  EXPECT_EQ(nlohmann::json::parse(stored.output.substr(stored.output.find('{')))["poses"], "as stored");
+  const CommandResult fitted =
+      RunCommand(NerfBinary() + " eval --checkpoint " + checkpoint + " --json --refine-test-poses");
+  ASSERT_EQ(fitted.exit_code, 0) << fitted.output;
+  const auto json = nlohmann::json::parse(fitted.output.substr(fitted.output.find('{')));
+  EXPECT_EQ(json["poses"], "fitted to each held-out photo, model frozen");
+  EXPECT_EQ(json["pose_fit_steps"], 5);
+  ASSERT_EQ(json["views"].size(), 5u);
+  EXPECT_TRUE(json["views"][0].contains("pose_fit"));
+}
+
 }  // namespace
 }  // namespace nerf
