@@ -8,22 +8,8 @@ namespace nerf {
 
 Ray<float> CorrectedCameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i, double j,
                               const RaySpace& space, const double* p) {
-  double out[kCorrectedRayOutputs];
-  CorrectedRayFunctor{camera, world_from_cam, i, j, space}(p, out);
-  // The view direction is the normalised world direction (before NDC), as CameraRay's.
-  const Eigen::Matrix4d pose = CorrectedPose(world_from_cam, p);
-  const Eigen::Vector3d dir_cam((i + 0.5 - camera.cx) / (camera.fx * std::exp(p[6])),
-                                -(j + 0.5 - camera.cy) / (camera.fy * std::exp(p[6])), -1.0);
-  const Eigen::Vector3d viewdir = (pose.block<3, 3>(0, 0) * dir_cam).normalized();
-  Ray<float> ray;
-  for (int k = 0; k < 3; ++k) {
-    ray.origin[k] = static_cast<float>(out[k]);
-    ray.direction[k] = static_cast<float>(out[3 + k]);
-    ray.viewdir[k] = static_cast<float>(viewdir[k]);
-  }
-  ray.near = static_cast<float>(space.near);
-  ray.far = static_cast<float>(space.far);
-  return ray;
+  // CameraRay of the corrected camera: CorrectedRayFunctor's value, without its Jet machinery.
+  return CastRay<float>(CameraRay(CorrectedCamera(camera, p[6]), CorrectedPose(world_from_cam, p), i, j, space));
 }
 
 Eigen::Matrix4d CorrectedPose(const Eigen::Matrix4d& world_from_cam, const double* p) {
