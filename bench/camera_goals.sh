@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Camera refinement on fern (15 minutes per run, four runs: ~70 min). Run by hand from the
-# repository root after building; writes bench/results/cameras/.
+# repository root after building; writes bench/results/cameras/ (or $OUT). RUNS picks runs (below).
 #   perturbed: ../shared/data/fern/poses_bounds.npy with every training view turned by 1 degree
 #              about a random axis and moved by 1 % of the camera spread (fixed seed), by
 #              build/bench/camera_poses perturb; refinement on, then off.
@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${DATA:-../shared/data}
-out=bench/results/cameras
+out=${OUT:-bench/results/cameras}
 minutes=${MINUTES:-15}
 mkdir -p "$out"
 build/bench/camera_poses perturb "$data/fern" "$out/fern_perturbed"
@@ -35,7 +35,13 @@ PY
 }
 
 echo "perturbed poses against the reference: $(build/bench/camera_poses compare "$out/fern_perturbed/poses_bounds.npy" "$data/fern/poses_bounds.npy")"
-run perturbed_on "$out/fern_perturbed" on
-run perturbed_off "$out/fern_perturbed" off
-run clean_on "$data/fern" on
-run clean_off "$data/fern" off
+# RUNS picks some of the four (default: all), e.g. RUNS="perturbed_on clean_on".
+for name in ${RUNS:-perturbed_on perturbed_off clean_on clean_off}; do
+  case $name in
+    perturbed_on) run perturbed_on "$out/fern_perturbed" on ;;
+    perturbed_off) run perturbed_off "$out/fern_perturbed" off ;;
+    clean_on) run clean_on "$data/fern" on ;;
+    clean_off) run clean_off "$data/fern" off ;;
+    *) echo "unknown run $name" >&2; exit 1 ;;
+  esac
+done

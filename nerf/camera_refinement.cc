@@ -30,9 +30,11 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
 }
 
 void CameraRefinementOptions::Check() const {
-  if (!(learning_rate > 0 && learning_rate <= 1)) throw InputError("camera_learning_rate must be in (0, 1]");
-  if (start_step < 0) throw InputError("camera_start_step must be >= 0");
+  if (!(learning_rate > 0 && learning_rate <= 1)) throw InputError("cameras.learning_rate must be in (0, 1]");
+  if (start_step < 0) throw InputError("cameras.start_step must be >= 0");
   if (max_rays < 1) throw InputError("cameras.max_rays must be >= 1");
+  if (rays_per_camera < 1) throw InputError("cameras.rays_per_camera must be >= 1");
+  if (!(final_lr_factor > 0 && final_lr_factor <= 1)) throw InputError("cameras.final_lr_factor must be in (0, 1]");
 }
 
 CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
@@ -40,6 +42,7 @@ CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOption
       options_((options.Check(), options)),
       params_(6 * n_cameras + 1, 0.0f),
       grads_(params_.size(), 0.0),
+      update_grads_(params_.size(), 0.0),
       grads_float_(params_.size(), 0.0f),
       adam_(params_.size(), AdamOptions{0.9, 0.99, 1e-15}) {}
 
@@ -66,11 +69,20 @@ bool CameraCorrections::GradientIsFinite() const {
   return true;
 }
 
-void CameraCorrections::Step(double lr_factor) {
-  for (size_t i = 0; i < grads_.size(); ++i) grads_float_[i] = static_cast<float>(grads_[i]);
+double CameraCorrections::LearningRate(double progress) const {
+  return options_.learning_rate * std::pow(options_.final_lr_factor, std::clamp(progress, 0.0, 1.0));
+}
+
+bool CameraCorrections::Step(double progress, int rays) {
+  for (size_t i = 0; i < grads_.size(); ++i) update_grads_[i] += grads_[i];
+  update_rays_ += rays;
+  if (update_rays_ < static_cast<long long>(options_.rays_per_camera) * n_cameras_) return false;
+  for (size_t i = 0; i < grads_.size(); ++i) grads_float_[i] = static_cast<float>(update_grads_[i]);
+  std::fill(update_grads_.begin(), update_grads_.end(), 0.0);
+  update_rays_ = 0;
   if (!options_.refine_focal) grads_float_.back() = 0.0f;
-  adam_.Step(options_.learning_rate * lr_factor, grads_float_.data(), params_.data());
-  if (n_cameras_ < 2) return;
+  adam_.Step(LearningRate(progress), grads_float_.data(), params_.data());
+  if (n_cameras_ < 2) return true;
   double mean[6] = {0, 0, 0, 0, 0, 0};
   for (int k = 0; k < n_cameras_; ++k) {
     for (int i = 0; i < 6; ++i) mean[i] += params_[6 * k + i];
@@ -78,6 +90,7 @@ void CameraCorrections::Step(double lr_factor) {
   for (int k = 0; k < n_cameras_; ++k) {
     for (int i = 0; i < 6; ++i) params_[6 * k + i] -= static_cast<float>(mean[i] / n_cameras_);
   }
+  return true;
 }
 
 }  // namespace nerf

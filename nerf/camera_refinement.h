@@ -89,6 +89,11 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi);
 
 struct CameraRefinementOptions {
   double learning_rate = 1e-3;  // Adam's step on the corrections (radians, scene units, log focal)
+  // The step falls exponentially with the run's progress (its fraction of the time or step
+  // budget) to this fraction of learning_rate at the end, as BARF's and nerfstudio's camera
+  // schedules do: Adam moves the corrections by about the step size even where their gradient is
+  // only noise, so a camera that is already right wanders by an amount that grows with the step.
+  double final_lr_factor = 0.01;
   // Corrections are held at zero for the first steps, while the field is still fog and its
   // gradients with respect to the cameras mean nothing.
   int start_step = 300;
@@ -97,6 +102,11 @@ struct CameraRefinementOptions {
   // order, so the first ones are a uniform sample): six parameters per camera need far fewer rays
   // than the field, and the reverse pass to positions costs about one more hash encoding per sample.
   int max_rays = 4096;
+  // The corrections take an Adam step once their gradient has summed at least this many rays per
+  // camera (over as many training steps as that takes). With many cameras and few rays a step,
+  // one step's gradient of a camera is mostly noise, and Adam, which normalises the step, would
+  // move an exact camera by about the step size each time.
+  int rays_per_camera = 200;
   void Check() const;  // throws InputError
 };
 
@@ -118,9 +128,13 @@ class CameraCorrections {
   // d L / d params, all cameras at once (n_params values, in the layout of params()).
   void AddFlatGradient(const double* d_params);
   bool GradientIsFinite() const;
-  // One Adam step at learning_rate * lr_factor (the field's schedule), then the gauge projection
-  // (see the top of this file) when there is more than one camera.
-  void Step(double lr_factor);
+  // Adds the gradient (of `rays` rays) to the update's sum; once that sum holds rays_per_camera
+  // rays per camera, one Adam step on it at learning_rate * final_lr_factor^progress (progress:
+  // the run's fraction done, in [0, 1]), then the gauge projection (see the top of this file) when
+  // there is more than one camera. Returns whether it stepped.
+  bool Step(double progress, int rays);
+  // Adam's step on the corrections at that progress.
+  double LearningRate(double progress) const;
 
   const std::vector<double>& gradient() const { return grads_; }  // as accumulated since ZeroGradient
   const std::vector<float>& params() const { return params_; }
@@ -133,6 +147,8 @@ class CameraCorrections {
   CameraRefinementOptions options_;
   std::vector<float> params_;
   std::vector<double> grads_;
+  std::vector<double> update_grads_;  // the gradients summed since the last Adam step
+  long long update_rays_ = 0;         // and the rays they came from
   std::vector<float> grads_float_;
   Adam adam_;
 };

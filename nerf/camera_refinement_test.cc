@@ -106,7 +106,7 @@ TEST(CameraRefinement, StepKeepsTheMeanCorrectionAtZero) {
   const double g0[kCameraParams] = {1, 2, 3, 4, 5, 6, 1}, g1[kCameraParams] = {-1, 0.5, 2, 0, 1, -2, 1};
   corrections.AddGradient(0, g0);
   corrections.AddGradient(1, g1);
-  corrections.Step(1.0);
+  ASSERT_TRUE(corrections.Step(1.0, 3 * CameraRefinementOptions{}.rays_per_camera));
   for (int i = 0; i < 6; ++i) {
     double mean = 0;
     for (int k = 0; k < 3; ++k) mean += corrections.params()[6 * k + i];
@@ -114,6 +114,29 @@ TEST(CameraRefinement, StepKeepsTheMeanCorrectionAtZero) {
   }
   EXPECT_NE(corrections.params()[0], 0.0f);
   EXPECT_LT(corrections.focal_log_scale(), 0.0);  // a positive gradient lowers it
+}
+
+// The corrections step once their summed gradient holds rays_per_camera rays per camera, and that
+// step is the one Adam step on the sum.
+TEST(CameraRefinement, StepsOnTheGradientSummedUntilEnoughRaysPerCamera) {
+  CameraRefinementOptions options;
+  options.rays_per_camera = 100;
+  CameraCorrections summed(2, options), once(2, options);
+  const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, 1, 1, -2, 2};
+  summed.ZeroGradient();
+  summed.AddGradient(0, g0);
+  EXPECT_FALSE(summed.Step(0.5, 150));  // 150 of the 200 rays: no step yet
+  for (float p : summed.params()) EXPECT_EQ(p, 0.0f);
+  summed.ZeroGradient();
+  summed.AddGradient(1, g1);
+  EXPECT_TRUE(summed.Step(0.5, 50));
+  once.ZeroGradient();
+  once.AddGradient(0, g0);
+  once.AddGradient(1, g1);
+  EXPECT_TRUE(once.Step(0.5, 200));
+  for (size_t i = 0; i < once.params().size(); ++i) EXPECT_FLOAT_EQ(summed.params()[i], once.params()[i]) << i;
+  EXPECT_NE(once.params()[0], 0.0f);
+  EXPECT_NEAR(once.LearningRate(0.5), options.learning_rate * std::sqrt(options.final_lr_factor), 1e-12);
 }
 
 // HashGrid::PositionBackward against (a) the Jet derivative of TrilinearWeights, contracted with

@@ -1,9 +1,11 @@
 // Camera refinement in training: on the embedded fern, cameras perturbed by 1 degree and 1 % of the
-// camera spread come back toward the reference.
+// camera spread come back toward the reference; on the embedded lego, whose cameras are exact,
+// refining them costs no held-out PSNR.
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "datasets/blender_loader.h"
 #include "datasets/llff_loader.h"
 #include "nerf/fast_model.h"
 #include "sfm/pose_test_util.h"
@@ -65,6 +67,67 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   EXPECT_LT(after.mean_relative_rotation_deg, 0.25 * before.mean_relative_rotation_deg);
   EXPECT_LT(after.mean_centre_error, 0.5 * before.mean_centre_error);
   EXPECT_NEAR(focal_scale, 1.0, 0.01);
+}
+
+double HeldOutPsnr(const TrainableModel& model, const PreparedScene& scene) {
+  double mse = 0;
+  const std::vector<int> views = scene.ViewsInSplit(Split::kTest);
+  for (int v : views) {
+    const PreparedView& view = scene.views[v];
+    mse += MeanSquaredError(model.Render(view.camera, view.world_from_cam).rgb, view.rgb);
+  }
+  return Psnr(mse / views.size());
+}
+
+// Held-out PSNR (stored test poses, all 25 views) of the embedded lego after a short run, as
+// `nerf train --steps` runs it (the run's progress drives the schedules).
+double TrainedLegoPsnr(const PreparedScene& scene, const std::string& refine_cameras, int steps, int seed,
+                       double* moved_deg) {
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 17;
+  config.batch_samples = 1 << 17;
+  config.refine_cameras = refine_cameras;
+  config.seed = seed;
+  FastModel model(config, &scene);
+  for (int step = 0; step < steps; ++step) {
+    model.SetRunProgress(static_cast<double>(step) / steps);
+    EXPECT_TRUE(model.Step().non_finite.empty());
+  }
+  if (moved_deg) {
+    std::vector<Eigen::Matrix4d> refined;
+    double focal_scale = 0;
+    EXPECT_TRUE(model.RefinedCameras(&refined, &focal_scale));
+    const std::vector<int> train = scene.ViewsInSplit(Split::kTrain);
+    *moved_deg = 0;
+    for (int v : train) {
+      const Eigen::Matrix3d turn = refined[v].block<3, 3>(0, 0) * scene.views[v].world_from_cam.block<3, 3>(0, 0).transpose();
+      *moved_deg += Eigen::AngleAxisd(turn).angle() * 180 / M_PI / train.size();
+    }
+    std::cout << model.Describe() << "\n";
+  }
+  return HeldOutPsnr(model, scene);
+}
+
+// Exact cameras: refinement (default options, from step 300) must not cost more than 0.1 dB, and
+// the cameras must stay where they are (0.06 deg is about a tenth of a pixel here). Two runs of one
+// seed end up to about 0.1 dB apart (threads sum in varying order, and training amplifies it), so
+// the PSNR difference is averaged over two seeds.
+TEST(CameraRefinementTraining, CostsNoHeldOutPsnrOnTheExactCamerasOfTheEmbeddedLego) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  const int steps = 600;
+  const std::vector<int> seeds = {3, 4};
+  double mean_difference = 0;
+  for (int seed : seeds) {
+    double moved_deg = 0;
+    const double off = TrainedLegoPsnr(scene, "off", steps, seed, nullptr);
+    const double on = TrainedLegoPsnr(scene, "on", steps, seed, &moved_deg);
+    std::cout << "seed " << seed << ": held-out PSNR after " << steps << " steps " << off
+              << " dB without refinement, " << on << " dB with it; the cameras moved by " << moved_deg
+              << " deg on average\n";
+    EXPECT_LT(moved_deg, 0.06);
+    mean_difference += (on - off) / seeds.size();
+  }
+  EXPECT_GT(mean_difference, -0.1);
 }
 
 }  // namespace

@@ -121,6 +121,8 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
   CameraRefinementOptions options = config_.cameras;
   options.start_step = 0;
   options.refine_focal = false;  // the focal scale is the training views', shared
+  options.final_lr_factor = 0.1;  // the step falls tenfold over the fit
+  options.rays_per_camera = 1;    // an Adam step every step: one camera, all of a step's rays
   CameraCorrections fitted(1, options);
   if (cameras_) fitted.params().back() = cameras_->params().back();
   // This view's rays only, with the field, the occupancy grid and the step count left as they are.
@@ -141,8 +143,7 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
     SetDistortionTerm(false);
     LossAndMlpBackward(/*with_view_gradient=*/true);
     if (!CameraBackward(&fitted)) break;
-    // The step size falls tenfold over the fit.
-    fitted.Step(std::pow(0.1, static_cast<double>(k) / steps));
+    fitted.Step(static_cast<double>(k) / steps, std::min(samples_.n_rays(), options.max_rays));
   }
   std::swap(sampler_, own_sampler);
   std::swap(camera_of_view_, own_slots);

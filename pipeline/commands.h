@@ -40,6 +40,7 @@ struct EvalArgs {
   // Fit each held-out camera's pose to its photo with the model frozen before scoring it (BARF's
   // protocol for models trained with camera refinement); the JSON says which poses were used.
   bool refine_test_poses = false;
+  int pose_fit_steps = 0;  // steps of that fit; 0: the checkpoint's fast.pose_fit_steps
 };
 int RunEval(const EvalArgs& args);
 

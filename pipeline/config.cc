@@ -55,9 +55,11 @@ void VisitFastConfig(Visitor& f, FastModelConfig* m) {
   f("refine_cameras", &m->refine_cameras);
   f.Object("cameras", [&](Visitor& c) {
     c("learning_rate", &m->cameras.learning_rate, 1e-9, 1);
+    c("final_lr_factor", &m->cameras.final_lr_factor, 1e-9, 1);
     c("start_step", &m->cameras.start_step, 0, 1e9);
     c("refine_focal", &m->cameras.refine_focal);
     c("max_rays", &m->cameras.max_rays, 1, 1 << 22);
+    c("rays_per_camera", &m->cameras.rays_per_camera, 1, 1 << 22);
   });
   f("pose_fit_steps", &m->pose_fit_steps, 1, 1e6);
   f("pose_fit_rays", &m->pose_fit_rays, 1, 1 << 20);

@@ -30,13 +30,12 @@ PoseChange ComparePose(const Eigen::Matrix4d& from, const Eigen::Matrix4d& to) {
 }
 
 std::vector<Eigen::Matrix4d> FitHeldOutPoses(TrainableModel* model, const PreparedScene& scene,
-                                             const std::vector<int>& views, const PipelineConfig& config,
-                                             double* seconds) {
+                                             const std::vector<int>& views, int steps, double* seconds) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Eigen::Matrix4d> poses;
   for (int v : views) {
     std::fprintf(stderr, "[eval] fitting the pose of %s\n", scene.views[v].name.c_str());
-    poses.push_back(model->FitViewPose(v, config.fast.pose_fit_steps));
+    poses.push_back(model->FitViewPose(v, steps));
   }
   *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return poses;
@@ -63,9 +62,13 @@ int RunEval(const EvalArgs& args) {
   const std::vector<int> views = scene.ViewsInSplit(split);
   CheckInput(!views.empty(), data_dir, "has no ", args.split, " views");
 
+  if (args.pose_fit_steps != 0 && !args.refine_test_poses) {
+    throw InputError("--pose-fit-steps is the length of --refine-test-poses' fit; give both or neither");
+  }
+  const int fit_steps = args.pose_fit_steps != 0 ? args.pose_fit_steps : info.config.fast.pose_fit_steps;
   std::vector<Eigen::Matrix4d> fitted_poses;
   double fit_seconds = 0;
-  if (args.refine_test_poses) fitted_poses = FitHeldOutPoses(model.get(), scene, views, info.config, &fit_seconds);
+  if (args.refine_test_poses) fitted_poses = FitHeldOutPoses(model.get(), scene, views, fit_steps, &fit_seconds);
   std::vector<Image> rendered;
   const HeldOutMetrics metrics =
       EvaluateFull(*model, scene, views, &rendered, args.refine_test_poses ? &fitted_poses : nullptr);
@@ -98,14 +101,14 @@ int RunEval(const EvalArgs& args) {
                 {"poses", args.refine_test_poses ? "fitted to each held-out photo, model frozen" : "as stored"},
                 {"views", per_view}};
     if (args.refine_test_poses) {
-      out["pose_fit_steps"] = info.config.fast.pose_fit_steps;
+      out["pose_fit_steps"] = fit_steps;
       out["pose_fit_seconds"] = fit_seconds;
     }
     std::cout << out.dump() << std::endl;
   } else {
     std::printf("mean over %zu %s views: PSNR %.2f dB  SSIM %.4f  (%.2f s per view)%s\n", views.size(),
                 args.split.c_str(), metrics.psnr, metrics.ssim, seconds_per_view,
-                args.refine_test_poses ? StrCat(", poses fitted to each photo (", info.config.fast.pose_fit_steps,
+                args.refine_test_poses ? StrCat(", poses fitted to each photo (", fit_steps,
                                                 " steps each, ", fit_seconds, " s in all)").c_str()
                                        : ", stored poses");
   }

@@ -88,6 +88,9 @@ CLI::App* AddEvalCommand(CLI::App* app, nerf::EvalArgs* eval) {
   cmd->add_option("--out", eval->out_dir, "also write the rendered views here");
   cmd->add_flag("--refine-test-poses", eval->refine_test_poses,
                 "fit each held-out camera's pose to its photo (model frozen, fast.pose_fit_steps steps) before scoring");
+  cmd->add_option("--pose-fit-steps", eval->pose_fit_steps,
+                  "steps of --refine-test-poses' fit (default: fast.pose_fit_steps of the checkpoint, 200)")
+      ->check(CLI::Range(1, 1000000));
   cmd->add_flag("--allow-other-scene", eval->allow_other_scene,
                 "evaluate on a scene of another kind, format or resolution than the one trained on");
   return cmd;
