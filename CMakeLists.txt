@@ -54,8 +54,8 @@ endfunction()
 
 add_subdirectory(util)
 add_subdirectory(datasets)
-# The library folder nerf/ builds in build/nerf_core so that build/nerf is the executable.
-add_subdirectory(nerf nerf_core)
+# The library folder nerf/ builds in build/nerf_libs so that build/nerf is the executable.
+add_subdirectory(nerf nerf_libs)
 add_subdirectory(sfm)
 add_subdirectory(pipeline)
 add_subdirectory(tests)

@@ -1,4 +1,4 @@
-// The fast field's dense layers: nerf/dense_kernels.h against Eigen's GEMM on the same shapes, one
+// The fast field's dense layers: nerf/networks/dense_kernels.h against Eigen's GEMM on the same shapes, one
 // thread, in one run. Usage: dense_kernels_bench [n_samples]
 #include <Eigen/Core>
 #include <algorithm>
@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <string>
 
-#include "nerf/dense_kernels.h"
+#include "nerf/networks/dense_kernels.h"
 
 namespace {
 

@@ -2,7 +2,7 @@
 // per second, and held-out PSNR. Usage:
 //   fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]
 // Environment overrides for experiments: LOG2T (table size), BATCH (samples per step), DISTORTION
-// (distortion-loss weight), BF16=0/1 (MLP products, nerf/dense_kernels.h).
+// (distortion-loss weight), BF16=0/1 (MLP products, nerf/networks/dense_kernels.h).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -10,7 +10,7 @@
 #include <string>
 
 #include "datasets/scene_loader.h"
-#include "nerf/fast_model.h"
+#include "nerf/models/fast/fast_model.h"
 #include "util/huge_page_malloc.h"
 
 int main(int argc, char** argv) {

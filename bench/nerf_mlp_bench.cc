@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "datasets/blender_loader.h"
-#include "nerf/nerf_mlp.h"
-#include "nerf/trainer.h"
+#include "nerf/models/seed/trainer.h"
+#include "nerf/networks/nerf_mlp.h"
 
 namespace {
 

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "nerf/fast_model.h"
-#include "nerf/render_image.h"
+#include "nerf/models/fast/fast_model.h"
+#include "nerf/models/seed/render_image.h"
 #include "pipeline/session.h"
 #include "util/huge_page_malloc.h"
 
@@ -42,7 +42,7 @@ std::vector<float> Dilated(const std::vector<float>& grid, int k) {
 
 // Experiments on the configuration: MIN_T overrides the early-termination transmittance, OUTER the
 // contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
-// (nerf/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
+// (nerf/networks/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
 // threshold.
 void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("MIN_T")) config->fast.min_transmittance = std::stod(v);

@@ -12,7 +12,7 @@ namespace nerf {
 namespace fs = std::filesystem;
 
 Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen::Matrix4d& normalised_from_cam) {
-  // normalised = N D world D^-1 (nerf/scene_setup.h: x_normalised = N (scale x_world), the camera
+  // normalised = N D world D^-1 (nerf/cameras/scene_setup.h: x_normalised = N (scale x_world), the camera
   // frame scaled alike), so world = D^-1 N^-1 normalised D.
   Eigen::Matrix4d scale = Eigen::Matrix4d::Identity(), unscale = Eigen::Matrix4d::Identity();
   scale.block<3, 3>(0, 0) *= scene.scale;

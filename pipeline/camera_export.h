@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "nerf/model.h"
+#include "nerf/models/model.h"
 #include "pipeline/session.h"
 
 namespace nerf {

@@ -6,10 +6,10 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "nerf/fast_model.h"
-#include "nerf/nerf_renderer.h"
-#include "nerf/scene_setup.h"
-#include "nerf/trainer.h"
+#include "nerf/cameras/scene_setup.h"
+#include "nerf/models/fast/fast_model.h"
+#include "nerf/models/seed/nerf_renderer.h"
+#include "nerf/models/seed/trainer.h"
 
 namespace nerf {
 
@@ -19,7 +19,7 @@ struct PipelineConfig {
   int llff_downsample = 0;     // LLFF image folder images_N; 0: DefaultLlffDownsample (<= 0.6 MP)
   bool blender_half_res = false;
   int blender_test_skip = 1;
-  // Scene setup (auto decides from the data; see nerf/scene_setup.h).
+  // Scene setup (auto decides from the data; see nerf/cameras/scene_setup.h).
   std::string ndc = "auto";               // auto | on | off
   std::string white_background = "auto";  // auto | on | off
   std::string contract = "auto";          // auto | on | off: contracted unbounded space (360 scenes)

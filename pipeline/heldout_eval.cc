@@ -5,8 +5,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "nerf/random.h"
-#include "nerf/render_image.h"
+#include "nerf/core/random.h"
+#include "nerf/models/seed/render_image.h"
 #include "pipeline/image_metrics.h"
 
 namespace nerf {

@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "nerf/model.h"
-#include "nerf/scene_setup.h"
+#include "nerf/cameras/scene_setup.h"
+#include "nerf/models/model.h"
 
 namespace nerf {
 

@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "nerf/camera_path.h"
+#include "nerf/cameras/camera_path.h"
 #include "pipeline/commands.h"
 #include "pipeline/progress.h"
 #include "pipeline/session.h"

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "nerf/scene_setup.h"
+#include "nerf/cameras/scene_setup.h"
 
 namespace nerf {
 

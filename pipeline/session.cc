@@ -7,8 +7,8 @@
 #include <fstream>
 #include <iostream>
 
-#include "nerf/fast_model.h"
-#include "nerf/seed_model.h"
+#include "nerf/models/fast/fast_model.h"
+#include "nerf/models/seed/seed_model.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 

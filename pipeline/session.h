@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "datasets/scene_loader.h"
-#include "nerf/model.h"
-#include "nerf/scene_setup.h"
+#include "nerf/cameras/scene_setup.h"
+#include "nerf/models/model.h"
 #include "pipeline/config.h"
 
 namespace nerf {

@@ -5,7 +5,7 @@
 #include <iostream>
 #include <memory>
 
-#include "nerf/model.h"
+#include "nerf/models/model.h"
 #include "pipeline/camera_export.h"
 #include "pipeline/commands.h"
 #include "pipeline/config.h"

@@ -1,6 +1,6 @@
 // Which COLMAP matcher a set of photos gets, from their count and their order:
 //   at most max_exhaustive photos: exhaustive matching (every pair; its cost grows with the square
-//     of the count: 50 phone photos took 258 s on two cores);
+//     of the count);
 //   more, in capture order (frames of a video, or files whose consecutive photos look far more
 //     alike than random pairs): sequential matching with loop detection;
 //   more, in no order: vocabulary-tree retrieval, each photo matched with its most similar ones.

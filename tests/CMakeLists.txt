@@ -5,5 +5,5 @@ add_dependencies(cli_test nerf)
 add_dependencies(cli_run_test nerf)
 target_include_directories(cli_run_test PRIVATE ${OpenCV_INCLUDE_DIRS})
 nerf_add_test(cli_reliability_test SOURCES cli_reliability_test.cc
-              LIBS nerf_core nerf_datasets nerf_util nlohmann_json::nlohmann_json)
+              LIBS nerf_models nerf_datasets nerf_util nlohmann_json::nlohmann_json)
 add_dependencies(cli_reliability_test nerf)

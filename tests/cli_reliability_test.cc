@@ -14,7 +14,7 @@
 
 #include "datasets/image.h"
 #include "datasets/npy.h"
-#include "nerf/checkpoint.h"
+#include "nerf/core/checkpoint.h"
 #include "tests/cli_helpers.h"
 #include "util/atomic_file.h"
 #include "util/test_util.h"

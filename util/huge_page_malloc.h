@@ -1,8 +1,7 @@
 // Transparent huge pages for every malloc of the process (images, sample buffers, Eigen matrices).
 //
 // Debian's default THP mode is "madvise": memory gets 2 MiB pages only where a program asks. Page
-// faults on 4 KiB pages are expensive under the hypervisors we run on (measured on the 2-core
-// machine: loading lego and the first training step 16.4 s -> 8.4 s, 200 steps 45.9 -> 40.7 s).
+// faults on 4 KiB pages are expensive under the hypervisors we run on (docs/EVIDENCE.md).
 // glibc asks for huge pages for its own heap when the tunable glibc.malloc.hugetlb=1 is set, but it
 // reads tunables only at process start, so the process re-executes itself once with it set.
 #ifndef UTIL_HUGE_PAGE_MALLOC_H_

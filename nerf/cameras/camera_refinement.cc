@@ -1,0 +1,114 @@
+#include "nerf/cameras/camera_refinement.h"
+
+#include <algorithm>
+
+#include "util/error.h"
+
+namespace nerf {
+
+Ray<float> CorrectedCameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i, double j,
+                              const RaySpace& space, const double* p) {
+  // CameraRay of the corrected camera: CorrectedRayFunctor's value, without its Jet machinery.
+  return CastRay<float>(CameraRay(CorrectedCamera(camera, p[6]), CorrectedPose(world_from_cam, p), i, j, space));
+}
+
+Eigen::Matrix4d CorrectedPose(const Eigen::Matrix4d& world_from_cam, const double* p) {
+  double rotation[9];  // column-major
+  ceres::AngleAxisToRotationMatrix(p, rotation);
+  const Eigen::Map<const Eigen::Matrix3d> correction(rotation);
+  Eigen::Matrix4d pose = world_from_cam;
+  pose.block<3, 3>(0, 0) = correction * world_from_cam.block<3, 3>(0, 0);
+  for (int k = 0; k < 3; ++k) pose(k, 3) += p[3 + k];
+  return pose;
+}
+
+PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
+  PinholeCamera out = camera;
+  out.fx *= std::exp(phi);
+  out.fy *= std::exp(phi);
+  return out;
+}
+
+void CameraRefinementOptions::Check() const {
+  if (!(learning_rate > 0 && learning_rate <= 1)) throw InputError("cameras.learning_rate must be in (0, 1]");
+  if (start_step < 0) throw InputError("cameras.start_step must be >= 0");
+  if (max_rays < 1) throw InputError("cameras.max_rays must be >= 1");
+  if (rays_per_camera < 1) throw InputError("cameras.rays_per_camera must be >= 1");
+  if (!(final_lr_factor > 0 && final_lr_factor <= 1)) throw InputError("cameras.final_lr_factor must be in (0, 1]");
+}
+
+CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
+    : n_cameras_(n_cameras),
+      options_((options.Check(), options)),
+      params_(6 * n_cameras + 1, 0.0f),
+      grads_(params_.size(), 0.0),
+      update_grads_(params_.size(), 0.0),
+      grads_float_(params_.size(), 0.0f),
+      adam_(params_.size(), AdamOptions{0.9, 0.99, 1e-15}) {}
+
+void CameraCorrections::CameraParams(int k, double* p) const {
+  for (int i = 0; i < 6; ++i) p[i] = params_[6 * k + i];
+  p[6] = params_.back();
+}
+
+void CameraCorrections::ZeroGradient() { std::fill(grads_.begin(), grads_.end(), 0.0); }
+
+void CameraCorrections::AddGradient(int k, const double* d_p) {
+  for (int i = 0; i < 6; ++i) grads_[6 * k + i] += d_p[i];
+  grads_.back() += d_p[6];
+}
+
+void CameraCorrections::AddFlatGradient(const double* d_params) {
+  for (size_t i = 0; i < grads_.size(); ++i) grads_[i] += d_params[i];
+}
+
+bool CameraCorrections::GradientIsFinite() const {
+  for (double g : grads_) {
+    if (!std::isfinite(g)) return false;
+  }
+  return true;
+}
+
+double CameraCorrections::LearningRate(double progress) const {
+  return options_.learning_rate * std::pow(options_.final_lr_factor, std::clamp(progress, 0.0, 1.0));
+}
+
+bool CameraCorrections::Step(double progress, int rays) {
+  for (size_t i = 0; i < grads_.size(); ++i) update_grads_[i] += grads_[i];
+  update_rays_ += rays;
+  if (update_rays_ < static_cast<long long>(options_.rays_per_camera) * n_cameras_) return false;
+  for (size_t i = 0; i < grads_.size(); ++i) grads_float_[i] = static_cast<float>(update_grads_[i]);
+  std::fill(update_grads_.begin(), update_grads_.end(), 0.0);
+  update_rays_ = 0;
+  if (!options_.refine_focal) grads_float_.back() = 0.0f;
+  adam_.Step(LearningRate(progress), grads_float_.data(), params_.data());
+  if (n_cameras_ < 2) return true;
+  double mean[6] = {0, 0, 0, 0, 0, 0};
+  for (int k = 0; k < n_cameras_; ++k) {
+    for (int i = 0; i < 6; ++i) mean[i] += params_[6 * k + i];
+  }
+  for (int k = 0; k < n_cameras_; ++k) {
+    for (int i = 0; i < 6; ++i) params_[6 * k + i] -= static_cast<float>(mean[i] / n_cameras_);
+  }
+  return true;
+}
+
+}  // namespace nerf
+
+namespace nerf {
+
+std::string DescribeCorrections(const CameraCorrections& corrections) {
+  double rotation = 0, translation = 0;
+  const int n = corrections.n_cameras();
+  for (int k = 0; k < n; ++k) {
+    double p[kCameraParams];
+    corrections.CameraParams(k, p);
+    rotation += Eigen::Vector3d(p[0], p[1], p[2]).norm();
+    translation += Eigen::Vector3d(p[3], p[4], p[5]).norm();
+  }
+  return StrCat("cameras refined (", n, " views: mean correction ", rotation / std::max(n, 1) * 180.0 / M_PI,
+                " deg, ", translation / std::max(n, 1), " scene units; focal x", std::exp(corrections.focal_log_scale()),
+                ")");
+}
+
+}  // namespace nerf

@@ -1,0 +1,161 @@
+// Camera refinement: a small correction per training camera and one shared focal scale, learned
+// with the field by gradient descent (as instant-ngp and nerfstudio refine cameras; BARF's
+// evaluation protocol for held-out cameras).
+//
+// Parameters of one camera (kCameraParams = 7, the block the ray functor takes):
+//   omega (3): axis-angle rotation about the camera centre, in the world frame
+//   tau (3):   translation of the camera centre, in world (normalised scene) units
+//   phi (1):   log focal scale, shared by all cameras:  fx' = fx exp(phi), fy' = fy exp(phi)
+//   world_from_cam' = [exp(omega) R | c + tau]
+// Stored flat: [omega_0, tau_0, omega_1, tau_1, ..., phi] (6 per camera, then phi).
+//
+// Derivatives: the ray a pixel gets from its camera (pixel -> camera ray -> world ray, then NDC
+// where the scene uses it, and the spherical harmonics of its view direction) is one templated
+// functor, CorrectedRayFunctor; d ray / d camera parameters come from evaluating it on
+// ceres::Jet. The rest of the chain (d loss / d sample positions and view directions) comes from
+// the field's reverse pass.
+//
+// Gauge: moving every camera by the same rigid motion (and the field with them) changes nothing
+// the photos see, so after each update the corrections' mean rotation vector and mean translation
+// are projected to zero. This fixes the global rigid motion to first order; what is left of the
+// scene's frame follows the input poses on average.
+#ifndef NERF_CAMERAS_CAMERA_REFINEMENT_H_
+#define NERF_CAMERAS_CAMERA_REFINEMENT_H_
+
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "datasets/scene.h"
+#include "nerf/cameras/rays.h"
+#include "nerf/core/kernels.h"
+#include "nerf/encodings/spherical_harmonics.h"
+#include "nerf/optim/adam.h"
+
+namespace nerf {
+
+constexpr int kCameraParams = 7;  // omega (3), tau (3), phi (1)
+// The functor's outputs: ray origin (3) and direction (3) in ray space, SH of the view direction.
+constexpr int kCorrectedRayOutputs = 6 + SphericalHarmonics4::kOutputs;
+
+// Pixel (i, j) of `camera` at `world_from_cam`, corrected by p[kCameraParams]: the ray exactly as
+// CameraRay makes it (through the pixel centre; NDC where space.ndc), with out = [origin (3),
+// direction (3), SH4(viewdir) (16)]. With p = 0 it is CameraRay's ray.
+struct CorrectedRayFunctor {
+  const PinholeCamera& camera;
+  const Eigen::Matrix4d& world_from_cam;
+  double i, j;
+  const RaySpace& space;
+
+  template <typename T>
+  void operator()(const T* p, T* out) const {
+    using std::exp;
+    using std::sqrt;
+    const T focal_scale = exp(p[6]);
+    const T dir_cam[3] = {T((i + 0.5 - camera.cx) / camera.fx) / focal_scale,
+                          T(-(j + 0.5 - camera.cy) / camera.fy) / focal_scale, T(-1.0)};
+    T dir_world[3];
+    for (int r = 0; r < 3; ++r) {
+      dir_world[r] = T(world_from_cam(r, 0)) * dir_cam[0] + T(world_from_cam(r, 1)) * dir_cam[1] +
+                     T(world_from_cam(r, 2)) * dir_cam[2];
+    }
+    T ray[6];
+    ceres::AngleAxisRotatePoint(p, dir_world, ray + 3);
+    for (int k = 0; k < 3; ++k) ray[k] = T(world_from_cam(k, 3)) + p[3 + k];
+    const T norm = sqrt(ray[3] * ray[3] + ray[4] * ray[4] + ray[5] * ray[5]);
+    const T viewdir[3] = {ray[3] / norm, ray[4] / norm, ray[5] / norm};
+    if (space.ndc) {
+      NdcRay{space.ndc_width, space.ndc_height, space.ndc_fx, space.ndc_fy, space.ndc_near}(ray, out);
+    } else {
+      for (int k = 0; k < 6; ++k) out[k] = ray[k];
+    }
+    SphericalHarmonics4()(viewdir, out + 6);
+  }
+};
+
+// The ray (float, as training marches it) of pixel (i, j) with correction p.
+Ray<float> CorrectedCameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i, double j,
+                              const RaySpace& space, const double* p);
+
+// The corrected pose: [exp(omega) R | c + tau] (p: the camera's 7 parameters; phi is not part of
+// the pose).
+Eigen::Matrix4d CorrectedPose(const Eigen::Matrix4d& world_from_cam, const double* p);
+
+// The corrected intrinsics: focal lengths times exp(phi).
+PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi);
+
+struct CameraRefinementOptions {
+  double learning_rate = 1e-3;  // Adam's step on the corrections (radians, scene units, log focal)
+  // The step falls exponentially with the run's progress (its fraction of the time or step
+  // budget) to this fraction of learning_rate at the end, as BARF's and nerfstudio's camera
+  // schedules do: Adam moves the corrections by about the step size even where their gradient is
+  // only noise, so a camera that is already right wanders by an amount that grows with the step.
+  double final_lr_factor = 0.01;
+  // Corrections are held at zero for the first steps, while the field is still fog and its
+  // gradients with respect to the cameras mean nothing.
+  int start_step = 300;
+  bool refine_focal = true;
+  // The cameras' gradient is taken on at most this many of a step's rays (they come in random
+  // order, so the first ones are a uniform sample): six parameters per camera need far fewer rays
+  // than the field, and the reverse pass to positions costs about one more hash encoding per sample.
+  int max_rays = 4096;
+  // The corrections take an Adam step once their gradient has summed at least this many rays per
+  // camera (over as many training steps as that takes). With many cameras and few rays a step,
+  // one step's gradient of a camera is mostly noise, and Adam, which normalises the step, would
+  // move an exact camera by about the step size each time.
+  int rays_per_camera = 200;
+  void Check() const;  // throws InputError
+};
+
+// The corrections of a set of cameras and their optimiser; the parameters live in one flat
+// buffer, as the field's do.
+class CameraCorrections {
+ public:
+  CameraCorrections(int n_cameras, const CameraRefinementOptions& options);
+
+  int n_cameras() const { return n_cameras_; }
+  size_t n_params() const { return params_.size(); }
+  // The 7 parameters of camera k (omega, tau, phi), as CorrectedRayFunctor takes them.
+  void CameraParams(int k, double* p) const;
+  double focal_log_scale() const { return params_.back(); }
+
+  // Clears the gradient buffer; AddGradient adds d loss / d p (7 values) of camera k.
+  void ZeroGradient();
+  void AddGradient(int k, const double* d_p);
+  // d L / d params, all cameras at once (n_params values, in the layout of params()).
+  void AddFlatGradient(const double* d_params);
+  bool GradientIsFinite() const;
+  // Adds the gradient (of `rays` rays) to the update's sum; once that sum holds rays_per_camera
+  // rays per camera, one Adam step on it at learning_rate * final_lr_factor^progress (progress:
+  // the run's fraction done, in [0, 1]), then the gauge projection (see the top of this file) when
+  // there is more than one camera. Returns whether it stepped.
+  bool Step(double progress, int rays);
+  // Adam's step on the corrections at that progress.
+  double LearningRate(double progress) const;
+
+  const std::vector<double>& gradient() const { return grads_; }  // as accumulated since ZeroGradient
+  const std::vector<float>& params() const { return params_; }
+  std::vector<float>& params() { return params_; }
+  Adam& adam() { return adam_; }
+  const Adam& adam() const { return adam_; }
+
+ private:
+  int n_cameras_;
+  CameraRefinementOptions options_;
+  std::vector<float> params_;
+  std::vector<double> grads_;
+  std::vector<double> update_grads_;  // the gradients summed since the last Adam step
+  long long update_rays_ = 0;         // and the rays they came from
+  std::vector<float> grads_float_;
+  Adam adam_;
+};
+
+// One line for logs: the corrections' mean rotation (degrees) and translation, and the focal scale.
+std::string DescribeCorrections(const CameraCorrections& corrections);
+
+}  // namespace nerf
+
+#endif  // NERF_CAMERAS_CAMERA_REFINEMENT_H_

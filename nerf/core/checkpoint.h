@@ -1,0 +1,31 @@
+// Checkpoints: the effective configuration (JSON), the parameters and the optimiser state.
+//
+// File layout (little-endian): "NERFCKPT", u32 version, u64 config length, config bytes,
+// u64 n_params, n_params float32 each of params, Adam m, Adam v; i64 step; u64 n_extra, n_extra
+// float32 of model state that is not a parameter (the occupancy grid); u64 FNV-1a checksum of all
+// preceding bytes. Written atomically; a truncated or corrupt file is rejected with a clear error.
+#ifndef NERF_CORE_CHECKPOINT_H_
+#define NERF_CORE_CHECKPOINT_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace nerf {
+
+struct Checkpoint {
+  std::string config_json;
+  std::vector<float> params;
+  std::vector<float> adam_m;
+  std::vector<float> adam_v;
+  int64_t step = 0;
+  std::vector<float> extra;  // model state that is not optimised (e.g. occupancy densities)
+};
+
+void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint);
+// Throws InputError naming the file: missing, not a checkpoint, truncated, or checksum mismatch.
+Checkpoint LoadCheckpoint(const std::string& path);
+
+}  // namespace nerf
+
+#endif  // NERF_CORE_CHECKPOINT_H_

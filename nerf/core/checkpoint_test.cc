@@ -1,0 +1,61 @@
+#include "nerf/core/checkpoint.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "util/atomic_file.h"
+#include "util/error.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+namespace fs = std::filesystem;
+
+Checkpoint Example() {
+  Checkpoint c;
+  c.config_json = R"({"model": "nerf"})";
+  c.params = {1.0f, -2.0f, 3.5f};
+  c.adam_m = {0.1f, 0.2f, 0.3f};
+  c.adam_v = {0.01f, 0.02f, 0.03f};
+  c.step = 1234;
+  c.extra = {7.0f, 8.0f};
+  return c;
+}
+
+TEST(Checkpoint, RoundTrips) {
+  const std::string path = (MakeTestTempDir() / "a.ckpt").string();
+  SaveCheckpoint(path, Example());
+  const Checkpoint back = LoadCheckpoint(path);
+  EXPECT_EQ(back.config_json, Example().config_json);
+  EXPECT_EQ(back.params, Example().params);
+  EXPECT_EQ(back.adam_m, Example().adam_m);
+  EXPECT_EQ(back.adam_v, Example().adam_v);
+  EXPECT_EQ(back.step, 1234);
+  EXPECT_EQ(back.extra, Example().extra);
+}
+
+TEST(Checkpoint, RejectsTruncatedCorruptAndForeignFiles) {
+  const fs::path dir = MakeTestTempDir();
+  const std::string path = (dir / "a.ckpt").string();
+  SaveCheckpoint(path, Example());
+  const std::string bytes = ReadFileToString(path);
+
+  WriteStringAtomically(path, bytes.substr(0, bytes.size() - 10));
+  EXPECT_INPUT_ERROR(LoadCheckpoint(path), "truncated checkpoint");
+  WriteStringAtomically(path, bytes.substr(0, 20));
+  EXPECT_INPUT_ERROR(LoadCheckpoint(path), "truncated checkpoint");
+
+  std::string corrupt = bytes;
+  corrupt[bytes.size() / 2] ^= 0x5a;
+  WriteStringAtomically(path, corrupt);
+  EXPECT_INPUT_ERROR(LoadCheckpoint(path), "checksum mismatch");
+
+  WriteStringAtomically(path, "PK\x03\x04 a zip file, not ours");
+  EXPECT_INPUT_ERROR(LoadCheckpoint(path), "not a checkpoint");
+  EXPECT_INPUT_ERROR(LoadCheckpoint((dir / "missing.ckpt").string()), "file not found");
+}
+
+}  // namespace
+}  // namespace nerf

@@ -1,0 +1,136 @@
+#include "nerf/encodings/hash_grid.h"
+
+#include <algorithm>
+#include <random>
+
+#ifdef __SSE2__
+#include <immintrin.h>
+#endif
+
+#include "util/error.h"
+
+namespace nerf {
+
+void HashGridConfig::Check() const {
+  if (levels < 1 || levels > 32) throw InputError(StrCat("hash grid levels must be in [1, 32], got ", levels));
+  if (features < 1 || features > 8) throw InputError(StrCat("hash grid features must be in [1, 8], got ", features));
+  if (log2_table_size < 4 || log2_table_size > 24) {
+    throw InputError(StrCat("hash grid log2_table_size must be in [4, 24], got ", log2_table_size));
+  }
+  if (base_resolution < 2) throw InputError("hash grid base_resolution must be >= 2");
+  if (!(finest_resolution >= base_resolution)) {
+    throw InputError("hash grid finest_resolution must be >= base_resolution");
+  }
+}
+
+HashGrid::HashGrid(const HashGridConfig& config) : config_(config) {
+  config.Check();
+  const double growth =
+      config.levels > 1
+          ? std::exp((std::log(config.finest_resolution) - std::log(config.base_resolution)) /
+                     (config.levels - 1))
+          : 1.0;
+  const size_t table = size_t{1} << config.log2_table_size;
+  level_offsets_.push_back(0);
+  for (int l = 0; l < config.levels; ++l) {
+    const double scale = config.base_resolution * std::pow(growth, l);
+    const uint32_t vertices = static_cast<uint32_t>(std::ceil(scale)) + 1;
+    const double dense_entries = static_cast<double>(vertices) * vertices * vertices;
+    const bool dense = dense_entries <= static_cast<double>(table);
+    const size_t entries = dense ? static_cast<size_t>(dense_entries) : table;
+    scales_.push_back(scale);
+    vertices_per_axis_.push_back(vertices);
+    dense_.push_back(dense);
+    level_sizes_.push_back(entries);
+    level_offsets_.push_back(level_offsets_.back() + entries * config.features);
+  }
+}
+
+void HashGrid::Initialize(uint64_t seed, float* params) const {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> dist(-1e-4f, 1e-4f);
+  for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
+}
+
+void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
+                            int d_stride, float* grads) {
+  for (size_t s = 0; s < count; ++s) {
+#ifdef __SSE2__
+    // Both features of an entry in one 64-bit load, multiply-add and store.
+    const __m128 d01 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(d + s * d_stride)));
+    for (int c = 0; c < 8; ++c) {
+      double* entry = reinterpret_cast<double*>(grads + index[c * kBlock + s]);
+      const __m128 g = _mm_castpd_ps(_mm_load_sd(entry));
+      const __m128 updated = _mm_add_ps(g, _mm_mul_ps(_mm_set1_ps(weight[c * kBlock + s]), d01));
+      _mm_store_sd(entry, _mm_castps_pd(updated));
+    }
+#else
+    for (int c = 0; c < 8; ++c) {
+      float* entry = grads + index[c * kBlock + s];
+      entry[0] += weight[c * kBlock + s] * d[s * d_stride];
+      entry[1] += weight[c * kBlock + s] * d[s * d_stride + 1];
+    }
+#endif
+  }
+}
+
+void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,
+                            float* weight, float* frac_out) const {
+  const float scale = static_cast<float>(scales_[level]);
+  alignas(64) uint32_t cell[3][kBlock];
+  alignas(64) float frac[3][kBlock];
+  for (size_t s = 0; s < count; ++s) {
+    for (int k = 0; k < 3; ++k) {
+      // Clamped into [0, 1], with NaN sent to 0 (std::clamp would pass it on, and a NaN cell
+      // index is undefined behaviour): a bad position never indexes outside the tables.
+      const float x = positions[3 * s + k];
+      const float p = (x >= 0.0f ? std::min(x, 1.0f) : 0.0f) * scale;
+      const float floor_p = std::floor(p);
+      cell[k][s] = static_cast<uint32_t>(floor_p);
+      frac[k][s] = p - floor_p;
+    }
+  }
+  if (frac_out != nullptr) {
+    for (int k = 0; k < 3; ++k) std::copy_n(frac[k], count, frac_out + k * kBlock);
+  }
+  // Same products, in the same order, as TrilinearWeights.
+  for (int c = 0; c < 8; ++c) {
+    float* w = weight + c * kBlock;
+    const bool ux = c & 1, uy = (c >> 1) & 1, uz = (c >> 2) & 1;
+    for (size_t s = 0; s < count; ++s) {
+      const float wx = ux ? frac[0][s] : 1.0f - frac[0][s];
+      const float wy = uy ? frac[1][s] : 1.0f - frac[1][s];
+      const float wz = uz ? frac[2][s] : 1.0f - frac[2][s];
+      w[s] = wx * wy * wz;
+    }
+  }
+  const uint32_t base = static_cast<uint32_t>(level_offsets_[level]);
+  const uint32_t F = config_.features;
+  if (dense_[level]) {
+    const uint32_t n = vertices_per_axis_[level];
+    for (int c = 0; c < 8; ++c) {
+      uint32_t* out = index + c * kBlock;
+      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      for (size_t s = 0; s < count; ++s) {
+        const uint32_t x = std::min(cell[0][s] + dx, n - 1);
+        const uint32_t y = std::min(cell[1][s] + dy, n - 1);
+        const uint32_t z = std::min(cell[2][s] + dz, n - 1);
+        out[s] = base + (x + n * (y + n * z)) * F;
+      }
+    }
+  } else {
+    const uint32_t mask = static_cast<uint32_t>(level_sizes_[level] - 1);
+    for (int c = 0; c < 8; ++c) {
+      uint32_t* out = index + c * kBlock;
+      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      for (size_t s = 0; s < count; ++s) {
+        const uint32_t x = cell[0][s] + dx;
+        const uint32_t y = (cell[1][s] + dy) * 2654435761u;
+        const uint32_t z = (cell[2][s] + dz) * 805459861u;
+        out[s] = base + ((x ^ y ^ z) & mask) * F;
+      }
+    }
+  }
+}
+
+}  // namespace nerf

@@ -1,0 +1,128 @@
+// Camera refinement in training: on the embedded fern, cameras perturbed by 1 degree and 1 % of the
+// camera spread come back toward the reference; on the embedded lego, whose cameras are exact,
+// they stay where they are.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "datasets/blender_loader.h"
+#include "datasets/llff_loader.h"
+#include "nerf/models/fast/fast_model.h"
+#include "sfm/pose_test_util.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std::vector<Eigen::Matrix4d>& all) {
+  std::vector<Eigen::Matrix4d> out;
+  for (int v : scene.ViewsInSplit(Split::kTrain)) out.push_back(all[v]);
+  return out;
+}
+
+// The embedded fern (1008x756, forward-facing, NDC): every training camera turned by 1 degree about
+// a random axis and moved by 1 % of the camera spread, as bench/camera_goals.sh does on the full
+// scene.
+TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
+  LlffOptions llff;
+  const PreparedScene truth = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), {});
+  std::vector<Eigen::Matrix4d> true_poses;
+  for (const PreparedView& view : truth.views) true_poses.push_back(view.world_from_cam);
+  const std::vector<Eigen::Matrix4d> true_train = TrainingPoses(truth, true_poses);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& pose : true_train) mean += pose.block<3, 1>(0, 3) / true_train.size();
+  double spread = 0;
+  for (const auto& pose : true_train) spread = std::max(spread, 2 * (pose.block<3, 1>(0, 3) - mean).norm());
+  PreparedScene perturbed = truth;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal;
+  for (int v : perturbed.ViewsInSplit(Split::kTrain)) {
+    Eigen::Matrix4d& pose = perturbed.views[v].world_from_cam;
+    const Eigen::Vector3d axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    const Eigen::Vector3d shift = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    pose.block<3, 3>(0, 0) = Eigen::AngleAxisd(M_PI / 180, axis).toRotationMatrix() * pose.block<3, 3>(0, 0);
+    pose.block<3, 1>(0, 3) += 0.01 * spread * shift;
+  }
+  std::vector<Eigen::Matrix4d> start_poses;
+  for (const PreparedView& view : perturbed.views) start_poses.push_back(view.world_from_cam);
+  const PoseErrors before = ComparePoses(TrainingPoses(truth, start_poses), true_train);
+
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 17;
+  config.batch_samples = 1 << 17;
+  config.refine_cameras = "on";
+  config.cameras.start_step = 100;
+  config.seed = 3;
+  FastModel model(config, &perturbed);
+  for (int step = 0; step < 400; ++step) ASSERT_TRUE(model.Step().non_finite.empty());
+  std::vector<Eigen::Matrix4d> refined;
+  double focal_scale = 0;
+  ASSERT_TRUE(model.RefinedCameras(&refined, &focal_scale));
+  const PoseErrors after = ComparePoses(TrainingPoses(truth, refined), true_train);
+  std::cout << "relative rotation error " << before.mean_relative_rotation_deg << " -> "
+            << after.mean_relative_rotation_deg << " deg, centre error " << before.mean_centre_error << " -> "
+            << after.mean_centre_error << " of the spread; focal x" << focal_scale << "; " << model.Describe() << "\n";
+  // Tolerance, after 400 steps (300 of them refining): the relative rotation error at most a quarter
+  // of what it was, the centre error at most half, the focal length within 1 %.
+  EXPECT_LT(after.mean_relative_rotation_deg, 0.25 * before.mean_relative_rotation_deg);
+  EXPECT_LT(after.mean_centre_error, 0.5 * before.mean_centre_error);
+  EXPECT_NEAR(focal_scale, 1.0, 0.01);
+}
+
+double HeldOutPsnr(const TrainableModel& model, const PreparedScene& scene) {
+  double mse = 0;
+  const std::vector<int> views = scene.ViewsInSplit(Split::kTest);
+  for (int v : views) {
+    const PreparedView& view = scene.views[v];
+    mse += MeanSquaredError(model.Render(view.camera, view.world_from_cam).rgb, view.rgb);
+  }
+  return Psnr(mse / views.size());
+}
+
+// Held-out PSNR (stored test poses, all 25 views) of the embedded lego after a short run, as
+// `nerf train --steps` runs it (the run's progress drives the schedules).
+double TrainedLegoPsnr(const PreparedScene& scene, const std::string& refine_cameras, int steps, int seed,
+                       double* moved_deg, double* focal_scale) {
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 17;
+  config.batch_samples = 1 << 17;
+  config.refine_cameras = refine_cameras;
+  config.seed = seed;
+  FastModel model(config, &scene);
+  for (int step = 0; step < steps; ++step) {
+    model.SetRunProgress(static_cast<double>(step) / steps);
+    EXPECT_TRUE(model.Step().non_finite.empty());
+  }
+  if (moved_deg) {
+    std::vector<Eigen::Matrix4d> refined;
+    EXPECT_TRUE(model.RefinedCameras(&refined, focal_scale));
+    const std::vector<int> train = scene.ViewsInSplit(Split::kTrain);
+    *moved_deg = 0;
+    for (int v : train) {
+      const Eigen::Matrix3d turn = refined[v].block<3, 3>(0, 0) * scene.views[v].world_from_cam.block<3, 3>(0, 0).transpose();
+      *moved_deg += Eigen::AngleAxisd(turn).angle() * 180 / M_PI / train.size();
+    }
+    std::cout << model.Describe() << "\n";
+  }
+  return HeldOutPsnr(model, scene);
+}
+
+// Exact cameras: refinement (default options, from step 300) must leave them in place: a mean turn
+// under 0.06 deg (a tenth of a pixel at this size) and the focal length within 0.2 %. Whether it
+// costs held-out PSNR is not asserted here: two runs of one seed without refinement already end
+// 0.1-0.4 dB apart at this size (threads sum in varying order, and training amplifies it). The
+// floor below only catches a refinement that breaks the field.
+TEST(CameraRefinementTraining, LeavesTheExactCamerasOfTheEmbeddedLegoInPlace) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  const int steps = 600, seed = 3;
+  double moved_deg = 0, focal_scale = 0;
+  const double psnr = TrainedLegoPsnr(scene, "on", steps, seed, &moved_deg, &focal_scale);
+  std::cout << "held-out PSNR after " << steps << " steps with refinement " << psnr << " dB; the cameras turned by "
+            << moved_deg << " deg on average, focal x" << focal_scale << "\n";
+  EXPECT_LT(moved_deg, 0.06);
+  EXPECT_NEAR(focal_scale, 1.0, 0.002);
+  EXPECT_GT(psnr, 27.0);
+}
+
+}  // namespace
+}  // namespace nerf

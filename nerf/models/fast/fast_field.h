@@ -1,0 +1,181 @@
+// The fast field (Mueller et al. 2022): hash-grid encoding -> density MLP -> (density, geometry
+// features); [those 16 outputs, SH(view direction)] -> colour MLP -> rgb logits.
+//
+//   density = exp(min(o_0, 15))   (TruncatedExp: instant-ngp's exp activation, bounded)
+//   raw = (rgb logits, density): the same layout the compositing of the seed model takes (its
+//   relu leaves the positive density unchanged).
+//
+// Parameters: [hash tables | density MLP | colour MLP] in one flat buffer. Backward returns the MLP
+// gradients and d loss / d features; the hash scatter runs separately (HashGrid::Backward) so that
+// it can be split by level across threads. Templated for Jet tests.
+#ifndef NERF_MODELS_FAST_FAST_FIELD_H_
+#define NERF_MODELS_FAST_FAST_FIELD_H_
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <vector>
+
+#include "nerf/core/jet_eval.h"
+#include "nerf/core/kernels.h"
+#include "nerf/encodings/hash_grid.h"
+#include "nerf/encodings/spherical_harmonics.h"
+#include "nerf/networks/mlp.h"
+
+namespace nerf {
+
+// exp(x) for x <= 15, exp(15) beyond (keeps densities and their gradients finite).
+struct TruncatedExp {
+  template <typename T>
+  void operator()(const T* x, T* y) const {
+    using std::exp;
+    y[0] = ValueOf(x[0]) < 15 ? exp(x[0]) : T(std::exp(15.0));
+  }
+};
+
+struct FastFieldConfig {
+  HashGridConfig grid;
+  int density_hidden = 64;     // one hidden layer
+  int density_outputs = 16;    // density logit + 15 geometry features
+  int colour_hidden = 64;      // hidden width of the colour MLP
+  int colour_hidden_layers = 2;
+  // Both MLPs' products in bfloat16 with fp32 sums (nerf/networks/dense_kernels.h), forward and backward,
+  // as instant-ngp trains them in fp16: more steps in a budget, no loss of PSNR (docs/EVIDENCE.md).
+  bool bf16_mlp = true;
+  void Check() const;  // throws InputError
+};
+
+class FastFieldLayout {
+ public:
+  explicit FastFieldLayout(const FastFieldConfig& config)
+      : config_((config.Check(), config)),
+        grid_(config.grid),
+        density_({config.grid.output_dims(), config.density_hidden, config.density_outputs}),
+        colour_(ColourWidths(config)) {}
+  const FastFieldConfig& config() const { return config_; }
+  const HashGrid& grid() const { return grid_; }
+  const MlpLayout& density() const { return density_; }
+  const MlpLayout& colour() const { return colour_; }
+  size_t density_offset() const { return grid_.n_params(); }
+  size_t colour_offset() const { return grid_.n_params() + density_.n_params(); }
+  size_t n_params() const { return colour_offset() + colour_.n_params(); }
+  size_t mlp_flops_per_sample() const { return density_.flops_per_sample() + colour_.flops_per_sample(); }
+
+ private:
+  static std::vector<int> ColourWidths(const FastFieldConfig& config) {
+    std::vector<int> widths = {config.density_outputs + SphericalHarmonics4::kOutputs};
+    for (int i = 0; i < config.colour_hidden_layers; ++i) widths.push_back(config.colour_hidden);
+    widths.push_back(3);
+    return widths;
+  }
+  FastFieldConfig config_;
+  HashGrid grid_;
+  MlpLayout density_, colour_;
+};
+
+void InitializeFastField(const FastFieldLayout& layout, uint64_t seed, float* params);
+
+inline DensePrecision MlpPrecision(const FastFieldConfig& config) {
+  return config.bf16_mlp ? DensePrecision::kBf16 : DensePrecision::kFp32;
+}
+
+template <typename T>
+class FastField {
+ public:
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  struct Context {
+    size_t n = 0;
+    Matrix features;     // grid outputs, (L F) x n
+    Matrix density_out;  // 16 x n
+    Matrix colour_in;    // 32 x n
+    Matrix colour_out;   // 3 x n
+    typename Mlp<T>::Context density_ctx, colour_ctx;
+    Matrix d_density_out, d_colour_in, d_colour_out;
+  };
+
+  explicit FastField(const FastFieldLayout& layout)
+      : layout_(layout),
+        density_mlp_(layout.density(), MlpPrecision(layout.config())),
+        colour_mlp_(layout.colour(), MlpPrecision(layout.config())) {}
+  const FastFieldLayout& layout() const { return layout_; }
+
+  // positions: 3n in [0, 1]^3 (grid space); directions: 3n unit vectors (or nullptr for density
+  // only). raw: 4n (sample-major): rgb logits, density.
+  void Forward(const T* params, const float* positions, const float* directions, size_t n,
+               Context* ctx, T* raw) const {
+    const int dims = layout_.grid().config().output_dims();
+    ctx->features.resize(dims, n);
+    layout_.grid().Forward(params, positions, n, ctx->features.data());
+    ForwardFromFeatures(params, directions, n, ctx, raw);
+  }
+
+  // As Forward, with the grid features already in ctx->features (the caller encoded a larger batch
+  // at once, which keeps each level's table in cache longer).
+  void ForwardFromFeatures(const T* params, const float* directions, size_t n, Context* ctx,
+                           T* raw) const {
+    ctx->n = n;
+    density_mlp_.Forward(params + layout_.density_offset(), ctx->features, &ctx->density_ctx,
+                         &ctx->density_out);
+    for (size_t s = 0; s < n; ++s) TruncatedExp()(&ctx->density_out(0, s), &raw[4 * s + 3]);
+    if (directions == nullptr) return;
+    const int geo = layout_.config().density_outputs;
+    ctx->colour_in.resize(geo + SphericalHarmonics4::kOutputs, n);
+    ctx->colour_in.topRows(geo) = ctx->density_out;
+    for (size_t s = 0; s < n; ++s) {
+      const T d[3] = {T(directions[3 * s]), T(directions[3 * s + 1]), T(directions[3 * s + 2])};
+      SphericalHarmonics4()(d, &ctx->colour_in(geo, s));
+    }
+    colour_mlp_.Forward(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx,
+                        &ctx->colour_out);
+    for (size_t s = 0; s < n; ++s) {
+      for (int c = 0; c < 3; ++c) raw[4 * s + c] = ctx->colour_out(c, s);
+    }
+  }
+
+  // After a density-only Forward (directions nullptr) of n samples into ctx and raw: the rgb
+  // logits of the m samples samples[0..m) (indices into that batch), into their slots of raw;
+  // directions: 3m, one per listed sample. Rendering uses it to run the colour MLP (two thirds of
+  // the MLP work) only on samples whose compositing weight is not negligible. Forward only: the
+  // colour context is left holding the subset.
+  void ForwardColourOf(const T* params, const float* directions, const int* samples, size_t m,
+                       Context* ctx, T* raw) const {
+    const int geo = layout_.config().density_outputs;
+    ctx->colour_in.resize(geo + SphericalHarmonics4::kOutputs, m);
+    for (size_t j = 0; j < m; ++j) {
+      ctx->colour_in.col(j).head(geo) = ctx->density_out.col(samples[j]);
+      const T d[3] = {T(directions[3 * j]), T(directions[3 * j + 1]), T(directions[3 * j + 2])};
+      SphericalHarmonics4()(d, &ctx->colour_in(geo, j));
+    }
+    colour_mlp_.Forward(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx,
+                        &ctx->colour_out);
+    for (size_t j = 0; j < m; ++j) {
+      for (int c = 0; c < 3; ++c) raw[4 * samples[j] + c] = ctx->colour_out(c, j);
+    }
+  }
+
+  // Accumulates the MLP gradients into grads and writes d loss / d features ((L F) x n) into
+  // d_features; the grid part of grads is left to HashGrid::Backward.
+  void Backward(const T* params, Context* ctx, const T* d_raw, T* grads, Matrix* d_features) const {
+    const size_t n = ctx->n;
+    const int geo = layout_.config().density_outputs;
+    ctx->d_colour_out.resize(3, n);
+    for (size_t s = 0; s < n; ++s) {
+      for (int c = 0; c < 3; ++c) ctx->d_colour_out(c, s) = d_raw[4 * s + c];
+    }
+    colour_mlp_.Backward(params + layout_.colour_offset(), &ctx->colour_ctx, ctx->d_colour_out,
+                         grads + layout_.colour_offset(), &ctx->d_colour_in);
+    ctx->d_density_out = ctx->d_colour_in.topRows(geo);
+    for (size_t s = 0; s < n; ++s) {
+      ctx->d_density_out(0, s) += d_raw[4 * s + 3] * Derivative1(TruncatedExp(), ctx->density_out(0, s));
+    }
+    density_mlp_.Backward(params + layout_.density_offset(), &ctx->density_ctx, ctx->d_density_out,
+                          grads + layout_.density_offset(), d_features);
+  }
+
+ private:
+  const FastFieldLayout& layout_;
+  Mlp<T> density_mlp_, colour_mlp_;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_MODELS_FAST_FAST_FIELD_H_

@@ -1,0 +1,412 @@
+#include "nerf/models/fast/fast_model.h"
+
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <chrono>
+#include <numeric>
+#include <sstream>
+
+#include "nerf/core/jet_eval.h"
+#include "nerf/core/kernels.h"
+#include "nerf/models/fast/fast_loss.h"
+#include "nerf/rendering/volume_rendering.h"
+#include "util/error.h"
+
+namespace nerf {
+
+void FastModelConfig::Check() const {
+  field.Check();
+  occupancy.Check();
+  if (marching_steps < 16) throw InputError("marching_steps must be >= 16");
+  if (!(outer_lattice_scale >= 1 && outer_lattice_scale <= 64)) throw InputError("outer_lattice_scale must be in [1, 64]");
+  if (ndc_depth_steps < 16) throw InputError("ndc_depth_steps must be >= 16");
+  if (max_samples_per_ray < 1) throw InputError("max_samples_per_ray must be >= 1");
+  if (batch_samples < 1024) throw InputError("batch_samples must be >= 1024");
+  if (initial_batch_rays < 1 || max_batch_rays < initial_batch_rays) {
+    throw InputError("need 1 <= initial_batch_rays <= max_batch_rays");
+  }
+  if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
+  if (!(adam_epsilon > 0)) throw InputError("adam_epsilon must be > 0 (Adam divides by sqrt(v) + epsilon)");
+  if (distortion_start_step < 0) throw InputError("distortion_start_step must be >= 0");
+  if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
+  if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
+  if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0) || !(distortion_weight_360 >= 0)) {
+    throw InputError("distortion_weight, distortion_weight_ndc and distortion_weight_360 must be >= 0");
+  }
+  ParseToggle(refine_cameras, "fast.refine_cameras");
+  cameras.Check();
+  if (pose_fit_steps < 1 || pose_fit_rays < 1) throw InputError("pose_fit_steps and pose_fit_rays must be >= 1");
+}
+
+SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
+  SamplingBox box;
+  if (scene.space.ndc) {
+    box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
+    box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
+    box.step = 2.0f / config.ndc_depth_steps;
+  } else if (scene.space.contracted) {
+    box.contracted = true;
+    box.min = Eigen::Vector3f::Constant(-2.0f);
+    box.max = Eigen::Vector3f::Constant(2.0f);
+    box.step = (box.max - box.min).norm() / config.marching_steps;
+    box.outer_range = static_cast<float>(1.0 / config.outer_lattice_scale);
+  } else {
+    const Eigen::Vector3d focus = FocusPoint(scene);
+    double distance = 0;
+    for (const PreparedView& view : scene.views) {
+      distance += (view.world_from_cam.block<3, 1>(0, 3) - focus).norm();
+    }
+    distance /= scene.views.size();
+    const PinholeCamera& camera = scene.views.front().camera;
+    const double half = distance * 0.5 * camera.width / camera.fx;
+    box.min = (focus.array() - half).cast<float>();
+    box.max = (focus.array() + half).cast<float>();
+    box.step = (box.max - box.min).norm() / config.marching_steps;
+  }
+  return box;
+}
+
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
+    : config_((config.Check(), config)),
+      scene_(scene),
+      layout_(config.field),
+      field_(layout_),
+      box_(MakeSamplingBox(*scene, config)),
+      occupancy_(config.occupancy, box_.min, box_.max, box_.step),
+      params_(layout_.n_params()),
+      grads_(layout_.n_params()),
+      adam_(layout_.n_params(), AdamOptions{config.adam_beta1, config.adam_beta2, config.adam_epsilon}),
+      batch_rays_(config.initial_batch_rays),
+      // The sampling box's step is 1 / marching_steps of its diagonal, 1 / ndc_depth_steps of NDC's
+      // depth range.
+      distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))),
+      distortion_weight_(config.distortion_weight_for(scene->space)) {
+  InitializeFastField(layout_, config.seed, params_.data());
+  if (box_.contracted) {
+    // A sample at contracted radius rho > 1 (world radius r = 1 / (2 - rho)) stands for the world
+    // length step r^2 / outer_range on a ray leaving the unit cube radially (du/ds of the lattice).
+    const float step = box_.step, outer_range = box_.outer_range;
+    occupancy_.SetSampleLengths([step, outer_range](const float* unit) {
+      float rho = 0;
+      for (int k = 0; k < 3; ++k) rho = std::max(rho, std::abs(4.0f * unit[k] - 2.0f));
+      if (rho <= 1.0f) return step;
+      const float r = 1.0f / (2.0f - rho);
+      return step * r * r / outer_range;
+    });
+  }
+  adam_.set_sparse_range(0, layout_.grid().n_params());
+  threads_.resize(omp_get_max_threads());
+  for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
+  if (RefinesCameras(config_, *scene_)) {
+    camera_of_view_.assign(scene_->views.size(), -1);
+    const std::vector<int> train = scene_->ViewsInSplit(Split::kTrain);
+    for (size_t k = 0; k < train.size(); ++k) camera_of_view_[train[k]] = static_cast<int>(k);
+    cameras_ = std::make_unique<CameraCorrections>(static_cast<int>(train.size()), config_.cameras);
+  }
+}
+
+bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene) {
+  if (scene.has_alpha) return scene.white_background && config.random_background;
+  return config.random_background_opaque && !scene.space.contracted;
+}
+
+bool FastModel::TrainsOnRandomBackgrounds() const { return nerf::TrainsOnRandomBackgrounds(config_, *scene_); }
+
+void FastModel::UpdateOccupancy() {
+  const int stride =
+      occupancy_updates_ < config_.occupancy.warmup_updates ? 1 : config_.occupancy.update_stride;
+  occupancy_.Update(
+      [this](const float* unit, size_t n, float* density) {
+        ThreadState& state = threads_[omp_get_thread_num()];
+        state.raw.resize(4 * n);
+        field_.Forward(params_.data(), unit, nullptr, n, &state.ctx, state.raw.data());
+        for (size_t k = 0; k < n; ++k) density[k] = state.raw[4 * k + 3];
+      },
+      config_.seed * 7919 + adam_.step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
+  ++occupancy_updates_;
+}
+
+size_t FastModel::DropOccludedSamples() {
+  FastSamples& s = samples_;
+  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
+  // Densities of every marched sample (density MLP only), in chunks of samples.
+  const size_t total = s.n_samples();
+  densities_.resize(total);
+  const size_t chunk = 4096;
+  const int n_chunks = static_cast<int>((total + chunk - 1) / chunk);
+#pragma omp parallel
+  {
+    ThreadState& state = threads_[omp_get_thread_num()];
+#pragma omp for schedule(dynamic)
+    for (int c = 0; c < n_chunks; ++c) {
+      const size_t s0 = c * chunk, count = std::min(chunk, total - s0);
+      state.raw.resize(4 * count);
+      state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
+      field_.ForwardFromFeatures(params_.data(), nullptr, count, &state.ctx, state.raw.data());
+      for (size_t k = 0; k < count; ++k) densities_[s0 + k] = state.raw[4 * k + 3];
+    }
+  }
+  // Per ray, the samples up to the one after which less than min_transmittance of the light is left:
+  // exactly the samples rendering composites.
+  std::vector<int> visible(n_rays);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < n_rays; ++r) {
+    float transmittance = 1.0f;
+    int n = 0;
+    while (n < s.counts[r] && transmittance >= config_.min_transmittance) {
+      const size_t i = s.offsets[r] + n;
+      transmittance = CompositeSample(transmittance, densities_[i], s.deltas[i]).transmittance;
+      ++n;
+    }
+    visible[r] = n;
+  }
+  std::vector<size_t> visible_offsets(n_rays + 1, 0);
+  for (int r = 0; r < n_rays; ++r) visible_offsets[r + 1] = visible_offsets[r] + visible[r];
+  const size_t kept = visible_offsets[n_rays];
+  if (kept == total) return kept;
+  // Gather the visible samples into the spare buffers, then swap them in.
+  spare_t_.resize(kept);
+  spare_deltas_.resize(kept);
+  spare_positions_.resize(3 * kept);
+  spare_directions_.resize(3 * kept);
+  spare_features_.resize(static_cast<size_t>(dims) * kept);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < n_rays; ++r) {
+    const size_t from = s.offsets[r], to = visible_offsets[r], n = visible[r];
+    std::copy_n(&s.t[from], n, &spare_t_[to]);
+    std::copy_n(&s.deltas[from], n, &spare_deltas_[to]);
+    std::copy_n(&s.positions[3 * from], 3 * n, &spare_positions_[3 * to]);
+    std::copy_n(&s.directions[3 * from], 3 * n, &spare_directions_[3 * to]);
+    std::copy_n(&features_[dims * from], dims * n, &spare_features_[dims * to]);
+  }
+  s.t.swap(spare_t_);
+  s.deltas.swap(spare_deltas_);
+  s.positions.swap(spare_positions_);
+  s.directions.swap(spare_directions_);
+  features_.swap(spare_features_);
+  s.counts.assign(visible.begin(), visible.end());
+  s.offsets.assign(visible_offsets.begin(), visible_offsets.end());
+  return kept;
+}
+
+int FastModel::DrawRays() {
+  if (!sampler_) {
+    sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
+  }
+  const int n_rays = batch_rays_;
+  sampler_->Sample(n_rays, adam_.step(), &batch_);
+  // Per ray: its lattice's jitter, the background it is composited on, and its target seen on that
+  // background (the target pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
+  const bool random_background = TrainsOnRandomBackgrounds();
+  const bool composite_on_background = scene_->white_background || random_background;
+  jitter_.resize(n_rays);
+  samples_.backgrounds.assign(composite_on_background ? 3 * n_rays : 0, 1.0f);
+  samples_.targets.assign(batch_.targets.begin(), batch_.targets.end());
+  for (int r = 0; r < n_rays; ++r) {
+    RandomStream random(config_.seed, batch_.ray_ids[r]);
+    jitter_[r] = random.Uniform();
+    if (!random_background) continue;
+    for (int c = 0; c < 3; ++c) {
+      samples_.backgrounds[3 * r + c] = static_cast<float>(random.Uniform());
+      samples_.targets[3 * r + c] += (samples_.backgrounds[3 * r + c] - 1.0f) * (1.0f - batch_.alphas[r]);
+    }
+  }
+  return n_rays;
+}
+
+int FastModel::MarchSamples(int n_rays) {
+  FastSamples& s = samples_;
+  s.counts.resize(n_rays);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (int r = 0; r < n_rays; ++r) {
+    s.counts[r] = MarchRay(batch_.rays[r], jitter_[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
+  }
+  // At most about twice batch_samples per step: the first steps, while the grid is still fully
+  // occupied, would otherwise march ten times that through the initial ray count.
+  size_t kept_samples = 0;
+  int kept_rays = 0;
+  while (kept_rays < n_rays && kept_samples < 2 * static_cast<size_t>(config_.batch_samples)) {
+    kept_samples += s.counts[kept_rays++];
+  }
+  n_rays = kept_rays;
+  s.counts.resize(n_rays);
+  s.targets.resize(3 * n_rays);
+  if (!s.backgrounds.empty()) s.backgrounds.resize(3 * n_rays);
+  s.offsets.resize(n_rays + 1);
+  s.offsets[0] = 0;
+  for (int r = 0; r < n_rays; ++r) s.offsets[r + 1] = s.offsets[r] + s.counts[r];
+  const size_t total = s.offsets[n_rays];
+  s.t.resize(total);
+  s.deltas.resize(total);
+  s.positions.resize(3 * total);
+  s.directions.resize(3 * total);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (int r = 0; r < n_rays; ++r) {
+    const Ray<float>& ray = batch_.rays[r];
+    float* t = s.t.data() + s.offsets[r];
+    MarchRay(ray, jitter_[r], box_, occupancy_, config_.max_samples_per_ray, t, s.deltas.data() + s.offsets[r]);
+    for (int k = 0; k < s.counts[r]; ++k) {
+      const size_t i = s.offsets[r] + k;
+      SamplePosition(ray, t[k], box_, &s.positions[3 * i]);
+      for (int c = 0; c < 3; ++c) s.directions[3 * i + c] = ray.viewdir[c];
+    }
+  }
+  return n_rays;
+}
+
+void FastModel::EncodeSamples() {
+  const int dims = layout_.grid().config().output_dims();
+  const size_t total = samples_.n_samples();
+  features_.resize(static_cast<size_t>(dims) * total);
+  // The whole batch, level by level within each thread's half.
+#pragma omp parallel
+  {
+    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
+    const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
+    layout_.grid().Forward(params_.data(), &samples_.positions[3 * first], last - first, &features_[dims * first]);
+  }
+}
+
+void FastModel::SetDistortionTerm(bool on) {
+  FastSamples& s = samples_;
+  s.distortion_weight = on ? distortion_weight_ : 0.0;
+  s.distortion_width = box_.step * distortion_scale_;
+  if (!on) {
+    s.distortion_distance.clear();
+    return;
+  }
+  s.distortion_distance.resize(s.n_samples());
+#pragma omp parallel for schedule(dynamic, 256)
+  for (int r = 0; r < s.n_rays(); ++r) {
+    if (s.counts[r] == 0) continue;
+    RayLattice lattice;
+    MakeRayLattice(batch_.rays[r], box_, jitter_[r], &lattice);
+    for (size_t i = s.offsets[r]; i < s.offsets[r + 1]; ++i) {
+      s.distortion_distance[i] = lattice.LatticeDistance(s.t[i]) * distortion_scale_;
+    }
+  }
+}
+
+FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient) {
+  const FastSamples& s = samples_;
+  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
+  // Chunks of whole rays with about 4096 samples each.
+  std::vector<int> chunk_first = {0};
+  for (int r = 0; r < n_rays; ++r) {
+    if (s.offsets[r + 1] - s.offsets[chunk_first.back()] >= 4096) chunk_first.push_back(r + 1);
+  }
+  if (chunk_first.back() != n_rays) chunk_first.push_back(n_rays);
+  const int n_chunks = static_cast<int>(chunk_first.size()) - 1;
+  std::vector<FastLossTerms> chunk_terms(n_chunks);
+  const size_t mlp_begin = layout_.density_offset(), mlp_end = layout_.n_params();
+  d_features_.resize(static_cast<size_t>(dims) * s.n_samples());
+  if (with_view_gradient) d_sh_.resize(SphericalHarmonics4::kOutputs * n_rays);
+  float* d_sh = with_view_gradient ? d_sh_.data() : nullptr;
+#pragma omp parallel
+  {
+    ThreadState& state = threads_[omp_get_thread_num()];
+    std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
+#pragma omp for schedule(dynamic)
+    for (int c = 0; c < n_chunks; ++c) {
+      const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
+      const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
+      const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
+      chunk_terms[c] =
+          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, state.grads.data(), d_sh);
+      if (count > 0) {
+        std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
+      }
+    }
+  }
+  // Sum the per-thread MLP gradients in a fixed order, and the chunks' terms.
+  std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
+  for (const ThreadState& state : threads_) {
+    for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
+  }
+  FastLossTerms terms;
+  for (const FastLossTerms& t : chunk_terms) {
+    terms.squared_error += t.squared_error;
+    terms.distortion += t.distortion;
+  }
+  return terms;
+}
+
+void FastModel::HashBackward() {
+  // Each thread scatters its own levels.
+  const size_t grid_params = layout_.grid().n_params(), total = samples_.n_samples();
+#pragma omp parallel
+  {
+    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
+#pragma omp for schedule(static)
+    for (size_t k = 0; k < grid_params; ++k) grads_[k] = 0.0f;
+    layout_.grid().Backward(samples_.positions.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
+  }
+}
+
+StepStats FastModel::Step() {
+  double clock = Now();
+  auto lap = [&clock](double* stage) {
+    const double now = Now();
+    *stage += now - clock;
+    clock = now;
+  };
+  const int drawn_rays = DrawRays();
+  const bool refine_cameras = cameras_ && adam_.step() >= config_.cameras.start_step;
+  if (refine_cameras) CorrectRays(*cameras_);
+  lap(&timings_.sample);
+  const int n_rays = MarchSamples(drawn_rays);
+  EncodeSamples();
+  const size_t marched = samples_.n_samples();
+  const size_t total = DropOccludedSamples();  // from here on, the visible samples
+  SetDistortionTerm(distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step);
+  lap(&timings_.march);
+  timings_.samples += marched;
+  timings_.occluded += marched - total;
+  last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
+  const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
+  lap(&timings_.field);
+  HashBackward();
+  lap(&timings_.hash_backward);
+  const bool cameras_finite = !refine_cameras || CameraBackward(cameras_.get());
+  lap(&timings_.cameras);
+
+  StepStats stats;
+  stats.loss = terms.squared_error / (3.0 * n_rays);
+  mean_distortion_ = terms.distortion / n_rays;
+  stats.psnr = Psnr(stats.loss);
+  stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
+                        std::pow(config_.budget_decay, run_progress_);
+  // The tables' gradients are finite exactly when d loss / d features is (the scatter multiplies
+  // it by trilinear weights in [0, 1]), and that is the smaller buffer to check.
+  const size_t mlp_begin = layout_.density_offset();
+  stats.non_finite = NonFiniteStage(stats.loss, grads_.data() + mlp_begin, layout_.n_params() - mlp_begin);
+  if (stats.non_finite.empty()) stats.non_finite = NonFiniteStage(0.0, d_features_.data(), d_features_.size());
+  if (stats.non_finite.empty() && !cameras_finite) stats.non_finite = "camera gradients";
+  if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
+  adam_.Step(stats.learning_rate, grads_.data(), params_.data());
+  if (refine_cameras) cameras_->Step(run_progress_, std::min(n_rays, config_.cameras.max_rays));
+  lap(&timings_.adam);
+
+  // Rays per step follow the cost of each ray: its visible samples, and half of its occluded ones
+  // (those are marched, encoded and take the density MLP, but none of the rest).
+  const double cost_per_ray = std::max(1.0, (total + 0.5 * (marched - total)) / n_rays);
+  mean_samples_per_ray_ = static_cast<double>(marched) / n_rays;
+  batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / cost_per_ray), 256, config_.max_batch_rays);
+  if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
+  lap(&timings_.occupancy);
+  return stats;
+}
+
+}  // namespace nerf

@@ -1,0 +1,237 @@
+// The fast model (`--model fast`): the hash-grid field sampled by marching an occupancy grid, on the
+// same rays, compositing kernels, loss and Adam as the seed model.
+//
+// Training step (Step, in stages): draw rays -> march each through occupied cells of the sampling
+// box with a fixed step (jittered per ray) -> hash encoding of all samples -> drop the samples
+// behind opaque ones -> loss and MLP reverse pass in chunks of rays on both cores (nerf/models/fast/fast_loss.h,
+// per-thread gradient buffers) -> hash-table scatter split by level across threads -> Adam (sparse
+// on the tables). The number of rays per step adapts so that a step holds about `batch_samples`
+// samples. Rendering (nerf/models/fast/fast_render.cc) marches a pool of live rays, topped up tile by tile, in
+// waves of a few samples per ray, with early ray termination.
+#ifndef NERF_MODELS_FAST_FAST_MODEL_H_
+#define NERF_MODELS_FAST_FAST_MODEL_H_
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <memory>
+#include <vector>
+
+#include "nerf/cameras/camera_refinement.h"
+#include "nerf/cameras/ray_batch.h"
+#include "nerf/models/fast/camera_gradient.h"
+#include "nerf/models/fast/fast_field.h"
+#include "nerf/models/fast/fast_loss.h"
+#include "nerf/models/model.h"
+#include "nerf/optim/adam.h"
+#include "nerf/rendering/occupancy_grid.h"
+#include "nerf/rendering/ray_marching.h"
+
+namespace nerf {
+
+struct FastModelConfig {
+  FastFieldConfig field;
+  OccupancyGridConfig occupancy;
+  int marching_steps = 1024;       // samples along the sampling box's diagonal (box scenes)
+  // NDC scenes: samples across the depth range z in [-1, 1]. With the distortion loss and opaque
+  // backgrounds, surfaces are sharp enough that few depth steps lose little PSNR and save most of
+  // the samples (docs/EVIDENCE.md).
+  int ndc_depth_steps = 96;
+  // Contracted (360) scenes: the lattice beyond the unit cube, in contracted space, is this many
+  // times coarser than inside it (the background is seen at a fraction of the subject's detail).
+  double outer_lattice_scale = 4;
+  int max_samples_per_ray = 1024;
+  int batch_samples = 1 << 18;     // target samples per training step
+  int initial_batch_rays = 4096;
+  int max_batch_rays = 1 << 16;
+  double learning_rate = 1e-2;
+  double lrate_decay = 20;         // thousands of steps for a 10x decay
+  // The learning rate also falls exponentially over the run's budget, to this fraction of its start
+  // at the end (1: off). Annealing the step size to the budget is what lets a run of minutes settle.
+  double budget_decay = 0.1;
+  double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
+  // Early ray termination when rendering (and the samples training keeps): what is left of the light
+  // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
+  // docs/EVIDENCE.md).
+  double min_transmittance = 1e-2;
+  // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
+  // (instant-ngp does the same), so the field must learn transparency instead of painting white
+  // where the object is not. Rendering still composites on white.
+  bool random_background = true;
+  // Opaque photos (no alpha channel) see a surface at every pixel: train them on random backgrounds
+  // too, so that transparency left along a ray costs loss and rays become opaque (then end early).
+  // Rendering composites on black. Alone it makes the field opaque but foggy; with the distortion
+  // loss, opaque surfaces that rays stop at in few samples.
+  bool random_background_opaque = true;
+  // Weight of mip-NeRF 360's distortion loss (nerf/rendering/distortion_loss.h) in the training loss, per ray,
+  // with ray distance measured in units of the scene's depth range (the box diagonal; NDC: z in
+  // [-1, 1]). It turns fog into surfaces, which rays then cross in a few samples. 0: off.
+  // Box scenes (synthetic): off; the weights per kind of space are in docs/EVIDENCE.md.
+  double distortion_weight = 0;
+  // NDC (forward-facing) scenes.
+  double distortion_weight_ndc = 0.01;
+  // Contracted (unbounded 360) scenes, with distances measured in the lattice parameter s. Fog in
+  // the room around the subject costs samples on every ray; a stronger weight clears it.
+  double distortion_weight_360 = 0.2;
+  // The distortion loss acts from this step on. From the first step, while the field is still
+  // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera,
+  // and the field never recovers; 256 is the end of the occupancy grid's warm-up.
+  int distortion_start_step = 256;
+  double distortion_weight_for(const RaySpace& space) const {
+    return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
+  }
+  // Camera refinement (nerf/cameras/camera_refinement.h): a pose correction per training camera and a
+  // shared focal scale, learned with the field. auto | on | off; auto is off (RefinesCameras says
+  // why).
+  std::string refine_cameras = "auto";
+  CameraRefinementOptions cameras;
+  // nerf eval --refine-test-poses: steps per held-out camera, and rays per step (six parameters
+  // need far fewer rays than the field).
+  int pose_fit_steps = 200;
+  int pose_fit_rays = 1024;
+  uint64_t seed = 0;
+  void Check() const;  // throws InputError
+};
+
+// Whether the fast model refines `scene`'s cameras, and why (for the setup report).
+bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);
+
+// Whether the fast model trains `scene` on random background colours per ray: RGBA scenes shown
+// on white (config.random_background), opaque photos (config.random_background_opaque) except in
+// a contracted space, which holds the photos' real background out to infinity (every pixel is the
+// field's to explain; there is no background colour to randomise).
+bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene);
+
+// NDC scenes: x, y in [-1.5, 1.5] (other views see past the reference frame), z in [-1, 1], step
+// 2 / ndc_depth_steps. Contracted (unbounded 360) scenes: the contracted cube [-2, 2]^3, step its
+// diagonal / marching_steps in s. Others: a cube around the point nearest to all optical axes, its
+// half-size the mean camera distance times tan(half the horizontal field of view) - what a camera
+// sees at the centre's depth - and step diagonal / marching_steps.
+SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config);
+
+// Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
+struct FastStepTimings {
+  double sample = 0, march = 0, field = 0, hash_backward = 0, adam = 0, occupancy = 0;  // field: with the reduction
+  double cameras = 0;  // camera refinement: corrected rays and the cameras' reverse pass
+  double samples = 0;  // samples processed
+  double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
+};
+
+// Rendering gives a sample a colour (runs the colour MLP, two thirds of the MLP work, on it) only
+// when its compositing weight T_i alpha_i is at least this, so a skipped sample would have added
+// less than 1e-4 to each channel of its pixel (bonsai: a fifth of the samples are skipped).
+constexpr float kMinColourWeight = 1e-4f;
+
+// What one rendered image cost (summed over both cores' threads for the seconds).
+struct FastRenderStats {
+  double march_seconds = 0, field_seconds = 0, composite_seconds = 0;
+  double samples = 0;  // field evaluations
+  double composited = 0;  // of those, the ones composited before their ray ended
+  double coloured = 0;    // of those, the ones whose weight is worth a colour (kMinColourWeight)
+  double rays = 0;     // rays that entered the sampling box
+  double outer_samples = 0;  // contracted space: samples beyond the unit cube
+};
+
+class FastModel : public TrainableModel {
+ public:
+  // `scene` must outlive the model; its images are needed only for Step().
+  FastModel(const FastModelConfig& config, const PreparedScene* scene);
+
+  StepStats Step() override;
+  int64_t step() const override { return adam_.step(); }
+  void SetRunProgress(double fraction) override { run_progress_ = std::clamp(fraction, 0.0, 1.0); }
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override {
+    return Render(camera, world_from_cam, nullptr);
+  }
+  bool RefinedCameras(std::vector<Eigen::Matrix4d>* world_from_cams, double* focal_scale) const override;
+  Eigen::Matrix4d FitViewPose(int view, int steps) override;
+  // As Render, adding what it cost to *stats (if not null).
+  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
+                       FastRenderStats* stats) const;
+  void SaveState(Checkpoint* checkpoint) const override;
+  void LoadState(const Checkpoint& checkpoint) override;
+  std::string Describe() const override;
+
+  const FastFieldLayout& layout() const { return layout_; }
+  const OccupancyGrid& occupancy() const { return occupancy_; }
+  const SamplingBox& box() const { return box_; }
+  FloatBuffer& params() { return params_; }
+  double mean_samples_per_ray() const { return mean_samples_per_ray_; }
+  const FastStepTimings& timings() const { return timings_; }
+  // The last step's samples (after occluded ones were dropped) and the gradient it gave Adam: what
+  // the tests check against FastBatchLossAndGradient.
+  const FastSamples& last_samples() const { return samples_; }
+  const FloatBuffer& last_gradient() const { return grads_; }
+  // Camera refinement: the corrections (null when off), and the last step's rays with their
+  // sources (what the tests check against FastBatchCameraGradient).
+  const CameraCorrections* cameras() const { return cameras_.get(); }
+  const std::vector<Ray<float>>& last_rays() const { return batch_.rays; }
+  RayCameras LastRayCameras() const;
+
+ private:
+  struct ThreadState {
+    FastField<float>::Context ctx;  // occupancy updates and the dropping of occluded samples
+    std::vector<float> raw, grads;
+    FastLossWorkspace<float> loss;
+  };
+  void UpdateOccupancy();
+  // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
+  // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
+  // batch_samples are left out); returns the rays kept. EncodeSamples: the samples' hash features.
+  int DrawRays();
+  int MarchSamples(int n_rays);
+  void EncodeSamples();
+  // Drops, per ray, the samples behind the point where less than min_transmittance of its light is
+  // left (as rendering stops there), before the MLPs and the reverse pass. Returns the samples kept.
+  size_t DropOccludedSamples();
+  // The distortion loss's per-sample distances for this step, or none when it is off.
+  void SetDistortionTerm(bool on);
+  // The loss terms (nerf/models/fast/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
+  // d loss / d features into d_features_.
+  FastLossTerms LossAndMlpBackward(bool with_view_gradient = false);
+  // The hash tables' part of grads_, from d_features_.
+  void HashBackward();
+  // Camera refinement (nerf/models/fast/fast_model_cameras.cc). CorrectRays: the drawn rays from the corrected
+  // cameras. CameraBackward: d L / d camera parameters into *cameras, from d_features_ and d_sh_;
+  // false when they are not finite.
+  void CorrectRays(const CameraCorrections& cameras);
+  bool CameraBackward(CameraCorrections* cameras);
+  // RGBA scenes shown on white (config_.random_background) and opaque photos
+  // (config_.random_background_opaque) train against random background colours.
+  bool TrainsOnRandomBackgrounds() const;
+
+  FastModelConfig config_;
+  const PreparedScene* scene_;
+  FastFieldLayout layout_;
+  FastField<float> field_;
+  SamplingBox box_;
+  OccupancyGrid occupancy_;
+  FloatBuffer params_, grads_;
+  Adam adam_;
+  std::unique_ptr<RayBatchSampler> sampler_;
+  RayBatch batch_;
+  std::vector<ThreadState> threads_;
+  int batch_rays_;
+  int occupancy_updates_ = 0;
+  FastStepTimings timings_;
+  double mean_samples_per_ray_ = 0;
+  double mean_distortion_ = 0;  // per ray, last step
+  double last_occluded_fraction_ = 0;  // last step: samples behind transmittance min_transmittance
+  float distortion_scale_;  // ray-space distance -> units of the scene's depth range
+  double distortion_weight_;  // config_.distortion_weight_for this scene's space
+  double run_progress_ = 0;
+  // Per-step buffers: the samples, their features and densities, and spares to gather into.
+  FastSamples samples_;
+  std::vector<float> jitter_;  // per ray
+  std::vector<float> features_, d_features_, densities_;
+  std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
+  // Camera refinement: the corrections of the training views (null when off), each view's slot in
+  // them (-1: not refined), and per step d L / d SH(view direction) per ray and d L / d positions.
+  std::unique_ptr<CameraCorrections> cameras_;
+  std::vector<int> camera_of_view_;
+  std::vector<float> d_sh_, d_positions_;
+  std::vector<std::vector<double>> thread_camera_grads_;
+};
+
+}  // namespace nerf
+
+#endif  // NERF_MODELS_FAST_FAST_MODEL_H_

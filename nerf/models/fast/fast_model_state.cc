@@ -1,0 +1,57 @@
+// FastModel's state in checkpoints, and its one-line description.
+#include <algorithm>
+#include <sstream>
+
+#include "nerf/models/fast/fast_model.h"
+#include "util/error.h"
+
+namespace nerf {
+
+// Checkpoint parameters: the field's, then (with camera refinement) the corrections'; the same for
+// Adam's moments. The cameras' Adam step count follows from the field's and start_step.
+void FastModel::SaveState(Checkpoint* checkpoint) const {
+  checkpoint->params.clear();
+  checkpoint->adam_m.clear();
+  checkpoint->adam_v.clear();
+  AppendOptimisedBlock(params_.data(), params_.size(), adam_, checkpoint);
+  if (cameras_) AppendOptimisedBlock(cameras_->params().data(), cameras_->n_params(), cameras_->adam(), checkpoint);
+  checkpoint->step = adam_.step();
+  checkpoint->extra = occupancy_.density();
+}
+
+void FastModel::LoadState(const Checkpoint& checkpoint) {
+  const size_t n_cameras = cameras_ ? cameras_->n_params() : 0, n = params_.size() + n_cameras;
+  CheckInput(checkpoint.params.size() == n, "checkpoint", "has ", checkpoint.params.size(),
+             " parameters but the fast model configured here has ", n,
+             cameras_ ? StrCat(" (", params_.size(), " of the field, ", n_cameras, " of the cameras)") : std::string());
+  CheckInput(checkpoint.extra.size() == occupancy_.density().size(), "checkpoint",
+             "occupancy grid size does not match the configuration");
+  CheckInput(checkpoint.adam_m.size() == n && checkpoint.adam_v.size() == n, "checkpoint",
+             "optimiser state does not match the parameters");
+  const size_t field_end = ReadOptimisedBlock(checkpoint, 0, params_.size(), params_.data(), &adam_);
+  adam_.set_step(checkpoint.step);
+  if (cameras_) {
+    ReadOptimisedBlock(checkpoint, field_end, n_cameras, cameras_->params().data(), &cameras_->adam());
+    cameras_->adam().set_step(std::max<int64_t>(0, checkpoint.step - config_.cameras.start_step));
+  }
+  occupancy_.density() = checkpoint.extra;
+  occupancy_.RefreshOccupancy();
+}
+
+std::string FastModel::Describe() const {
+  std::ostringstream out;
+  out << "fast field: " << layout_.n_params() << " parameters (" << layout_.grid().n_params()
+      << " in hash tables), " << batch_rays_ << " rays/step, " << mean_samples_per_ray_
+      << " samples/ray (" << 100.0 * last_occluded_fraction_ << "% behind opaque), occupancy "
+      << 100.0 * occupancy_.OccupiedFraction() << "%";
+  if (TrainsOnRandomBackgrounds()) {
+    out << ", trained on random backgrounds";
+  }
+  if (distortion_weight_ > 0) {
+    out << ", distortion loss x" << distortion_weight_ << " (last step's mean " << mean_distortion_ << ")";
+  }
+  if (cameras_) out << ", " << DescribeCorrections(*cameras_);
+  return out.str();
+}
+
+}  // namespace nerf

@@ -1,0 +1,121 @@
+// Known answers for the fast model's renderer: a field of constant density sigma and constant colour
+// c seen through the sampling box. Along a ray with N lattice samples in the box, each sample has
+// opacity alpha = 1 - exp(-sigma * step), so the pixel's opacity is 1 - (1 - alpha)^N (up to the
+// 1e-10 that compositing adds per sample, and early termination once below min_transmittance) and
+// its colour c * opacity + (1 - opacity) on the white background.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "datasets/blender_loader.h"
+#include "nerf/cameras/rays.h"
+#include "nerf/core/checkpoint.h"
+#include "nerf/models/fast/fast_model.h"
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+// Zero tables and weights; the density head's bias makes the density sigma, the colour head's
+// biases the colour.
+void MakeConstantField(const FastFieldLayout& layout, double sigma, const double colour[3], float* params) {
+  std::fill(params, params + layout.n_params(), 0.0f);
+  const DenseLayerShape density_out = layout.density().shape(layout.density().n_layers() - 1);
+  params[layout.density_offset() + density_out.offset + density_out.in * density_out.out] =
+      static_cast<float>(std::log(sigma));
+  const DenseLayerShape colour_out = layout.colour().shape(layout.colour().n_layers() - 1);
+  for (int ch = 0; ch < 3; ++ch) {
+    params[layout.colour_offset() + colour_out.offset + colour_out.in * colour_out.out + ch] =
+        static_cast<float>(std::log(colour[ch] / (1 - colour[ch])));
+  }
+}
+
+class ConstantFieldRender : public ::testing::TestWithParam<double> {};
+
+TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  ASSERT_TRUE(scene.white_background);
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  FastModel model(config, &scene);
+  const double sigma_step = GetParam();  // sigma * step: the optical thickness of one sample
+  const double sigma = sigma_step / model.box().step;
+  const double colour[3] = {0.2, 0.5, 0.9};
+  MakeConstantField(model.layout(), sigma, colour, model.params().data());
+
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
+  const double alpha = -std::expm1(-sigma_step);
+  int checked = 0;
+  for (int y = 0; y < view.camera.height; y += 7) {
+    for (int x = 0; x < view.camera.width; x += 7) {
+      const Ray<float> ray = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene.space));
+      std::vector<float> t(config.max_samples_per_ray);
+      const int n = MarchRay(ray, 0.5f, model.box(), model.occupancy(), config.max_samples_per_ray, t.data());
+      if (n == 0) continue;
+      const double transmitted = std::pow(1 - alpha, n);
+      const size_t p = static_cast<size_t>(y) * view.camera.width + x;
+      // Early termination stops below min_transmittance, leaving at most that much light unseen;
+      // otherwise float sums over n samples.
+      const double min_transmittance = config.min_transmittance;
+      const double tolerance = transmitted < min_transmittance ? 1.1 * min_transmittance : 1e-6 * n + 1e-5;
+      EXPECT_NEAR(image.opacity[p], 1 - transmitted, tolerance) << x << "," << y << " n " << n;
+      for (int ch = 0; ch < 3; ++ch) {
+        const double expected = colour[ch] * (1 - transmitted) + transmitted;
+        EXPECT_NEAR(image.rgb.pixels[3 * p + ch], expected, tolerance + 1e-5) << x << "," << y;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+
+  // Turned to face away from the box (the camera stands outside it), every ray misses: background.
+  Eigen::Matrix4d away_from_box = view.world_from_cam;
+  away_from_box.topLeftCorner<3, 3>() *= Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const RenderedImage background = model.Render(view.camera, away_from_box);
+  for (size_t p = 0; p < background.opacity.size(); ++p) {
+    ASSERT_EQ(background.opacity[p], 0.0f) << "pixel " << p;
+    for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(background.rgb.pixels[3 * p + ch], 1.0f) << "pixel " << p;
+  }
+}
+
+// Thin (the ray stays partly transparent), medium, and opaque within a few samples.
+INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender, ::testing::Values(1e-3, 1e-2, 0.5));
+
+// An occupancy grid with no occupied cell: rays march no sample, a training step still runs (every
+// ray shows its background) and changes nothing it should not, and a render is all background.
+TEST(FastModel, EmptyOccupancyGridThroughMarchStepAndRender) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  FastModel model(config, &scene);
+  Checkpoint state;
+  model.SaveState(&state);
+  std::fill(state.extra.begin(), state.extra.end(), 0.0f);
+  model.LoadState(state);
+  ASSERT_EQ(model.occupancy().OccupiedFraction(), 0.0);
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  std::vector<float> t(config.max_samples_per_ray);
+  for (int y = 0; y < view.camera.height; y += 9) {
+    for (int x = 0; x < view.camera.width; x += 9) {
+      const Ray<float> ray = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene.space));
+      ASSERT_EQ(MarchRay(ray, 0.5f, model.box(), model.occupancy(), config.max_samples_per_ray, t.data()), 0);
+    }
+  }
+  const StepStats stats = model.Step();
+  EXPECT_TRUE(stats.non_finite.empty()) << stats.non_finite;
+  EXPECT_TRUE(std::isfinite(stats.loss));
+  EXPECT_GT(stats.loss, 0.0);  // the object is not there to be seen
+  EXPECT_EQ(model.step(), 1);
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
+  for (size_t p = 0; p < image.opacity.size(); ++p) {
+    ASSERT_EQ(image.opacity[p], 0.0f) << p;
+    for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(image.rgb.pixels[3 * p + ch], 1.0f) << p;  // white background
+  }
+}
+
+}  // namespace
+}  // namespace nerf

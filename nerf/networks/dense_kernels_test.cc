@@ -1,0 +1,171 @@
+#include "nerf/networks/dense_kernels.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "nerf/networks/dense_layer.h"
+
+namespace nerf {
+namespace {
+
+using MatrixD = Eigen::MatrixXd;
+
+// The fp32 kernels against DenseLayer<double> (the Jet-checked definition) on shapes that cover
+// full and partial 16-row tiles, panels above 64 rows, and sample counts that are not multiples of
+// the register tile.
+struct Shape {
+  int out, in;
+  size_t n;
+};
+const Shape kShapes[] = {{64, 32, 4096}, {64, 64, 23}, {16, 64, 100}, {3, 64, 37},
+                         {17, 5, 11},    {70, 9, 6},   {1, 1, 1},     {48, 33, 16}};
+
+struct Data {
+  std::vector<float> params, x, d_y, post;
+  MatrixD params_d, x_d, d_y_d, post_d;
+};
+
+Data RandomData(const Shape& s, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> uniform(-1, 1);
+  Data d;
+  auto fill = [&](size_t count, std::vector<float>* v, MatrixD* m, int rows) {
+    v->resize(count);
+    for (float& e : *v) e = uniform(rng);
+    *m = Eigen::Map<const Eigen::MatrixXf>(v->data(), rows, count / rows).cast<double>();
+  };
+  fill(static_cast<size_t>(s.out) * s.in + s.out, &d.params, &d.params_d, 1);
+  fill(s.in * s.n, &d.x, &d.x_d, s.in);
+  fill(s.out * s.n, &d.d_y, &d.d_y_d, s.out);
+  fill(s.in * s.n, &d.post, &d.post_d, s.in);
+  for (size_t k = 0; k < d.post.size(); k += 3) d.post[k] = d.post_d(k % s.in, k / s.in) = 0;  // ReLU zeros
+  return d;
+}
+
+void ExpectClose(const float* got, const MatrixD& want, int k_inner) {
+  const double tolerance = 1e-6 * k_inner + 1e-6;
+  for (Eigen::Index j = 0; j < want.cols(); ++j) {
+    for (Eigen::Index i = 0; i < want.rows(); ++i) {
+      ASSERT_NEAR(got[j * want.rows() + i], want(i, j), tolerance) << "at (" << i << ", " << j << ")";
+    }
+  }
+}
+
+TEST(DenseKernels, ForwardMatchesTheLayerDefinition) {
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+    const Data d = RandomData(s, 1);
+    const DenseLayerShape shape{s.in, s.out, 0};
+    MatrixD want(s.out, s.n);
+    DenseLayer<double>::Forward(d.params_d.data(), shape, d.x_d, want);
+    std::vector<float> y(s.out * s.n, -7.0f);
+    const float* W = d.params.data();
+    const float* b = W + static_cast<size_t>(s.out) * s.in;
+    DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kNone, nullptr, y.data());
+    ExpectClose(y.data(), want, s.in);
+    DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kRelu, nullptr, y.data());
+    DenseLayer<double>::ReluInPlace(want);
+    ExpectClose(y.data(), want, s.in);
+  }
+}
+
+TEST(DenseKernels, InputGradMatchesTheLayerDefinition) {
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+    const Data d = RandomData(s, 2);
+    const DenseLayerShape shape{s.in, s.out, 0};
+    MatrixD want(s.in, s.n);
+    DenseLayer<double>::InputGrad(d.params_d.data(), shape, d.d_y_d, want);
+    std::vector<float> d_x(s.in * s.n, -7.0f);
+    DenseInputGrad(d.params.data(), s.out, s.in, d.d_y.data(), s.n, nullptr, d_x.data());
+    ExpectClose(d_x.data(), want, s.out);
+    DenseInputGrad(d.params.data(), s.out, s.in, d.d_y.data(), s.n, d.post.data(), d_x.data());
+    DenseLayer<double>::ReluBackwardInPlace(d.post_d, want);
+    ExpectClose(d_x.data(), want, s.out);
+  }
+}
+
+TEST(DenseKernels, ParamGradAccumulatesTheLayerDefinition) {
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+    const Data d = RandomData(s, 3);
+    const DenseLayerShape shape{s.in, s.out, 0};
+    // Start from nonzero gradients: the kernels accumulate.
+    MatrixD want = d.params_d;
+    DenseLayer<double>::AccumulateParamGrad(shape, d.x_d, d.d_y_d, want.data());
+    std::vector<float> grads = d.params;
+    DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(),
+                             grads.data() + static_cast<size_t>(s.out) * s.in);
+    ExpectClose(grads.data(), want, static_cast<int>(s.n));
+  }
+}
+
+TEST(DenseKernels, RoundToBf16RoundsToNearestEven) {
+  EXPECT_EQ(RoundToBf16(1.0f), 1.0f);
+  EXPECT_EQ(RoundToBf16(-2.5f), -2.5f);                                  // representable
+  EXPECT_EQ(RoundToBf16(1.0f + 0x1p-8f), 1.0f);                          // tie: to the even 1
+  EXPECT_EQ(RoundToBf16(1.0f + 3 * 0x1p-8f), 1.0f + 0x1p-6f);            // tie: to the even neighbour
+  EXPECT_EQ(RoundToBf16(1.0f + 0x1p-8f + 0x1p-20f), 1.0f + 0x1p-7f);     // above the tie
+  EXPECT_EQ(RoundToBf16(std::numeric_limits<float>::infinity()), std::numeric_limits<float>::infinity());
+  EXPECT_TRUE(std::isnan(RoundToBf16(std::numeric_limits<float>::quiet_NaN())));
+}
+
+// kBf16's definition: the factors of each product rounded to bf16, sums (and the bias) in fp32.
+// The double reference computes exactly that from rounded copies, so the kernels must agree to fp32
+// summation error, whether they run on vdpbf16ps or on the fallback.
+std::vector<float> RoundedToBf16(const std::vector<float>& v) {
+  std::vector<float> out(v.size());
+  for (size_t k = 0; k < v.size(); ++k) out[k] = RoundToBf16(v[k]);
+  return out;
+}
+
+MatrixD AsMatrix(const std::vector<float>& v, int rows) {
+  return Eigen::Map<const Eigen::MatrixXf>(v.data(), rows, v.size() / rows).cast<double>();
+}
+
+TEST(DenseKernels, Bf16ProductsMatchTheLayerDefinitionOnRoundedFactors) {
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+    const Data d = RandomData(s, 4);
+    const DenseLayerShape shape{s.in, s.out, 0};
+    const size_t n_weights = static_cast<size_t>(s.out) * s.in;
+    // Rounded weights, exact bias.
+    std::vector<float> params_r = RoundedToBf16(d.params);
+    std::copy(d.params.begin() + n_weights, d.params.end(), params_r.begin() + n_weights);
+    const MatrixD params_r_d = AsMatrix(params_r, 1), x_r_d = AsMatrix(RoundedToBf16(d.x), s.in),
+                  d_y_r_d = AsMatrix(RoundedToBf16(d.d_y), s.out);
+    const float* W = d.params.data();
+    const float* b = W + n_weights;
+
+    MatrixD want(s.out, s.n);
+    DenseLayer<double>::Forward(params_r_d.data(), shape, x_r_d, want);
+    DenseLayer<double>::ReluInPlace(want);
+    std::vector<float> y(s.out * s.n, -7.0f);
+    DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kRelu, nullptr, y.data(), DensePrecision::kBf16);
+    ExpectClose(y.data(), want, s.in);
+
+    MatrixD want_dx(s.in, s.n);
+    DenseLayer<double>::InputGrad(params_r_d.data(), shape, d_y_r_d, want_dx);
+    DenseLayer<double>::ReluBackwardInPlace(d.post_d, want_dx);
+    std::vector<float> d_x(s.in * s.n, -7.0f);
+    DenseInputGrad(W, s.out, s.in, d.d_y.data(), s.n, d.post.data(), d_x.data(), DensePrecision::kBf16);
+    ExpectClose(d_x.data(), want_dx, s.out);
+
+    // Weight gradient from rounded factors, bias gradient from the exact d_y; both accumulate.
+    MatrixD want_grads = d.params_d, exact_grads = d.params_d;
+    DenseLayer<double>::AccumulateParamGrad(shape, x_r_d, d_y_r_d, want_grads.data());
+    DenseLayer<double>::AccumulateParamGrad(shape, d.x_d, d.d_y_d, exact_grads.data());
+    want_grads.rightCols(s.out) = exact_grads.rightCols(s.out);  // params are one row: weights, bias
+    std::vector<float> grads = d.params;
+    DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(), grads.data() + n_weights,
+                             DensePrecision::kBf16);
+    ExpectClose(grads.data(), want_grads, static_cast<int>(s.n));
+  }
+}
+
+}  // namespace
+}  // namespace nerf

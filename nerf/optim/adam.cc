@@ -1,0 +1,59 @@
+#include "nerf/optim/adam.h"
+
+#include <algorithm>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace nerf {
+
+void AdamOptions::Check() const {
+  if (!(beta1 >= 0 && beta1 < 1 && beta2 >= 0 && beta2 < 1 && epsilon > 0)) {
+    throw std::invalid_argument("Adam needs 0 <= beta1, beta2 < 1 and epsilon > 0");
+  }
+}
+
+double DecayedLearningRate(double base_lr, double decay_ksteps, int64_t step) {
+  return base_lr * std::pow(0.1, static_cast<double>(step) / (decay_ksteps * 1000.0));
+}
+
+Adam::Adam(size_t n_params, const AdamOptions& options)
+    : options_(options), m_(n_params, 0.0f), v_(n_params, 0.0f) {
+  options.Check();
+}
+
+void Adam::Step(double learning_rate, const float* grads, float* params) {
+  ++step_;
+  // 1 - beta in double, then rounded once: 1.0f - 0.999f would be off by 1.3e-5 relative.
+  const float b1 = options_.beta1, b2 = options_.beta2;
+  const float one_minus_b1 = 1.0 - options_.beta1, one_minus_b2 = 1.0 - options_.beta2;
+  const double correction1 = 1.0 - std::pow(options_.beta1, step_);
+  const double correction2 = 1.0 - std::pow(options_.beta2, step_);
+  const float step_size = learning_rate / correction1;
+  const float inv_sqrt_correction2 = 1.0 / std::sqrt(correction2);
+  const float eps = options_.epsilon;
+  const size_t n = m_.size();
+#pragma omp parallel for schedule(static, 4096)
+  for (size_t i = 0; i < n; ++i) {
+    const float g = grads[i];
+    if (g == 0.0f && i >= sparse_begin_ && i < sparse_end_) continue;
+    m_[i] = b1 * m_[i] + one_minus_b1 * g;
+    v_[i] = b2 * v_[i] + one_minus_b2 * g * g;
+    params[i] -= step_size * m_[i] / (std::sqrt(v_[i]) * inv_sqrt_correction2 + eps);
+  }
+}
+
+void AppendOptimisedBlock(const float* params, size_t n, const Adam& adam, Checkpoint* checkpoint) {
+  checkpoint->params.insert(checkpoint->params.end(), params, params + n);
+  checkpoint->adam_m.insert(checkpoint->adam_m.end(), adam.first_moment().begin(), adam.first_moment().begin() + n);
+  checkpoint->adam_v.insert(checkpoint->adam_v.end(), adam.second_moment().begin(), adam.second_moment().begin() + n);
+}
+
+size_t ReadOptimisedBlock(const Checkpoint& checkpoint, size_t offset, size_t n, float* params, Adam* adam) {
+  std::copy(checkpoint.params.begin() + offset, checkpoint.params.begin() + offset + n, params);
+  std::copy(checkpoint.adam_m.begin() + offset, checkpoint.adam_m.begin() + offset + n, adam->first_moment().begin());
+  std::copy(checkpoint.adam_v.begin() + offset, checkpoint.adam_v.begin() + offset + n, adam->second_moment().begin());
+  return offset + n;
+}
+
+}  // namespace nerf

@@ -1,0 +1,138 @@
+#include "nerf/rendering/occupancy_grid.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "util/error.h"
+
+namespace nerf {
+
+void OccupancyGridConfig::Check() const {
+  if (resolution < 1 || resolution > 512) throw InputError("occupancy grid resolution must be in [1, 512]");
+  if (!(decay > 0 && decay <= 1)) throw InputError("occupancy grid decay must be in (0, 1]");
+  if (!(opacity_threshold > 0 && opacity_threshold < 1)) {
+    throw InputError("occupancy grid opacity_threshold must be in (0, 1)");
+  }
+  if (update_interval < 1) throw InputError("occupancy grid update_interval must be >= 1");
+  if (warmup_updates < 0 || update_stride < 1) {
+    throw InputError("occupancy grid warmup_updates must be >= 0 and update_stride >= 1");
+  }
+}
+
+OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                             const Eigen::Vector3f& box_max, float step)
+    : config_((config.Check(), config)), box_min_(box_min), box_max_(box_max) {
+  // alpha = 1 - exp(-sigma * step) > threshold  <=>  sigma > -log(1 - threshold) / step.
+  density_threshold_ = -std::log1p(-config.opacity_threshold) / step;
+  const size_t cells = static_cast<size_t>(config.resolution) * config.resolution * config.resolution;
+  density_.assign(cells, std::numeric_limits<float>::max());
+  occupied_.assign(cells, 1);
+  // Levels 1, 2, ... up to the one with a single block.
+  block_levels_.resize(1);
+  size_t offset = 0;
+  for (int k = 1; (1 << (k - 1)) < config.resolution; ++k) {
+    const int blocks = (config.resolution + (1 << k) - 1) >> k;
+    block_levels_.push_back({blocks, offset});
+    offset += static_cast<size_t>(blocks) * blocks * blocks;
+  }
+  block_occupied_.resize(offset);
+  RefreshOccupancy();
+}
+
+void OccupancyGrid::SetSampleLengths(const std::function<float(const float* unit_centre)>& length) {
+  const int r = config_.resolution;
+  cell_thresholds_.resize(density_.size());
+  const double min_opacity = -std::log1p(-config_.opacity_threshold);
+  for (size_t c = 0; c < density_.size(); ++c) {
+    const float centre[3] = {(c % r + 0.5f) / r, ((c / r) % r + 0.5f) / r, (c / (static_cast<size_t>(r) * r) + 0.5f) / r};
+    cell_thresholds_[c] = static_cast<float>(min_opacity / length(centre));
+  }
+  RefreshOccupancy();
+}
+
+void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
+  const int r = config_.resolution;
+  // Visited: the cells of this stride's phase and every occupied cell. Testing the occupied cells at
+  // each update keeps a thin surface's cell occupied although most random points in it miss the
+  // surface (docs/EVIDENCE.md).
+  auto is_visited = [&](size_t c) { return c % stride == static_cast<size_t>(phase) || occupied_[c]; };
+  visited_.clear();
+  for (size_t c = 0; c < density_.size(); ++c) {
+    if (is_visited(c)) visited_.push_back(static_cast<uint32_t>(c));
+  }
+  const size_t cells = visited_.size();
+  const size_t batch = 1 << 14;
+  const size_t n_batches = (cells + batch - 1) / batch;
+  const float decay = config_.decay;
+#pragma omp parallel
+  {
+    std::vector<float> points(3 * batch), values(batch);
+#pragma omp for schedule(dynamic)
+    for (size_t b = 0; b < n_batches; ++b) {
+      const size_t first = b * batch;
+      const size_t count = std::min(batch, cells - first);
+      RandomStream rng(seed, b);
+      for (size_t k = 0; k < count; ++k) {
+        const size_t cell = visited_[first + k];
+        const int x = cell % r, y = (cell / r) % r, z = cell / (static_cast<size_t>(r) * r);
+        points[3 * k] = (x + rng.Uniform()) / r;
+        points[3 * k + 1] = (y + rng.Uniform()) / r;
+        points[3 * k + 2] = (z + rng.Uniform()) / r;
+      }
+      density(points.data(), count, values.data());
+      for (size_t k = 0; k < count; ++k) {
+        const size_t cell = visited_[first + k];
+        const float old = density_[cell] == std::numeric_limits<float>::max() ? 0.0f : density_[cell];
+        density_[cell] = std::max(decay * old, values[k]);
+      }
+    }
+    // The cells not visited this time decay too (as in instant-ngp), so that what the field no
+    // longer holds leaves the grid at the same pace whatever the stride.
+    if (stride > 1) {
+#pragma omp for schedule(static)
+      for (size_t cell = 0; cell < density_.size(); ++cell) {
+        if (!is_visited(cell) && density_[cell] != std::numeric_limits<float>::max()) {
+          density_[cell] *= decay;
+        }
+      }
+    }
+  }
+  RefreshOccupancy();
+}
+
+void OccupancyGrid::RefreshOccupancy() {
+  // As instant-ngp: the threshold is capped by the mean density, so that an untrained field (whose
+  // densities are all small) keeps its denser half instead of emptying the whole grid.
+  double sum = 0;
+  for (float d : density_) sum += d;
+  const float mean = static_cast<float>(sum / density_.size());
+  const float threshold = std::min(density_threshold_, mean);
+  if (cell_thresholds_.empty()) {
+    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
+  } else {
+    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > std::min(cell_thresholds_[c], mean);
+  }
+  const int r = config_.resolution;
+  std::fill(block_occupied_.begin(), block_occupied_.end(), 0);
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        if (!OccupiedCell(x, y, z)) continue;
+        for (int k = 1; k < static_cast<int>(block_levels_.size()); ++k) {
+          block_occupied_[BlockIndex(k, x, y, z)] = 1;
+        }
+      }
+    }
+  }
+}
+
+double OccupancyGrid::OccupiedFraction() const {
+  size_t n = 0;
+  for (uint8_t o : occupied_) n += o;
+  return static_cast<double>(n) / occupied_.size();
+}
+
+}  // namespace nerf

@@ -1,0 +1,96 @@
+// Occupancy grid for empty-space skipping (Mueller et al. 2022, sec. 5.3 of instant-ngp's NeRF).
+//
+// A res^3 grid over the sampling box keeps, per cell, an exponential moving average of the field's
+// density: every update, each cell's value decays (times `decay`), and the cells visited by that
+// update (all; or 1 / update_stride of them and every occupied cell) take the max with the density
+// at a random point in the cell. A cell is occupied while its density could make a sample of length
+// `step` more than `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in
+// occupied cells; the grid decides which samples exist, never how a kept sample's value or gradient
+// is computed. The density threshold is capped by the grid's mean density (instant-ngp does the same).
+#ifndef NERF_RENDERING_OCCUPANCY_GRID_H_
+#define NERF_RENDERING_OCCUPANCY_GRID_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "nerf/core/random.h"
+
+namespace nerf {
+
+struct OccupancyGridConfig {
+  int resolution = 128;
+  double decay = 0.95;
+  double opacity_threshold = 0.01;
+  int update_interval = 16;  // training steps between updates
+  int warmup_updates = 16;   // the first updates visit every cell; later ones 1 / update_stride
+  int update_stride = 8;
+  void Check() const;        // throws InputError
+};
+
+class OccupancyGrid {
+ public:
+  // Densities for n points given in [0, 1]^3 box coordinates.
+  using DensityFunction = std::function<void(const float* unit_positions, size_t n, float* density)>;
+
+  OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                const Eigen::Vector3f& box_max, float step);
+
+  const OccupancyGridConfig& config() const { return config_; }
+  // Cell (x, y, z), each in [0, resolution).
+  bool OccupiedCell(int x, int y, int z) const {
+    const int r = config_.resolution;
+    return occupied_[(static_cast<size_t>(z) * r + y) * r + x] != 0;
+  }
+  // Side, in cells, of the largest empty block holding cell (x, y, z) among the aligned blocks of
+  // 2^k cells per side (k >= 0); 0 if the cell itself is occupied. Marching jumps over such a block
+  // at once, so a ray through empty space costs a few lookups per large block, not one per cell.
+  int EmptyBlockSize(int x, int y, int z) const {
+    if (OccupiedCell(x, y, z)) return 0;
+    int k = 1;
+    for (; k < static_cast<int>(block_levels_.size()); ++k) {
+      if (block_occupied_[BlockIndex(k, x, y, z)]) break;
+    }
+    return 1 << (k - 1);
+  }
+  // Where samples stand for different lengths in different cells (a contracted space: far cells'
+  // samples stand for long stretches of world), the length of a sample in each cell, given at the
+  // cell's centre in [0, 1]^3 box coordinates; the occupancy threshold of a cell is then the density
+  // that makes such a sample opacity_threshold opaque. Default: `step` everywhere.
+  void SetSampleLengths(const std::function<float(const float* unit_centre)>& length);
+  // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells, the
+  // density evaluated in parallel batches by `density`.
+  void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
+  double OccupiedFraction() const;
+  // Raw state, for checkpoints.
+  std::vector<float>& density() { return density_; }
+  const std::vector<float>& density() const { return density_; }
+  void RefreshOccupancy();
+
+ private:
+  OccupancyGridConfig config_;
+  Eigen::Vector3f box_min_, box_max_;
+  float density_threshold_;
+  std::vector<float> cell_thresholds_;  // per cell when SetSampleLengths was called
+  std::vector<float> density_;
+  std::vector<uint8_t> occupied_;
+  // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the
+  // block is occupied", at block_occupied_[offset...]. Level 0 (the cells) is occupied_.
+  struct BlockLevel {
+    int blocks = 0;
+    size_t offset = 0;
+  };
+  std::vector<BlockLevel> block_levels_;
+  // Where the level-k block holding cell (x, y, z) sits in block_occupied_.
+  size_t BlockIndex(int k, int x, int y, int z) const {
+    const BlockLevel& level = block_levels_[k];
+    return level.offset + (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
+  }
+  std::vector<uint8_t> block_occupied_;
+  std::vector<uint32_t> visited_;  // cells of the current update (kept to reuse its storage)
+};
+
+}  // namespace nerf
+
+#endif  // NERF_RENDERING_OCCUPANCY_GRID_H_

@@ -1,0 +1,85 @@
+#include "nerf/rendering/occupancy_grid.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+namespace nerf {
+namespace {
+
+// EmptyBlockSize against its definition, checked cell by cell: the largest 2^k
+// such that no cell of the aligned 2^k block around the cell is occupied (0 if
+// the cell is). A resolution that is not a power of two gives partial blocks at
+// the far faces.
+TEST(OccupancyGrid, EmptyBlockSizeIsTheLargestEmptyAlignedBlock) {
+  OccupancyGridConfig config;
+  config.resolution = 40;
+  const int r = config.resolution;
+  OccupancyGrid grid(config, Eigen::Vector3f::Constant(-1), Eigen::Vector3f::Constant(1), 0.01f);
+  std::fill(grid.density().begin(), grid.density().end(), 0.0f);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> cell(0, r - 1);
+  for (int k = 0; k < 6; ++k) grid.density()[(cell(rng) * r + cell(rng)) * r + cell(rng)] = 1e6f;
+  grid.RefreshOccupancy();
+  auto block_empty = [&](int x, int y, int z, int size) {
+    const int x0 = x / size * size, y0 = y / size * size, z0 = z / size * size;
+    for (int c = z0; c < std::min(r, z0 + size); ++c)
+      for (int b = y0; b < std::min(r, y0 + size); ++b)
+        for (int a = x0; a < std::min(r, x0 + size); ++a)
+          if (grid.OccupiedCell(a, b, c)) return false;
+    return true;
+  };
+  int large = 0;
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        int expected = 0;
+        for (int size = 1; size < 2 * r && block_empty(x, y, z, size); size *= 2) expected = size;
+        ASSERT_EQ(grid.EmptyBlockSize(x, y, z), expected) << x << " " << y << " " << z;
+        large += expected >= 8;
+      }
+    }
+  }
+  EXPECT_GT(large, r * r * r / 4);
+  // The whole grid is one empty block when nothing is occupied.
+  std::fill(grid.density().begin(), grid.density().end(), 0.0f);
+  grid.RefreshOccupancy();
+  EXPECT_EQ(grid.EmptyBlockSize(3, 17, 39), 64);
+}
+
+// An update decays every cell and raises the visited ones - those with c % stride == phase and the
+// occupied ones - to the density found there: visited max(decay * old, new), the others decay * old.
+TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
+  OccupancyGridConfig config;
+  config.resolution = 16;
+  config.decay = 0.5;
+  OccupancyGrid grid(config, Eigen::Vector3f::Constant(-1), Eigen::Vector3f::Constant(1), 0.01f);
+  auto constant = [](float value) {
+    return [value](const float*, size_t n, float* density) { std::fill(density, density + n, value); };
+  };
+  // Every cell visited: the initial "unknown" becomes 8 in the half x < 0.5, 0 elsewhere.
+  grid.Update([](const float* p, size_t n, float* density) {
+                for (size_t k = 0; k < n; ++k) density[k] = p[3 * k] < 0.5f ? 8.0f : 0.0f;
+              },
+              1);
+  auto x_of = [](size_t c) { return c % 16; };
+  for (size_t c = 0; c < grid.density().size(); ++c) ASSERT_EQ(grid.density()[c], x_of(c) < 8 ? 8.0f : 0.0f);
+  ASSERT_EQ(grid.OccupiedFraction(), 0.5);
+  const int stride = 8;
+  grid.Update(constant(3.0f), 2, stride, 3);
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    // Occupied: max(0.5 * 8, 3); this phase's empty cells: max(0.5 * 0, 3); the others: 0.5 * 0.
+    const float expected = x_of(c) < 8 ? 4.0f : (c % stride == 3 ? 3.0f : 0.0f);
+    ASSERT_EQ(grid.density()[c], expected) << c;
+  }
+  grid.Update(constant(1.0f), 3, stride, 4);
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    // Occupied: max(0.5 * 4, 1) and max(0.5 * 3, 1); this phase's empty cells max(0, 1); others 0.
+    const float expected = x_of(c) < 8 ? 2.0f : (c % stride == 3 ? 1.5f : (c % stride == 4 ? 1.0f : 0.0f));
+    ASSERT_EQ(grid.density()[c], expected) << c;
+  }
+}
+
+}  // namespace
+}  // namespace nerf
