@@ -7,6 +7,7 @@
 # $OUT). Takes ~40 min per scene.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source bench/score_checkpoint.sh
 data=${DATA:-../shared/data}
 out=${OUT:-bench/results/camera_captures}
 minutes=${MINUTES:-15}
@@ -20,14 +21,6 @@ for scene in ${SCENES:-bonsai}; do
     name=${scene}_$refine
     build/nerf train --data "$out/$scene" -o "$out/$name" --minutes "$minutes" --refine-cameras "$refine" 2>&1 |
       tee "$out/$name.train.log" | grep -vE '^\[train\]'
-    build/nerf eval --checkpoint "$out/$name/final.ckpt" --json > "$out/$name.eval.json"
-    build/nerf eval --checkpoint "$out/$name/final.ckpt" --json --refine-test-poses 2>/dev/null > "$out/$name.eval_fitted.json"
-    python3 - "$out/$name.eval.json" "$out/$name.eval_fitted.json" <<'PY'
-import json, sys
-stored, fitted = (json.load(open(p)) for p in sys.argv[1:3])
-print(f"{sys.argv[1]}: step {stored['step']}, PSNR {stored['psnr']:.2f} dB (SSIM {stored['ssim']:.4f}) with stored "
-      f"test poses, {fitted['psnr']:.2f} dB (SSIM {fitted['ssim']:.4f}) with fitted test poses "
-      f"({fitted['pose_fit_seconds']:.0f} s)")
-PY
+    score_checkpoint "$name" "$out"
   done
 done

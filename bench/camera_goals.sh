@@ -9,6 +9,7 @@
 # cameras against the reference (build/bench/camera_poses compare, after a similarity alignment).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source bench/score_checkpoint.sh
 data=${DATA:-../shared/data}
 out=${OUT:-bench/results/cameras}
 minutes=${MINUTES:-15}
@@ -21,14 +22,7 @@ run() {  # name, scene dir, on|off
   local name=$1 scene=$2 refine=$3
   build/nerf train --data "$scene" -o "$out/$name" --minutes "$minutes" --config "$out/$refine.json" 2>&1 |
     tee "$out/$name.train.log" | grep -vE '^\[train\]'
-  build/nerf eval --checkpoint "$out/$name/final.ckpt" --json > "$out/$name.eval.json"
-  build/nerf eval --checkpoint "$out/$name/final.ckpt" --json --refine-test-poses 2>/dev/null > "$out/$name.eval_fitted.json"
-  python3 - "$out/$name.eval.json" "$out/$name.eval_fitted.json" <<'PY'
-import json, sys
-stored, fitted = (json.load(open(p)) for p in sys.argv[1:3])
-print(f"{sys.argv[1]}: PSNR {stored['psnr']:.2f} dB (SSIM {stored['ssim']:.4f}) with stored test poses, "
-      f"{fitted['psnr']:.2f} dB (SSIM {fitted['ssim']:.4f}) with fitted test poses ({fitted['pose_fit_seconds']:.0f} s)")
-PY
+  score_checkpoint "$name" "$out"
   if [ -f "$out/$name/cameras/poses_bounds.npy" ]; then
     echo "$name refined cameras against the reference: $(build/bench/camera_poses compare "$out/$name/cameras/poses_bounds.npy" "$data/fern/poses_bounds.npy")"
   fi
