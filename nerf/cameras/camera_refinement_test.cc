@@ -29,25 +29,13 @@ Eigen::Matrix4d TestPose() {
   return pose;
 }
 
-RaySpace NdcSpace(const PinholeCamera& camera) {
-  RaySpace space;
-  space.ndc = true;
-  space.near = 0;
-  space.far = 1;
-  space.ndc_width = camera.width;
-  space.ndc_height = camera.height;
-  space.ndc_fx = camera.fx;
-  space.ndc_fy = camera.fy;
-  return space;
-}
-
 TEST(CameraRefinement, ZeroCorrectionGivesTheCameraRay) {
   const PinholeCamera camera = TestCamera();
   const Eigen::Matrix4d pose = TestPose();
   RaySpace box;
   box.near = 2;
   box.far = 6;
-  for (const RaySpace& space : {box, NdcSpace(camera)}) {
+  for (const RaySpace& space : {box, NdcSpaceOf(camera)}) {
     const double zero[kCameraParams] = {0, 0, 0, 0, 0, 0, 0};
     const Ray<float> corrected = CorrectedCameraRay(camera, pose, 10, 40, space, zero);
     const Ray<float> plain = CastRay<float>(CameraRay(camera, pose, 10, 40, space));
@@ -92,7 +80,7 @@ TEST(CameraRefinement, RayJacobianMatchesNumericDifferences) {
   box.near = 2;
   box.far = 6;
   const std::vector<double> p = {0.01, -0.02, 0.015, 0.02, 0.01, -0.03, 0.04};
-  for (const RaySpace& space : {box, NdcSpace(camera)}) {
+  for (const RaySpace& space : {box, NdcSpaceOf(camera)}) {
     ExpectJetMatchesNumericDiff<kCameraParams, kCorrectedRayOutputs>(CorrectedRayFunctor{camera, pose, 12, 33, space},
                                                                      p, 1e-6);
   }

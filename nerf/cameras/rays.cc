@@ -29,4 +29,17 @@ Ray<double> CameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_
   return ray;
 }
 
+RaySpace NdcSpaceOf(const PinholeCamera& camera) {
+  RaySpace space;
+  space.ndc = true;
+  space.near = 0.0;
+  space.far = 1.0;
+  space.ndc_width = camera.width;
+  space.ndc_height = camera.height;
+  space.ndc_fx = camera.fx;
+  space.ndc_fy = camera.fy;
+  space.ndc_near = 1.0;
+  return space;
+}
+
 }  // namespace nerf

@@ -46,6 +46,10 @@ struct RaySpace {
   bool contracted = false;
 };
 
+// The NDC space that `camera` defines (near plane at z = -1, depth in [0, 1]), as forward-facing
+// scenes use it.
+RaySpace NdcSpaceOf(const PinholeCamera& camera);
+
 Ray<double> CameraRay(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam, double i,
                       double j, const RaySpace& space);
 

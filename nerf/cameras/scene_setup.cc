@@ -230,14 +230,7 @@ std::vector<Eigen::Matrix4d> NormalisePoses(const Scene& scene, const SceneSetup
 void SetRaySpace(const Scene& scene, const SceneSetupOptions& options, PreparedScene* prepared) {
   RaySpace& space = prepared->space;
   if (space.ndc) {
-    const PinholeCamera& camera = scene.views.front().camera;
-    space.near = 0.0;
-    space.far = 1.0;
-    space.ndc_width = camera.width;
-    space.ndc_height = camera.height;
-    space.ndc_fx = camera.fx;
-    space.ndc_fy = camera.fy;
-    space.ndc_near = 1.0;
+    space = NdcSpaceOf(scene.views.front().camera);
   } else if (space.contracted) {
     space.near = kUnboundedNear;
     space.far = std::numeric_limits<double>::infinity();

@@ -83,7 +83,7 @@ void FastBatchCameraGradient(const FastFieldLayout& layout, const T* params, con
     RayGradientFromSamples(rays[r], &samples.t[first], samples.counts[r], box, &d_positions[3 * first], d_ray);
     double g[kCorrectedRayOutputs];
     for (int k = 0; k < 6; ++k) g[k] = static_cast<double>(d_ray[k]);
-    for (int k = 0; k < SphericalHarmonics4::kOutputs; ++k) g[6 + k] = static_cast<double>(d_sh[16 * r + k]);
+    for (int k = 0; k < SphericalHarmonics4::kOutputs; ++k) g[6 + k] = static_cast<double>(d_sh[SphericalHarmonics4::kOutputs * r + k]);
     double p[kCameraParams], d_p[kCameraParams];
     corrections->CameraParams(sources.camera[r], p);
     const PreparedView& view = scene.views[sources.view[r]];
