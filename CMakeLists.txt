@@ -44,7 +44,7 @@ function(nerf_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     NERF_DATASETS_DIR="${NERF_DATASETS_DIR}" NERF_SHARED_DATA_DIR="${NERF_SHARED_DATA_DIR}"
-    NERF_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    NERF_BINARY_DIR="${CMAKE_BINARY_DIR}" NERF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set(labels unit)
   if(ARG_LABELS)
     set(labels ${ARG_LABELS})

@@ -7,6 +7,8 @@
 #   clean:     the reference poses; refinement on, then off.
 # Each run: `nerf eval` with the stored poses and with --refine-test-poses, and the refined
 # cameras against the reference (build/bench/camera_poses compare, after a similarity alignment).
+# SET="KEY=VALUE ..." adds options to every run (nerf train --set), e.g.
+# SET="fast.cameras.coarse_to_fine_end=0.3".
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source bench/score_checkpoint.sh
@@ -18,9 +20,13 @@ build/bench/camera_poses perturb "$data/fern" "$out/fern_perturbed"
 echo '{"fast": {"refine_cameras": "off"}}' > "$out/off.json"
 echo '{"fast": {"refine_cameras": "on"}}' > "$out/on.json"
 
+settings=()
+for setting in ${SET:-}; do settings+=(--set "$setting"); done
+
 run() {  # name, scene dir, on|off
   local name=$1 scene=$2 refine=$3
-  build/nerf train --data "$scene" -o "$out/$name" --minutes "$minutes" --config "$out/$refine.json" 2>&1 |
+  build/nerf train --data "$scene" -o "$out/$name" --minutes "$minutes" --config "$out/$refine.json" \
+    ${settings[@]+"${settings[@]}"} 2>&1 |
     tee "$out/$name.train.log" | grep -vE '^\[train\]'
   score_checkpoint "$name" "$out"
   if [ -f "$out/$name/cameras/poses_bounds.npy" ]; then

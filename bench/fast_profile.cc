@@ -1,17 +1,78 @@
 // Profiles the fast model's training step on a Blender or LLFF scene: per-stage wall time, samples
-// per second, and held-out PSNR. Usage:
+// per second, held-out PSNR, and each stage's rate beside the machine's limit for its kind of work
+// (bench/roofline.h). Usage:
 //   fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]
 // Environment overrides for experiments: LOG2T (table size), BATCH (samples per step), DISTORTION
 // (distortion-loss weight), BF16=0/1 (MLP products, nerf/networks/dense_kernels.h).
+#include <omp.h>
+
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <string>
 
+#include "bench/roofline.h"
 #include "datasets/scene_loader.h"
 #include "nerf/models/fast/fast_model.h"
 #include "util/huge_page_malloc.h"
+
+namespace {
+
+std::vector<std::pair<int, int>> Layers(const nerf::MlpLayout& mlp) {
+  std::vector<std::pair<int, int>> out;
+  for (int l = 0; l < mlp.n_layers(); ++l) out.emplace_back(mlp.widths()[l], mlp.widths()[l + 1]);
+  return out;
+}
+
+std::string Giga(double x, const char* what) { return nerf::StrCat(x / 1e9 < 10 ? std::round(x / 1e8) / 10 : std::round(x / 1e9), " G ", what); }
+
+// Each stage's work from the counts of the run, beside the probe of that kind of work. The MLPs'
+// reverse pass is counted as twice their forward (input and weight gradients).
+std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, int steps) {
+  const nerf::FastStepTimings& t = model.timings();
+  const nerf::FastFieldLayout& layout = model.layout();
+  const auto density = Layers(layout.density()), colour = Layers(layout.colour());
+  auto both = density;
+  both.insert(both.end(), colour.begin(), colour.end());
+  const double marched = t.samples, kept = t.samples - t.occluded, levels = layout.grid().config().levels;
+  const size_t table_bytes = layout.grid().n_params() * sizeof(float);
+  const double gemm_density = nerf::GemmProbeGflops(density, 4096), gemm_both = nerf::GemmProbeGflops(both, 4096);
+  const double gemm_peak = nerf::GemmProbeGflops({{1024, 1024}}, 1024);
+  const double gather = nerf::GatherProbeRate(table_bytes), scatter = nerf::ScatterProbeRate(table_bytes);
+  // Adam reads every gradient and updates parameter, m and v where the gradient is not 0 (the last
+  // step's count stands for every step's).
+  const nerf::FloatBuffer& grads = model.last_gradient();
+  const double updated = static_cast<double>(std::count_if(grads.begin(), grads.end(), [](float g) { return g != 0.0f; }));
+  const double adam_bytes = steps * (4.0 * grads.size() + 24.0 * updated);
+  const double stream = nerf::StreamProbeBytesPerSecond(16 * grads.size());
+  const double visibility_flops = marched * nerf::DenseForwardFlops(density);
+  const double field_flops = 3 * kept * nerf::DenseForwardFlops(both);
+  std::vector<nerf::RooflineRow> rows;
+  rows.push_back({"draw rays", t.sample, "-", 0, 0, "", ""});
+  rows.push_back({"march", t.march, nerf::StrCat(std::round(marched / 1e6), " M samples"), marched / t.march / 1e6, 0,
+                  "M samples/s", ""});
+  rows.push_back({"hash encoding", t.encode, Giga(marched * levels * 8, "lookups"), marched * levels * 8 / t.encode / 1e9,
+                  gather / 1e9, "G lookups/s", nerf::StrCat("random gather, ", table_bytes >> 20, " MiB")});
+  rows.push_back({"density MLP, all samples", t.visibility, Giga(visibility_flops, "FLOP"), visibility_flops / t.visibility / 1e9,
+                  gemm_density, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
+  rows.push_back({"loss + MLPs fwd/bwd, kept samples", t.field, Giga(field_flops, "FLOP"), field_flops / t.field / 1e9,
+                  gemm_both, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
+  rows.push_back({"hash scatter", t.hash_backward, Giga(kept * levels * 8, "updates"),
+                  kept * levels * 8 / t.hash_backward / 1e9, scatter / 1e9, "G updates/s",
+                  nerf::StrCat("random read-modify-write, ", table_bytes >> 20, " MiB")});
+  rows.push_back({"Adam", t.adam, Giga(adam_bytes, "B"), adam_bytes / t.adam / 1e9, stream / 1e9, "GB/s",
+                  "streaming copy"});
+  rows.push_back({"occupancy updates", t.occupancy, "-", 0, 0, "", ""});
+  if (t.cameras > 0) rows.push_back({"cameras", t.cameras, "-", 0, 0, "", ""});
+  std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) can run at twice fp32's rate\n",
+              gemm_peak);
+  return rows;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   nerf::ReexecWithHugePageMalloc(argv);  // as the nerf command does
@@ -48,10 +109,13 @@ int main(int argc, char** argv) {
   }
   const double train_seconds = std::chrono::duration<double>(Clock::now() - train_start).count();
   const nerf::FastStepTimings& t = model.timings();
-  std::printf("load %.1f s, train %.1f s: sample %.2f march %.2f field %.2f hash-bwd %.2f cameras %.2f adam %.2f "
-              "occupancy %.2f\n",
-              load_seconds, train_seconds, t.sample, t.march, t.field, t.hash_backward, t.cameras, t.adam, t.occupancy);
+  std::printf("load %.1f s, train %.1f s: sample %.2f march %.2f encode %.2f visibility %.2f field %.2f hash-bwd %.2f "
+              "cameras %.2f adam %.2f occupancy %.2f\n",
+              load_seconds, train_seconds, t.sample, t.march, t.encode, t.visibility, t.field, t.hash_backward, t.cameras,
+              t.adam, t.occupancy);
   std::printf("%.2f M samples/s (training, all stages)\n", t.samples / train_seconds / 1e6);
+  std::printf("\nRoofline of the training steps (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
+              nerf::RooflineTable(TrainingRoofline(model, steps)).c_str());
   const int n_test = argc > 4 ? std::stoi(argv[4]) : 3;
   const std::vector<int> test = prepared.ViewsInSplit(nerf::Split::kTest);
   double mse = 0, render_seconds = 0;

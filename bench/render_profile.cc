@@ -1,6 +1,8 @@
 // Profiles fast-model rendering from a checkpoint: seconds per frame, field evaluations per ray,
 // and where a frame's time goes. Usage:
 //   render_profile CHECKPOINT [n_views] [data_dir]
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/roofline.h"
 #include "nerf/models/fast/fast_model.h"
 #include "nerf/models/seed/render_image.h"
 #include "pipeline/session.h"
@@ -93,6 +96,41 @@ void PrintOccupancyDensities(const std::vector<float>& density, double step) {
   std::printf("\n");
 }
 
+std::vector<std::pair<int, int>> Layers(const nerf::MlpLayout& mlp) {
+  std::vector<std::pair<int, int>> out;
+  for (int l = 0; l < mlp.n_layers(); ++l) out.emplace_back(mlp.widths()[l], mlp.widths()[l + 1]);
+  return out;
+}
+
+// The field's work per frame (the hash encoding and the density MLP of every sample, the colour MLP
+// of the coloured ones) against the time it would take at the probes' rates.
+std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const nerf::FastRenderStats& stats, int n) {
+  const nerf::FastFieldLayout& layout = fast.layout();
+  const auto density = Layers(layout.density()), colour = Layers(layout.colour());
+  const int threads = omp_get_max_threads();
+  const size_t table_bytes = layout.grid().n_params() * sizeof(float);
+  const double lookups = stats.samples / n * layout.grid().config().levels * 8;
+  const double density_flops = stats.samples / n * nerf::DenseForwardFlops(density);
+  const double colour_flops = stats.coloured / n * nerf::DenseForwardFlops(colour);
+  // Thread-seconds at the probes' rates: the probes run on every thread, so their per-thread rate
+  // is the rate over the threads.
+  const double bound = threads * (lookups / nerf::GatherProbeRate(table_bytes) +
+                                  density_flops / (nerf::GemmProbeGflops(density, 4096) * 1e9) +
+                                  colour_flops / (nerf::GemmProbeGflops(colour, 4096) * 1e9));
+  std::vector<nerf::RooflineRow> rows;
+  rows.push_back({"march", stats.march_seconds / n, nerf::StrCat(std::round(stats.samples / n / 1e5) / 10, " M samples"),
+                  stats.samples / stats.march_seconds / 1e6, 0, "M samples/thread-s", ""});
+  nerf::RooflineRow field{"field", stats.field_seconds / n,
+                          nerf::StrCat(std::round(lookups / 1e7) / 100, " G lookups + ",
+                                       std::round((density_flops + colour_flops) / 1e7) / 100, " G FLOP"),
+                          0, 0, "", nerf::StrCat("random gather, ", table_bytes >> 20, " MiB; Eigen fp32 GEMM, same shapes")};
+  field.bound_seconds = bound;
+  rows.push_back(field);
+  rows.push_back({"composite", stats.composite_seconds / n, nerf::StrCat(std::round(stats.composited / n / 1e5) / 10, " M samples"),
+                  stats.composited / stats.composite_seconds / 1e6, 0, "M samples/thread-s", ""});
+  return rows;
+}
+
 // Renders the first n_views held-out views, printing each one's opacity and then the totals.
 void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene, int n_views,
                   nerf::FastRenderStats* stats) {
@@ -120,6 +158,8 @@ void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene,
               n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
               100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples,
               stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n);
+  std::printf("\nRoofline per frame, in thread-seconds (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
+              nerf::RooflineTable(RenderRoofline(fast, *stats, n)).c_str());
 }
 
 // Contracted space: samples beyond the unit cube, and occupied cells inside it (the middle half of

@@ -1,5 +1,5 @@
 add_library(nerf_pipeline config.cc session.cc image_metrics.cc heldout_eval.cc report.cc report_page.cc run_summary.cc video.cc progress.cc
-                          camera_export.cc train_command.cc eval_command.cc render_command.cc poses_command.cc run_command.cc)
+                          camera_export.cc options_command.cc train_command.cc eval_command.cc render_command.cc poses_command.cc run_command.cc)
 target_include_directories(nerf_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(nerf_pipeline PUBLIC nerf_models nerf_sfm nlohmann_json::nlohmann_json
                       PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "datasets/scene.h"
 
@@ -12,23 +13,31 @@ namespace nerf {
 
 using Clock = std::chrono::steady_clock;
 
-// Options given on the command line; empty / negative = not given (the config file or default holds).
+// One option set on the command line: its registry key (pipeline/config.h), its text as typed, and
+// the flag that gave it (--ndc, or --set for any key).
+struct OptionOverride {
+  std::string flag, key, value;
+};
+
+// The command line's configuration: a config file, then options in the order given.
 struct ConfigOverrides {
   std::string config_file;
-  std::string model;
-  double minutes = -1;
-  int64_t steps = -1;
-  std::string ndc, white_background, contract;
-  std::string refine_cameras;  // fast.refine_cameras
-  int downsample = -1;
-  bool half_res = false;
-  int64_t seed = -1;
+  std::vector<OptionOverride> values;
+  bool Has(const std::string& key) const {
+    for (const OptionOverride& o : values) {
+      if (o.key == key) return true;
+    }
+    return false;
+  }
 };
 
 struct TrainArgs {
   std::string data_dir, out_dir;
   ConfigOverrides overrides;
   bool resume = false;
+  // The budget when neither the config file nor the flags set one, and why (the budget preset).
+  double default_minutes = 10;
+  std::string default_minutes_reason = "nerf train's default";
 };
 // Returns 0, or 130 when stopped by Ctrl-C (after saving a checkpoint).
 int RunTrain(const TrainArgs& args, Clock::time_point process_start);
@@ -64,11 +73,14 @@ int RunPoses(const PosesArgs& args);
 struct RunArgs {
   std::string images_dir, out_dir;
   PosesArgs poses;
-  ConfigOverrides overrides;  // minutes: the training budget (default by scene kind, DefaultRunMinutes)
+  ConfigOverrides overrides;  // without a budget, DefaultRunMinutes of the scene's kind
   int frames = 120;
   double video_scale = 1.0;   // video resolution relative to training
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
+
+// `nerf options`: every option with its default, values and help; `markdown`: the README's table.
+int RunOptions(bool markdown);
 // `nerf run`'s training minutes when --minutes and --steps are not given.
 double DefaultRunMinutes(SceneKind kind);
 

@@ -1,7 +1,11 @@
 #include "pipeline/config.h"
 
+#include <algorithm>
 #include <limits>
 #include <set>
+#include <string>
+#include <type_traits>
+#include <vector>
 
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -10,149 +14,54 @@ namespace nerf {
 namespace {
 using json = nlohmann::json;
 
-template <typename Visitor>
-void VisitFastConfig(Visitor& f, FastModelConfig* m) {
-  f.Object("grid", [&](Visitor& g) {
-    g("levels", &m->field.grid.levels, 1, 32);
-    g("features", &m->field.grid.features, 1, 8);
-    g("log2_table_size", &m->field.grid.log2_table_size, 4, 24);
-    g("base_resolution", &m->field.grid.base_resolution, 2, 1 << 16);
-    g("finest_resolution", &m->field.grid.finest_resolution, 2, 1 << 20);
-  });
-  f("density_hidden", &m->field.density_hidden, 1, 1024);
-  f("density_outputs", &m->field.density_outputs, 1, 256);
-  f("colour_hidden", &m->field.colour_hidden, 1, 1024);
-  f("colour_hidden_layers", &m->field.colour_hidden_layers, 0, 16);
-  f("bf16_mlp", &m->field.bf16_mlp);
-  f.Object("occupancy", [&](Visitor& o) {
-    o("resolution", &m->occupancy.resolution, 1, 512);
-    o("decay", &m->occupancy.decay, 0, 1);
-    o("opacity_threshold", &m->occupancy.opacity_threshold, 0, 1);
-    o("update_interval", &m->occupancy.update_interval, 1, 1e6);
-    o("warmup_updates", &m->occupancy.warmup_updates, 0, 1e6);
-    o("update_stride", &m->occupancy.update_stride, 1, 1024);
-  });
-  f("marching_steps", &m->marching_steps, 16, 1 << 16);
-  f("ndc_depth_steps", &m->ndc_depth_steps, 16, 1 << 16);
-  f("outer_lattice_scale", &m->outer_lattice_scale, 1, 64);
-  f("max_samples_per_ray", &m->max_samples_per_ray, 1, 1 << 16);
-  f("batch_samples", &m->batch_samples, 1024, 1 << 24);
-  f("initial_batch_rays", &m->initial_batch_rays, 1, 1 << 20);
-  f("max_batch_rays", &m->max_batch_rays, 1, 1 << 22);
-  f("learning_rate", &m->learning_rate, 0, 10);
-  f("lrate_decay", &m->lrate_decay, 1e-6, 1e9);
-  f("budget_decay", &m->budget_decay, 1e-6, 1);
-  f("adam_beta1", &m->adam_beta1, 0, 1);
-  f("adam_beta2", &m->adam_beta2, 0, 1);
-  f("adam_epsilon", &m->adam_epsilon, 1e-30, 1);
-  f("min_transmittance", &m->min_transmittance, 0, 1);
-  f("random_background", &m->random_background);
-  f("random_background_opaque", &m->random_background_opaque);
-  f("distortion_weight", &m->distortion_weight, 0, 1e3);
-  f("distortion_weight_ndc", &m->distortion_weight_ndc, 0, 1e3);
-  f("distortion_weight_360", &m->distortion_weight_360, 0, 1e3);
-  f("distortion_start_step", &m->distortion_start_step, 0, 1e9);
-  f("refine_cameras", &m->refine_cameras);
-  f.Object("cameras", [&](Visitor& c) {
-    c("learning_rate", &m->cameras.learning_rate, 1e-9, 1);
-    c("final_lr_factor", &m->cameras.final_lr_factor, 1e-9, 1);
-    c("start_step", &m->cameras.start_step, 0, 1e9);
-    c("refine_focal", &m->cameras.refine_focal);
-    c("max_rays", &m->cameras.max_rays, 1, 1 << 22);
-    c("rays_per_camera", &m->cameras.rays_per_camera, 1, 1 << 22);
-  });
-  f("pose_fit_steps", &m->pose_fit_steps, 1, 1e6);
-  f("pose_fit_rays", &m->pose_fit_rays, 1, 1 << 20);
-}
-
-// nerf-pytorch's option names.
-template <typename Visitor>
-void VisitSeedConfig(Visitor& n, NerfModelConfig* m, TrainOptions* t) {
-  n("multires", &m->position.num_frequencies, 0, 32);
-  n("multires_views", &m->direction.num_frequencies, 0, 32);
-  n("netdepth", &m->depth, 1, 64);
-  n("netwidth", &m->width, 2, 4096);
-  n("netdepth_fine", &m->depth_fine, 1, 64);
-  n("netwidth_fine", &m->width_fine, 2, 4096);
-  n("use_viewdirs", &m->use_viewdirs);
-  n("N_samples", &m->n_samples, 2, 4096);
-  n("N_importance", &m->n_importance, 0, 4096);
-  n("lindisp", &m->lindisp);
-  n("raw_noise_std", &m->raw_noise_std, 0, 1e3);
-  n("N_rand", &t->batch_rays, 1, 1 << 20);
-  n("lrate", &t->learning_rate, 0, 10);
-  n("lrate_decay", &t->lrate_decay, 1e-6, 1e9);
-  n("no_batching", &t->no_batching);
-  n("precrop_iters", &t->precrop_iters, 0, 1e9);
-  n("precrop_frac", &t->precrop_frac, 0, 1);
-  n("chunk_rays", &t->chunk_rays, 1, 1 << 16);
-}
-
-// Visits every option once, so that reading and writing cannot drift apart. `v(key, &field, lo, hi)`
-// for numbers, `v(key, &field)` for strings and booleans, `v.Object(key, fn)` for a nested object.
-template <typename Visitor>
-void VisitConfig(Visitor& v, PipelineConfig* c) {
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  v("model", &c->model);
-  v("llff_downsample", &c->llff_downsample, 0, 64);
-  v("blender_half_res", &c->blender_half_res);
-  v("blender_test_skip", &c->blender_test_skip, 1, 1000);
-  v("ndc", &c->ndc);
-  v("white_background", &c->white_background);
-  v("contract", &c->contract);
-  v("bd_factor", &c->bd_factor, 1e-3, 100);
-  v("minutes", &c->minutes, 0, 1e6);
-  v("steps", &c->steps, 0, 1e9);
-  v("eval_every_seconds", &c->eval_every_seconds, 1, kInf);
-  v("eval_views", &c->eval_views, 0, 10000);
-  v("checkpoint_every_seconds", &c->checkpoint_every_seconds, 1, kInf);
-  v("seed", &c->seed, 0, 1e18);
-  v.Object("fast", [&](Visitor& f) { VisitFastConfig(f, &c->fast); });
-  v.Object("nerf", [&](Visitor& n) { VisitSeedConfig(n, &c->nerf, &c->nerf_train); });
-}
-
+// Reads one JSON object through VisitOptions; errors name "source.key".
 class JsonReader {
  public:
   JsonReader(const json& object, std::string where) : object_(object), where_(std::move(where)) {
     if (!object_.is_object()) throw InputError(StrCat(where_, ": expected a JSON object"));
   }
   template <typename T>
-  void operator()(const std::string& key, T* value, double lo, double hi) {
-    seen_.insert(key);
-    if (!object_.contains(key)) return;
-    const json& v = object_[key];
-    if (!v.is_number()) throw InputError(StrCat(where_, ".", key, ": expected a number"));
-    const double x = v.get<double>();
+  void Number(const char* key, T* value, double lo, double hi, const char*) {
+    const json* v = Find(key);
+    if (v == nullptr) return;
+    if (!v->is_number()) throw InputError(StrCat(Path(key), ": expected a number"));
+    const double x = v->get<double>();
     if (!(x >= lo && x <= hi)) {
-      throw InputError(StrCat(where_, ".", key, ": ", x, " is out of range [", lo, ", ", hi, "]"));
+      throw InputError(StrCat(Path(key), ": ", x, " is out of range [", lo, ", ", hi, "]"));
     }
     if constexpr (std::is_integral_v<T>) {
       if (x != static_cast<double>(static_cast<int64_t>(x))) {
-        throw InputError(StrCat(where_, ".", key, ": expected an integer, got ", x));
+        throw InputError(StrCat(Path(key), ": expected an integer, got ", x));
       }
     }
     *value = static_cast<T>(x);
   }
-  void operator()(const std::string& key, std::string* value) {
-    seen_.insert(key);
-    if (!object_.contains(key)) return;
-    if (!object_[key].is_string()) throw InputError(StrCat(where_, ".", key, ": expected a string"));
-    *value = object_[key].get<std::string>();
+  void Choice(const char* key, std::string* value, const std::vector<std::string>& choices, const char*) {
+    const json* v = Find(key);
+    if (v == nullptr) return;
+    if (!v->is_string()) throw InputError(StrCat(Path(key), ": expected a string"));
+    const std::string text = v->get<std::string>();
+    if (std::find(choices.begin(), choices.end(), text) == choices.end()) {
+      throw InputError(StrCat(Path(key), ": expected ", Alternatives(choices), ", got '", text, "'"));
+    }
+    *value = text;
   }
-  void operator()(const std::string& key, bool* value) {
-    seen_.insert(key);
-    if (!object_.contains(key)) return;
-    if (!object_[key].is_boolean()) throw InputError(StrCat(where_, ".", key, ": expected true or false"));
-    *value = object_[key].get<bool>();
+  void Flag(const char* key, bool* value, const char*) {
+    const json* v = Find(key);
+    if (v == nullptr) return;
+    if (!v->is_boolean()) throw InputError(StrCat(Path(key), ": expected true or false"));
+    *value = v->get<bool>();
   }
   template <typename F>
-  void Object(const std::string& key, F&& visit) {
-    seen_.insert(key);
-    if (!object_.contains(key)) return;
-    JsonReader nested(object_[key], StrCat(where_, ".", key));
+  void Object(const char* key, F&& visit) {
+    const json* v = Find(key);
+    if (v == nullptr) return;
+    JsonReader nested(*v, Path(key));
     visit(nested);
     nested.Finish();
   }
+  // Marks `key` as known without reading it (a record, not an option).
+  void Skip(const char* key) { seen_.insert(key); }
   void Finish() const {
     for (auto it = object_.begin(); it != object_.end(); ++it) {
       if (!seen_.count(it.key())) throw InputError(StrCat(where_, ": unknown option '", it.key(), "'"));
@@ -160,6 +69,12 @@ class JsonReader {
   }
 
  private:
+  const json* Find(const char* key) {
+    seen_.insert(key);
+    return object_.contains(key) ? &object_[key] : nullptr;
+  }
+  std::string Path(const char* key) const { return where_.empty() ? key : StrCat(where_, ".", key); }
+
   const json& object_;
   std::string where_;
   std::set<std::string> seen_;
@@ -169,11 +84,13 @@ class JsonWriter {
  public:
   explicit JsonWriter(json* out) : out_(out) {}
   template <typename T>
-  void operator()(const std::string& key, T* value, double, double) { (*out_)[key] = *value; }
-  void operator()(const std::string& key, std::string* value) { (*out_)[key] = *value; }
-  void operator()(const std::string& key, bool* value) { (*out_)[key] = *value; }
+  void Number(const char* key, T* value, double, double, const char*) { (*out_)[key] = *value; }
+  void Choice(const char* key, std::string* value, const std::vector<std::string>&, const char*) {
+    (*out_)[key] = *value;
+  }
+  void Flag(const char* key, bool* value, const char*) { (*out_)[key] = *value; }
   template <typename F>
-  void Object(const std::string& key, F&& visit) {
+  void Object(const char* key, F&& visit) {
     json nested = json::object();
     JsonWriter writer(&nested);
     visit(writer);
@@ -184,15 +101,35 @@ class JsonWriter {
   json* out_;
 };
 
+json PresetsToJson(const std::vector<AppliedPreset>& presets) {
+  json out = json::array();
+  for (const AppliedPreset& p : presets) out.push_back({{"name", p.name}, {"reason", p.reason}, {"values", p.values}});
+  return out;
+}
+
+std::vector<AppliedPreset> PresetsFromJson(const json& in, const std::string& source) {
+  if (!in.is_array()) throw InputError(StrCat(source, ".presets: expected an array"));
+  std::vector<AppliedPreset> out;
+  for (const json& p : in) {
+    if (!p.is_object() || !p.contains("name") || !p.contains("reason") || !p.contains("values")) {
+      throw InputError(StrCat(source, ".presets: expected objects with name, reason and values"));
+    }
+    out.push_back({p["name"].get<std::string>(), p["reason"].get<std::string>(), p["values"]});
+  }
+  return out;
+}
+
+// A table cell: pipes escaped.
+std::string Cell(const std::string& text) {
+  std::string out;
+  for (char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+  return out;
+}
+
 }  // namespace
 
 void PipelineConfig::Check() const {
-  if (model != "fast" && model != "nerf") {
-    throw InputError(StrCat("model: expected fast or nerf, got '", model, "'"));
-  }
-  ParseToggle(ndc, "ndc");
-  ParseToggle(white_background, "white_background");
-  ParseToggle(contract, "contract");
+  CheckOptionValues(*this);
   if (minutes > 0 && steps > 0) throw InputError("give either minutes or steps, not both");
   fast.Check();
   try {
@@ -203,10 +140,22 @@ void PipelineConfig::Check() const {
   nerf_train.Check();
 }
 
+std::vector<OptionInfo> ListConfigOptions() { return ListOptions(PipelineConfig{}); }
+
+std::string OptionTableMarkdown() {
+  std::string out = "| option | default | values | what it sets |\n| --- | --- | --- | --- |\n";
+  for (const OptionInfo& o : ListConfigOptions()) {
+    out += StrCat("| `", o.key, "` | ", Cell(o.default_value), " | ", Cell(o.Values()), " | ", Cell(o.help), " |\n");
+  }
+  return out;
+}
+
 void ApplyConfigJson(const json& object, const std::string& source, PipelineConfig* config) {
   JsonReader reader(object, source);
-  VisitConfig(reader, config);
+  VisitOptions(reader, config);
+  reader.Skip("presets");
   reader.Finish();
+  if (object.contains("presets")) config->presets = PresetsFromJson(object["presets"], source);
   config->fast.seed = config->seed;
   config->nerf_train.seed = config->seed;
 }
@@ -215,35 +164,80 @@ json ConfigToJson(const PipelineConfig& config) {
   json out = json::object();
   JsonWriter writer(&out);
   PipelineConfig copy = config;
-  VisitConfig(writer, &copy);
+  VisitOptions(writer, &copy);
+  out["presets"] = PresetsToJson(config.presets);
   return out;
 }
 
-PipelineConfig LoadConfigFile(const std::string& path) {
-  json object;
-  try {
-    object = json::parse(ReadFileToString(path));
-  } catch (const json::exception& e) {
-    throw InputError(StrCat(path, ": invalid JSON (", e.what(), ")"));
+const OptionInfo& FindOption(const std::vector<OptionInfo>& options, const std::string& key) {
+  for (const OptionInfo& o : options) {
+    if (o.key == key) return o;
   }
-  PipelineConfig config;
-  ApplyConfigJson(object, path, &config);
-  return config;
+  throw InputError(StrCat("unknown option '", key, "' (nerf options lists them)"));
 }
 
-void ApplySeedModelDefaults(SceneKind kind, PipelineConfig* config) {
-  // configs/fern.txt and configs/lego.txt of nerf-pytorch.
-  NerfModelConfig& m = config->nerf;
-  TrainOptions& t = config->nerf_train;
-  m.n_samples = 64;
-  m.n_importance = kind == SceneKind::kSynthetic ? 128 : 64;
-  m.use_viewdirs = true;
-  m.raw_noise_std = kind == SceneKind::kSynthetic ? 0.0 : 1.0;
-  t.batch_rays = 1024;
-  t.lrate_decay = kind == SceneKind::kSynthetic ? 500 : 250;
-  t.no_batching = kind == SceneKind::kSynthetic;
-  t.precrop_iters = kind == SceneKind::kSynthetic ? 500 : 0;
-  t.precrop_frac = 0.5;
+void ApplyOptionText(const std::string& key, const std::string& text, const std::string& source,
+                     PipelineConfig* config) {
+  try {
+    const std::vector<OptionInfo> options = ListConfigOptions();
+    const OptionInfo& info = FindOption(options, key);
+    json value;
+    if (info.kind == OptionInfo::Kind::kChoice) {
+      value = text;
+    } else if (info.kind == OptionInfo::Kind::kFlag) {
+      if (text != "true" && text != "false") throw InputError(StrCat(key, ": expected true or false, got '", text, "'"));
+      value = text == "true";
+    } else {
+      size_t used = 0;
+      double x = 0;
+      try {
+        x = std::stod(text, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || used != text.size()) throw InputError(StrCat(key, ": expected a number, got '", text, "'"));
+      value = x;
+    }
+    // {"fast": {"grid": {"levels": 8}}} from fast.grid.levels.
+    json object = value;
+    std::string path = key;
+    for (size_t dot = path.rfind('.'); dot != std::string::npos; dot = path.rfind('.')) {
+      object = json{{path.substr(dot + 1), object}};
+      path.resize(dot);
+    }
+    object = json{{path, object}};
+    ApplyConfigJson(object, "", config);
+  } catch (const InputError& e) {
+    throw InputError(StrCat(source, ": ", e.what()));
+  }
+}
+
+std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string& model) {
+  if (model != "nerf") return {};
+  // configs/lego.txt and configs/fern.txt of nerf-pytorch.
+  if (format_kind == SceneKind::kSynthetic) {
+    return {{"nerf-pytorch lego",
+             "the seed model on a Blender scene trains with nerf-pytorch's settings for its synthetic scenes",
+             {{"nerf",
+               {{"N_samples", 64}, {"N_importance", 128}, {"use_viewdirs", true}, {"raw_noise_std", 0.0},
+                {"N_rand", 1024}, {"lrate_decay", 500}, {"no_batching", true}, {"precrop_iters", 500},
+                {"precrop_frac", 0.5}}}}}};
+  }
+  return {{"nerf-pytorch fern",
+           "the seed model on an LLFF scene trains with nerf-pytorch's settings for its forward-facing scenes",
+           {{"nerf",
+             {{"N_samples", 64}, {"N_importance", 64}, {"use_viewdirs", true}, {"raw_noise_std", 1.0},
+              {"N_rand", 1024}, {"lrate_decay", 250}, {"no_batching", false}, {"precrop_iters", 0},
+              {"precrop_frac", 0.5}}}}}};
+}
+
+AppliedPreset BudgetPreset(double default_minutes, const std::string& why) {
+  return {"budget", StrCat("neither minutes nor steps was given: ", why), {{"minutes", default_minutes}}};
+}
+
+void ApplyPreset(const AppliedPreset& preset, PipelineConfig* config) {
+  ApplyConfigJson(preset.values, "preset " + preset.name, config);
+  config->presets.push_back(preset);
 }
 
 }  // namespace nerf

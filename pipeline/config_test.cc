@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+#include <string>
+#include <vector>
+
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/test_util.h"
 
@@ -37,6 +42,101 @@ TEST(PipelineConfig, RejectsUnknownKeysAndBadValues) {
   config.minutes = 1;
   config.steps = 10;
   EXPECT_INPUT_ERROR(config.Check(), "either minutes or steps");
+}
+
+TEST(OptionRegistry, EveryDefaultLiesInItsOwnRangeAndEveryOptionHasHelp) {
+  EXPECT_NO_THROW(PipelineConfig{}.Check());
+  std::set<std::string> keys;
+  for (const OptionInfo& o : ListConfigOptions()) {
+    EXPECT_TRUE(keys.insert(o.key).second) << "twice: " << o.key;
+    EXPECT_FALSE(o.help.empty()) << o.key;
+    if (o.kind == OptionInfo::Kind::kNumber || o.kind == OptionInfo::Kind::kInteger) EXPECT_LE(o.lo, o.hi) << o.key;
+  }
+  // Spot checks against the structs' initial values and the JSON layout.
+  const std::vector<OptionInfo> options = ListConfigOptions();
+  EXPECT_EQ(FindOption(options, "fast.grid.levels").default_value, "16");
+  EXPECT_EQ(FindOption(options, "fast.grid.levels").Values(), "integer in [1, 32]");
+  EXPECT_EQ(FindOption(options, "fast.adam_epsilon").default_value, "1e-15");
+  EXPECT_EQ(FindOption(options, "ndc").Values(), "auto, on or off");
+  EXPECT_EQ(FindOption(options, "nerf.N_rand").default_value, "1024");
+  EXPECT_EQ(options.size(), ConfigToJson(PipelineConfig{}).flatten().size() - 1);  // - the presets record
+}
+
+TEST(OptionRegistry, StructChecksUseTheRegistryRanges) {
+  FastModelConfig fast;
+  fast.field.grid.levels = 0;
+  EXPECT_INPUT_ERROR(fast.Check(), "grid.levels: 0 is out of range [1, 32]");
+  fast = FastModelConfig{};
+  fast.cameras.learning_rate = 0;
+  EXPECT_INPUT_ERROR(fast.Check(), "cameras.learning_rate: 0 is out of range");
+  fast = FastModelConfig{};
+  fast.refine_cameras = "maybe";
+  EXPECT_INPUT_ERROR(fast.Check(), "refine_cameras: expected auto, on or off, got 'maybe'");
+  fast = FastModelConfig{};
+  fast.initial_batch_rays = 8192;
+  fast.max_batch_rays = 4096;
+  EXPECT_INPUT_ERROR(fast.Check(), "initial_batch_rays <= max_batch_rays");  // a rule across fields
+  TrainOptions train;
+  train.precrop_frac = 0;
+  EXPECT_INPUT_ERROR(train.Check(), "precrop_frac: 0 is out of range");
+}
+
+TEST(OptionRegistry, CommandLineTextSetsNestedKeysAndNamesTheFlagInErrors) {
+  PipelineConfig config;
+  ApplyOptionText("fast.grid.levels", "8", "--set fast.grid.levels=8", &config);
+  EXPECT_EQ(config.fast.field.grid.levels, 8);
+  ApplyOptionText("fast.cameras.refine_focal", "false", "--set", &config);
+  EXPECT_FALSE(config.fast.cameras.refine_focal);
+  ApplyOptionText("ndc", "off", "--ndc off", &config);
+  EXPECT_EQ(config.ndc, "off");
+  ApplyOptionText("nerf.lrate", "1e-3", "--set", &config);
+  EXPECT_DOUBLE_EQ(config.nerf_train.learning_rate, 1e-3);
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.lerning_rate", "1", "--set fast.lerning_rate=1", &config),
+                     "--set fast.lerning_rate=1: unknown option 'fast.lerning_rate'");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.grid.levels", "eight", "--set fast.grid.levels=eight", &config),
+                     "fast.grid.levels: expected a number, got 'eight'");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.grid.levels", "8x", "--set", &config), "expected a number");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.grid.levels", "100", "--set fast.grid.levels=100", &config),
+                     "--set fast.grid.levels=100: fast.grid.levels: 100 is out of range [1, 32]");
+  EXPECT_INPUT_ERROR(ApplyOptionText("steps", "2.5", "--steps 2.5", &config), "steps: expected an integer");
+  EXPECT_INPUT_ERROR(ApplyOptionText("bf16", "yes", "--set", &config), "unknown option 'bf16'");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.bf16_mlp", "yes", "--set", &config), "expected true or false");
+}
+
+TEST(ScenePresets, SeedModelGetsNerfPytorchSettingsPerFormatRecordedWithTheirReason) {
+  EXPECT_TRUE(ScenePresets(SceneKind::kSynthetic, "fast").empty());
+  PipelineConfig lego;
+  for (const AppliedPreset& p : ScenePresets(SceneKind::kSynthetic, "nerf")) ApplyPreset(p, &lego);
+  EXPECT_EQ(lego.nerf_train.lrate_decay, 500);
+  EXPECT_TRUE(lego.nerf_train.no_batching);
+  EXPECT_EQ(lego.nerf.n_importance, 128);
+  PipelineConfig fern;
+  for (const AppliedPreset& p : ScenePresets(SceneKind::kForwardFacing, "nerf")) ApplyPreset(p, &fern);
+  EXPECT_EQ(fern.nerf_train.lrate_decay, 250);
+  EXPECT_EQ(fern.nerf.raw_noise_std, 1.0);
+  ApplyPreset(BudgetPreset(7, "nerf run's default for a forward-facing scene"), &fern);
+  EXPECT_EQ(fern.minutes, 7);
+  // config.json holds the record, and reading it back keeps it.
+  const json written = ConfigToJson(fern);
+  ASSERT_EQ(written["presets"].size(), 2u);
+  EXPECT_EQ(written["presets"][0]["name"], "nerf-pytorch fern");
+  EXPECT_EQ(written["presets"][0]["values"]["nerf"]["lrate_decay"], 250);
+  EXPECT_NE(written["presets"][1]["reason"].get<std::string>().find("nerf run's default"), std::string::npos);
+  PipelineConfig back;
+  ApplyConfigJson(written, "config.json", &back);
+  EXPECT_EQ(ConfigToJson(back), written);
+  EXPECT_INPUT_ERROR(ApplyConfigJson(json::parse(R"({"presets": 3})"), "c.json", &back), "c.json.presets");
+}
+
+// The README's option table is the registry's (`nerf options --markdown`), so they cannot drift.
+TEST(OptionRegistry, ReadmeTableIsTheRegistrys) {
+  const std::string readme = ReadFileToString(std::string(NERF_SOURCE_DIR) + "/README.md");
+  const std::string begin = "<!-- options table: nerf options --markdown -->\n", end = "<!-- end of options table -->";
+  const size_t from = readme.find(begin), to = readme.find(end);
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  EXPECT_EQ(readme.substr(from + begin.size(), to - from - begin.size()), OptionTableMarkdown())
+      << "regenerate README's table with: build/nerf options --markdown";
 }
 
 }  // namespace

@@ -2,41 +2,65 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "pipeline/commands.h"
+#include "pipeline/config.h"
 #include "util/error.h"
 #include "util/huge_page_malloc.h"
 
 namespace {
 
+// A flag that sets one option of the registry (pipeline/config.h): its help, range or choices and
+// default come from there. `flag_min`, where given, raises the range's lower end for the flag (a
+// budget of 0 means "not given" in a config file, but a flag that gives one must give it).
+CLI::Option* AddOptionFlag(CLI::App* app, const std::string& flag, const std::string& key, nerf::ConfigOverrides* o,
+                           std::optional<double> flag_min = std::nullopt) {
+  static const std::vector<nerf::OptionInfo> registry = nerf::ListConfigOptions();
+  const nerf::OptionInfo& info = nerf::FindOption(registry, key);
+  const std::string help = info.help + " [" + key + ": " + info.Values() + ", default " + info.default_value + "]";
+  if (info.kind == nerf::OptionInfo::Kind::kFlag) {
+    return app->add_flag_callback(flag, [o, flag, key] { o->values.push_back({flag, key, "true"}); }, help);
+  }
+  CLI::Option* option = app->add_option_function<std::string>(
+      flag, [o, flag, key](const std::string& value) { o->values.push_back({flag, key, value}); }, help);
+  if (info.kind == nerf::OptionInfo::Kind::kChoice) return option->check(CLI::IsMember(info.choices));
+  return option->check(CLI::Range(flag_min.value_or(info.lo), info.hi));
+}
+
 void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget) {
-  app->add_option("--config", o->config_file, "JSON file setting any option (see README)")->check(CLI::ExistingFile);
-  app->add_option("--model", o->model, "fast (hash grid, default) or nerf (the paper's MLP)")
-      ->check(CLI::IsMember({"fast", "nerf"}));
+  app->add_option("--config", o->config_file, "JSON file setting any option (nerf options lists them)")
+      ->check(CLI::ExistingFile);
   if (with_budget) {
-    auto* minutes = app->add_option("--minutes", o->minutes,
-                                    "wall-clock budget from process start, in (0, 1e6] (default: train 10; run 7, "
-                                    "or 12 for a 360 capture)")
-                        ->check(CLI::Range(1e-3, 1e6));
-    auto* steps = app->add_option("--steps", o->steps, "number of training steps instead of a time budget, >= 1")
-                      ->check(CLI::Range(int64_t{1}, int64_t{1000000000}));
+    CLI::Option* minutes = AddOptionFlag(app, "--minutes", "minutes", o, 1e-3);
+    CLI::Option* steps = AddOptionFlag(app, "--steps", "steps", o, 1);
     minutes->excludes(steps);
     steps->excludes(minutes);
   }
-  app->add_option("--ndc", o->ndc, "NDC rays: auto (forward-facing scenes), on, off")
-      ->check(CLI::IsMember({"auto", "on", "off"}));
-  app->add_option("--white-bkgd", o->white_background, "white background: auto (RGBA data), on, off")
-      ->check(CLI::IsMember({"auto", "on", "off"}));
-  app->add_option("--contract", o->contract,
-                  "contracted unbounded space: auto (360 captures of opaque photos), on, off")
-      ->check(CLI::IsMember({"auto", "on", "off"}));
-  app->add_option("--refine-cameras", o->refine_cameras,
-                  "fast model: refine the training cameras with the field: auto (off), on, off")
-      ->check(CLI::IsMember({"auto", "on", "off"}));
-  app->add_option("--downsample", o->downsample, "LLFF: read images_N (default 8 where present)")
-      ->check(CLI::Range(1, 64));
-  app->add_flag("--half-res", o->half_res, "Blender: train at half resolution");
-  app->add_option("--seed", o->seed, "random seed (default 0)")->check(CLI::NonNegativeNumber);
+  AddOptionFlag(app, "--model", "model", o);
+  AddOptionFlag(app, "--ndc", "ndc", o);
+  AddOptionFlag(app, "--white-bkgd", "white_background", o);
+  AddOptionFlag(app, "--contract", "contract", o);
+  AddOptionFlag(app, "--refine-cameras", "fast.refine_cameras", o);
+  AddOptionFlag(app, "--downsample", "llff_downsample", o);
+  AddOptionFlag(app, "--half-res", "blender_half_res", o);
+  AddOptionFlag(app, "--seed", "seed", o);
+  app->add_option_function<std::vector<std::string>>(
+      "--set",
+      [o](const std::vector<std::string>& settings) {
+        for (const std::string& setting : settings) {
+          const size_t equals = setting.find('=');
+          if (equals == std::string::npos || equals == 0) {
+            throw CLI::ValidationError("--set", "expected KEY=VALUE, got '" + setting + "'");
+          }
+          o->values.push_back({"--set", setting.substr(0, equals), setting.substr(equals + 1)});
+        }
+      },
+      "KEY=VALUE: any option by its key, e.g. fast.learning_rate=0.005 (repeatable; nerf options lists them)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
 }
 
 void AddPoseOptions(CLI::App* cmd, nerf::PosesArgs* target) {
@@ -96,6 +120,12 @@ CLI::App* AddEvalCommand(CLI::App* app, nerf::EvalArgs* eval) {
   return cmd;
 }
 
+CLI::App* AddOptionsCommand(CLI::App* app, bool* markdown) {
+  auto* cmd = app->add_subcommand("options", "every training option: key, default, values and what it sets");
+  cmd->add_flag("--markdown", *markdown, "as the README's table");
+  return cmd;
+}
+
 CLI::App* AddRenderCommand(CLI::App* app, nerf::RenderArgs* render) {
   auto* cmd = app->add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
   cmd->add_option("--checkpoint", render->checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
@@ -130,6 +160,8 @@ int main(int argc, char** argv) {
   CLI::App* train_cmd = AddTrainCommand(&app, &train);
   CLI::App* eval_cmd = AddEvalCommand(&app, &eval);
   CLI::App* render_cmd = AddRenderCommand(&app, &render);
+  bool markdown = false;
+  CLI::App* options_cmd = AddOptionsCommand(&app, &markdown);
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return nerf::RunEndToEnd(run, process_start);
@@ -137,6 +169,7 @@ int main(int argc, char** argv) {
     if (*train_cmd) return nerf::RunTrain(train, process_start);
     if (*eval_cmd) return nerf::RunEval(eval);
     if (*render_cmd) return nerf::RunRender(render);
+    if (*options_cmd) return nerf::RunOptions(markdown);
   } catch (const nerf::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -10,6 +10,7 @@
 #include "pipeline/run_summary.h"
 #include "pipeline/session.h"
 #include "util/atomic_file.h"
+#include "util/error.h"
 
 namespace nerf {
 namespace fs = std::filesystem;
@@ -37,13 +38,12 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   train.data_dir = scene_dir;
   train.out_dir = train_dir;
   train.overrides = args.overrides;
-  if (train.overrides.minutes < 0 && train.overrides.steps < 0) {
+  {
     SceneLoadOptions load;
     load.llff.load_images = false;
     const SceneKind kind = LoadScene(scene_dir, load).kind;
-    train.overrides.minutes = DefaultRunMinutes(kind);
-    std::printf("Training budget: %.0f minutes (default for a %s scene; --minutes sets it)\n", train.overrides.minutes,
-                SceneKindName(kind));
+    train.default_minutes = DefaultRunMinutes(kind);
+    train.default_minutes_reason = StrCat("nerf run's default for a ", SceneKindName(kind), " scene");
   }
   // The training budget counts from the start of training, not of the whole run.
   const int trained = RunTrain(train, Clock::now());

@@ -28,10 +28,9 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-// Defaults, then the scene kind's seed-model defaults, then the config file, then the flags.
-PipelineConfig BuildConfig(const ConfigOverrides& o, SceneKind kind) {
-  PipelineConfig config;
-  ApplySeedModelDefaults(kind, &config);
+// The config file, then the command line's options in the order given; a budget given on the
+// command line replaces the other kind of budget.
+void ApplyOverrides(const ConfigOverrides& o, PipelineConfig* config) {
   if (!o.config_file.empty()) {
     json object;
     try {
@@ -39,26 +38,31 @@ PipelineConfig BuildConfig(const ConfigOverrides& o, SceneKind kind) {
     } catch (const json::exception& e) {
       throw InputError(StrCat(o.config_file, ": invalid JSON (", e.what(), ")"));
     }
-    ApplyConfigJson(object, o.config_file, &config);
+    const std::vector<AppliedPreset> presets = config->presets;  // a file's record is not this run's
+    ApplyConfigJson(object, o.config_file, config);
+    config->presets = presets;
   }
-  if (!o.model.empty()) config.model = o.model;
-  if (o.minutes >= 0) {
-    config.minutes = o.minutes;
-    if (o.steps < 0) config.steps = 0;
+  for (const OptionOverride& value : o.values) {
+    ApplyOptionText(value.key, value.value, value.flag == "--set" ? StrCat("--set ", value.key, "=", value.value)
+                                                                  : StrCat(value.flag, " ", value.value),
+                    config);
   }
-  if (o.steps >= 0) {
-    config.steps = o.steps;
-    if (o.minutes < 0) config.minutes = 0;
+  if (o.Has("minutes") && !o.Has("steps")) config->steps = 0;
+  if (o.Has("steps") && !o.Has("minutes")) config->minutes = 0;
+  config->fast.seed = config->nerf_train.seed = config->seed;
+}
+
+// Defaults, then the presets for the data format and model, then the config file and the flags,
+// then the budget preset if neither gave a budget.
+PipelineConfig BuildConfig(const TrainArgs& args, SceneKind format_kind) {
+  PipelineConfig given;  // the model comes from the file or the flags
+  ApplyOverrides(args.overrides, &given);
+  PipelineConfig config;
+  for (const AppliedPreset& preset : ScenePresets(format_kind, given.model)) ApplyPreset(preset, &config);
+  ApplyOverrides(args.overrides, &config);
+  if (config.minutes <= 0 && config.steps <= 0) {
+    ApplyPreset(BudgetPreset(args.default_minutes, args.default_minutes_reason), &config);
   }
-  if (!o.ndc.empty()) config.ndc = o.ndc;
-  if (!o.white_background.empty()) config.white_background = o.white_background;
-  if (!o.contract.empty()) config.contract = o.contract;
-  if (!o.refine_cameras.empty()) config.fast.refine_cameras = o.refine_cameras;
-  if (o.downsample >= 0) config.llff_downsample = o.downsample;
-  if (o.half_res) config.blender_half_res = true;
-  if (o.seed >= 0) config.seed = static_cast<uint64_t>(o.seed);
-  config.fast.seed = config.nerf_train.seed = config.seed;
-  if (config.minutes <= 0 && config.steps <= 0) config.minutes = 10;  // stated in --help
   config.Check();
   return config;
 }
@@ -166,14 +170,11 @@ class HeldOutCurve {
 void RefuseOverridesOnResume(const ConfigOverrides& o) {
   std::vector<std::string> given;
   if (!o.config_file.empty()) given.push_back("--config");
-  if (!o.model.empty()) given.push_back("--model");
-  if (!o.ndc.empty()) given.push_back("--ndc");
-  if (!o.white_background.empty()) given.push_back("--white-bkgd");
-  if (!o.contract.empty()) given.push_back("--contract");
-  if (!o.refine_cameras.empty()) given.push_back("--refine-cameras");
-  if (o.downsample >= 0) given.push_back("--downsample");
-  if (o.half_res) given.push_back("--half-res");
-  if (o.seed >= 0) given.push_back("--seed");
+  for (const OptionOverride& value : o.values) {
+    if (value.key == "minutes" || value.key == "steps") continue;
+    const std::string flag = value.flag == "--set" ? StrCat("--set ", value.key) : value.flag;
+    if (std::find(given.begin(), given.end(), flag) == given.end()) given.push_back(flag);
+  }
   if (given.empty()) return;
   std::string list;
   for (const std::string& flag : given) list += (list.empty() ? "" : ", ") + flag;
@@ -190,15 +191,13 @@ PipelineConfig RunConfig(const TrainArgs& args, const std::string& last_path, co
   if (!args.resume) {
     // The data format picks the seed model's defaults (nerf-pytorch's fern or lego config).
     const SceneFormat format = DetectSceneFormat(args.data_dir);
-    return BuildConfig(args.overrides,
-                       format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing);
+    return BuildConfig(args, format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing);
   }
   CheckInput(fs::exists(last_path), last_path, "no checkpoint to resume from");
   *resumed = LoadCheckpoint(last_path);
   const CheckpointInfo info = ParseCheckpointMetadata(*resumed, last_path);
   PipelineConfig config = info.config;
-  if (args.overrides.minutes >= 0) config.minutes = args.overrides.minutes, config.steps = 0;
-  if (args.overrides.steps >= 0) config.steps = args.overrides.steps, config.minutes = 0;
+  ApplyOverrides(args.overrides, &config);  // only the budget (RefuseOverridesOnResume)
   config.Check();
   std::printf("Resuming from %s: step %lld of the run on %s; budget %s\n", last_path.c_str(),
               static_cast<long long>(resumed->step), info.data_dir.c_str(),
@@ -232,6 +231,9 @@ class TrainingRun {
         curve_(loaded_.prepared, config_, report_dir_),
         metadata_(CheckpointMetadata(config_, loaded_)) {
     if (args.resume) model_->LoadState(resumed_);
+    for (const AppliedPreset& preset : config_.presets) {
+      std::printf("Preset %s: %s (%s)\n", preset.name.c_str(), preset.values.dump().c_str(), preset.reason.c_str());
+    }
     std::printf("Model: %s\n", model_->Describe().c_str());
     std::fflush(stdout);
     std::printf("Held-out curve: %s\n", curve_.Description().c_str());

@@ -29,13 +29,7 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
   return out;
 }
 
-void CameraRefinementOptions::Check() const {
-  if (!(learning_rate > 0 && learning_rate <= 1)) throw InputError("cameras.learning_rate must be in (0, 1]");
-  if (start_step < 0) throw InputError("cameras.start_step must be >= 0");
-  if (max_rays < 1) throw InputError("cameras.max_rays must be >= 1");
-  if (rays_per_camera < 1) throw InputError("cameras.rays_per_camera must be >= 1");
-  if (!(final_lr_factor > 0 && final_lr_factor <= 1)) throw InputError("cameras.final_lr_factor must be in (0, 1]");
-}
+void CameraRefinementOptions::Check() const { CheckOptionValues(*this); }
 
 CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
     : n_cameras_(n_cameras),
@@ -91,6 +85,30 @@ bool CameraCorrections::Step(double progress, int rays) {
     for (int i = 0; i < 6; ++i) params_[6 * k + i] -= static_cast<float>(mean[i] / n_cameras_);
   }
   return true;
+}
+
+std::vector<float> CoarseToFineWeights(int levels, double progress, double end) {
+  if (end <= 0 || progress >= end) return {};
+  const double alpha = (levels - 1) * std::max(0.0, progress) / end;
+  std::vector<float> weights(levels);
+  for (int l = 0; l < levels; ++l) {
+    const double open = std::clamp(alpha - l + 1, 0.0, 1.0);
+    weights[l] = static_cast<float>((1 - std::cos(M_PI * open)) / 2);
+  }
+  return weights;
+}
+
+void CameraCorrections::AppendUpdateState(std::vector<float>* out) const {
+  // Floats hold these counts exactly up to 2^24, far beyond a run's steps and rays per update.
+  out->push_back(static_cast<float>(adam_.step()));
+  out->push_back(static_cast<float>(update_rays_));
+  for (double g : update_grads_) out->push_back(static_cast<float>(g));
+}
+
+void CameraCorrections::LoadUpdateState(const float* in) {
+  adam_.set_step(static_cast<int64_t>(in[0]));
+  update_rays_ = static_cast<long long>(in[1]);
+  for (size_t i = 0; i < update_grads_.size(); ++i) update_grads_[i] = in[kUpdateStateHeader + i];
 }
 
 }  // namespace nerf

@@ -32,6 +32,7 @@
 #include "datasets/scene.h"
 #include "nerf/cameras/rays.h"
 #include "nerf/core/kernels.h"
+#include "nerf/core/options.h"
 #include "nerf/encodings/spherical_harmonics.h"
 #include "nerf/optim/adam.h"
 
@@ -107,8 +108,27 @@ struct CameraRefinementOptions {
   // one step's gradient of a camera is mostly noise, and Adam, which normalises the step, would
   // move an exact camera by about the step size each time.
   int rays_per_camera = 200;
-  void Check() const;  // throws InputError
+  // Coarse-to-fine (BARF): while the cameras are refined, the hash grid's levels open one after
+  // another, from the coarsest, until this fraction of the run; until then the field is smoother
+  // than it will be, so that the cameras align on coarse structure first. 0: off.
+  double coarse_to_fine_end = 0;
+  void Check() const;  // throws InputError naming the option
 };
+
+// Keys, ranges and help (nerf/core/options.h).
+template <typename V>
+void VisitOptions(V& v, CameraRefinementOptions* c) {
+  v.Number("learning_rate", &c->learning_rate, 1e-9, 1, "Adam's step on the camera corrections at the start");
+  v.Number("final_lr_factor", &c->final_lr_factor, 1e-9, 1,
+           "the step falls exponentially with the run's progress to this fraction of learning_rate");
+  v.Number("start_step", &c->start_step, 0, 1e9, "corrections stay zero before this training step");
+  v.Flag("refine_focal", &c->refine_focal, "also learn one focal-length scale shared by all cameras");
+  v.Number("max_rays", &c->max_rays, 1, 1 << 22, "rays of a step that the cameras' gradient is taken on");
+  v.Number("rays_per_camera", &c->rays_per_camera, 1, 1 << 22,
+           "the corrections step once their summed gradient holds this many rays per camera");
+  v.Number("coarse_to_fine_end", &c->coarse_to_fine_end, 0, 1,
+           "the hash levels open from the coarsest until this fraction of the run (0: all open from the start)");
+}
 
 // The corrections of a set of cameras and their optimiser; the parameters live in one flat
 // buffer, as the field's do.
@@ -135,6 +155,13 @@ class CameraCorrections {
   bool Step(double progress, int rays);
   // Adam's step on the corrections at that progress.
   double LearningRate(double progress) const;
+  // What a checkpoint needs besides the parameters and moments, so that a resumed run steps as the
+  // uninterrupted one would: Adam's step count, then the update's sum so far (its rays, then its
+  // gradient). AppendUpdateState adds kUpdateStateHeader + n_params() values; LoadUpdateState reads
+  // them back.
+  static constexpr size_t kUpdateStateHeader = 2;
+  void AppendUpdateState(std::vector<float>* out) const;
+  void LoadUpdateState(const float* in);
 
   const std::vector<double>& gradient() const { return grads_; }  // as accumulated since ZeroGradient
   const std::vector<float>& params() const { return params_; }
@@ -152,6 +179,11 @@ class CameraCorrections {
   std::vector<float> grads_float_;
   Adam adam_;
 };
+
+// Coarse-to-fine weights of `levels` hash levels at `progress` (the run's fraction done), opening
+// until `end`: level 0 always 1, level l (1 - cos(pi clamp(alpha - l + 1, 0, 1))) / 2 with alpha =
+// (levels - 1) progress / end, as BARF's; empty once every weight is 1 (or with end 0).
+std::vector<float> CoarseToFineWeights(int levels, double progress, double end);
 
 // One line for logs: the corrections' mean rotation (degrees) and translation, and the focal scale.
 std::string DescribeCorrections(const CameraCorrections& corrections);

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <random>
 
 #include "nerf/core/jet_eval.h"
@@ -124,6 +126,55 @@ TEST(CameraRefinement, StepsOnTheGradientSummedUntilEnoughRaysPerCamera) {
   for (size_t i = 0; i < once.params().size(); ++i) EXPECT_FLOAT_EQ(summed.params()[i], once.params()[i]) << i;
   EXPECT_NE(once.params()[0], 0.0f);
   EXPECT_NEAR(once.LearningRate(0.5), options.learning_rate * std::sqrt(options.final_lr_factor), 1e-12);
+}
+
+TEST(CameraRefinement, CoarseToFineOpensTheLevelsInTurn) {
+  EXPECT_TRUE(CoarseToFineWeights(4, 0.2, 0.0).empty());  // off
+  EXPECT_TRUE(CoarseToFineWeights(4, 0.5, 0.5).empty());  // all open at the end
+  const std::vector<float> start = CoarseToFineWeights(4, 0.0, 0.5);
+  EXPECT_EQ(start, (std::vector<float>{1, 0, 0, 0}));
+  // alpha = 3 * 0.25 / 0.5 = 1.5: level 1 open, level 2 half open (cos(pi / 2) = 0), level 3 shut.
+  const std::vector<float> middle = CoarseToFineWeights(4, 0.25, 0.5);
+  ASSERT_EQ(middle.size(), 4u);
+  EXPECT_FLOAT_EQ(middle[0], 1.0f);
+  EXPECT_FLOAT_EQ(middle[1], 1.0f);
+  EXPECT_NEAR(middle[2], 0.5f, 1e-6);
+  EXPECT_FLOAT_EQ(middle[3], 0.0f);
+}
+
+// A checkpoint taken while the gradient is still being summed: corrections restored from it (the
+// parameters and moments as checkpoints copy them, then the update state) take the same next step
+// as the uninterrupted ones.
+TEST(CameraRefinement, UpdateStateResumesASumInProgress) {
+  CameraRefinementOptions options;
+  options.rays_per_camera = 100;
+  CameraCorrections running(2, options);
+  const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, 1, 1, -2, 2};
+  running.ZeroGradient();
+  running.AddGradient(0, g0);
+  ASSERT_TRUE(running.Step(0.2, 200));  // one Adam step taken
+  running.ZeroGradient();
+  running.AddGradient(1, g1);
+  ASSERT_FALSE(running.Step(0.3, 120));  // 120 rays summed, no step
+  std::vector<float> state;
+  running.AppendUpdateState(&state);
+  ASSERT_EQ(state.size(), CameraCorrections::kUpdateStateHeader + running.n_params());
+
+  CameraCorrections resumed(2, options);
+  resumed.params() = running.params();
+  std::copy(running.adam().first_moment().begin(), running.adam().first_moment().end(),
+            resumed.adam().first_moment().begin());
+  std::copy(running.adam().second_moment().begin(), running.adam().second_moment().end(),
+            resumed.adam().second_moment().begin());
+  resumed.LoadUpdateState(state.data());
+  EXPECT_EQ(resumed.adam().step(), 1);
+  for (CameraCorrections* c : {&running, &resumed}) {
+    c->ZeroGradient();
+    c->AddGradient(0, g1);
+    EXPECT_TRUE(c->Step(0.4, 80));  // 120 + 80 rays: the second step
+  }
+  EXPECT_EQ(resumed.adam().step(), 2);
+  for (size_t i = 0; i < running.params().size(); ++i) EXPECT_EQ(resumed.params()[i], running.params()[i]) << i;
 }
 
 }  // namespace

@@ -2,7 +2,8 @@
 //
 // File layout (little-endian): "NERFCKPT", u32 version, u64 config length, config bytes,
 // u64 n_params, n_params float32 each of params, Adam m, Adam v; i64 step; u64 n_extra, n_extra
-// float32 of model state that is not a parameter (the occupancy grid); u64 FNV-1a checksum of all
+// float32 of model state that is not a parameter (the model's to lay out: the fast model's occupancy
+// grid and camera-update state); u64 FNV-1a checksum of all
 // preceding bytes. Written atomically; a truncated or corrupt file is rejected with a clear error.
 #ifndef NERF_CORE_CHECKPOINT_H_
 #define NERF_CORE_CHECKPOINT_H_

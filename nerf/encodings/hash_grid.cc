@@ -12,12 +12,7 @@
 namespace nerf {
 
 void HashGridConfig::Check() const {
-  if (levels < 1 || levels > 32) throw InputError(StrCat("hash grid levels must be in [1, 32], got ", levels));
-  if (features < 1 || features > 8) throw InputError(StrCat("hash grid features must be in [1, 8], got ", features));
-  if (log2_table_size < 4 || log2_table_size > 24) {
-    throw InputError(StrCat("hash grid log2_table_size must be in [4, 24], got ", log2_table_size));
-  }
-  if (base_resolution < 2) throw InputError("hash grid base_resolution must be >= 2");
+  CheckOptionValues(*this);
   if (!(finest_resolution >= base_resolution)) {
     throw InputError("hash grid finest_resolution must be >= base_resolution");
   }

@@ -19,17 +19,31 @@
 #include <type_traits>
 #include <vector>
 
+#include "nerf/core/options.h"
+
 namespace nerf {
 
 struct HashGridConfig {
-  int levels = 16;              // L
-  int features = 2;             // F per level
-  int log2_table_size = 19;     // T = 2^19 entries per level at most
-  int base_resolution = 16;     // N_min
+  int levels = 16;                  // L
+  int features = 2;                 // F per level
+  int log2_table_size = 19;         // T = 2^19 entries per level at most
+  int base_resolution = 16;         // N_min
   double finest_resolution = 2048;  // N_max
-  void Check() const;           // throws InputError
+  void Check() const;               // throws InputError naming the option
   int output_dims() const { return levels * features; }
 };
+
+// The options' keys, ranges and help (nerf/core/options.h).
+template <typename V>
+void VisitOptions(V& v, HashGridConfig* c) {
+  v.Number("levels", &c->levels, 1, 32, "resolution levels L of the hash encoding");
+  v.Number("features", &c->features, 1, 8, "features F per level");
+  v.Number("log2_table_size", &c->log2_table_size, 4, 24,
+           "log2 of the entries T per level (levels with fewer vertices are stored densely)");
+  v.Number("base_resolution", &c->base_resolution, 2, 1 << 16, "coarsest level's resolution N_min");
+  v.Number("finest_resolution", &c->finest_resolution, 2, 1 << 20,
+           "finest level's resolution N_max (>= base_resolution); levels grow geometrically between");
+}
 
 // Trilinear interpolation weights of the 8 cell corners (corner bit k of c selects axis k's upper
 // side) from the fractional position f in [0, 1]^3; templated so tests can differentiate it.

@@ -74,15 +74,13 @@ PreparedScene EmbeddedLego(bool half_res) {
   return PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small", blender), {});
 }
 
-// The fast model on lego (random backgrounds) with the distortion loss on: every term of its
-// objective is in play.
-TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
+// One FastModel step against the serial double-precision reference, and that against central
+// differences of the objective. `progress`: the run's fraction done, given before each step.
+void ExpectFastStepGradientMatches(const FastModelConfig& config, double progress,
+                                   const std::vector<float>& level_weights) {
   const PreparedScene scene = EmbeddedLego(false);
-  FastModelConfig config = TinyFastModelConfig();
-  config.distortion_weight = 0.1;
-  config.distortion_start_step = 0;
-  config.seed = 5;
   FastModel model(config, &scene);
+  model.SetRunProgress(progress);
   for (int step = 0; step < 40; ++step) model.Step();  // past the occupancy grid's first updates
   const std::vector<double> params(model.params().begin(), model.params().end());
   const StepStats stats = model.Step();
@@ -93,7 +91,8 @@ TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
   ASSERT_FALSE(samples.distortion_distance.empty());
 
   std::vector<double> grads(params.size());
-  const FastLossTerms terms = FastBatchLossAndGradient(model.layout(), params.data(), samples, grads.data());
+  const FastLossTerms terms =
+      FastBatchLossAndGradient(model.layout(), params.data(), samples, grads.data(), level_weights);
   EXPECT_NEAR(terms.squared_error / (3.0 * samples.n_rays()), stats.loss, 1e-5 * stats.loss);
   EXPECT_GT(terms.distortion, 0.0);
   const std::vector<float> step_gradient(model.last_gradient().begin(), model.last_gradient().end());
@@ -109,9 +108,36 @@ TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
   std::vector<double> scratch(params.size());
   ExpectCentralDifferencesMatch(
       [&](const std::vector<double>& p) {
-        return FastObjective(FastBatchLossAndGradient(model.layout(), p.data(), samples, scratch.data()), samples);
+        return FastObjective(
+            FastBatchLossAndGradient(model.layout(), p.data(), samples, scratch.data(), level_weights), samples);
       },
       params, grads, probed);
+}
+
+FastModelConfig DistortionOnFromTheStart() {
+  FastModelConfig config = TinyFastModelConfig();
+  config.distortion_weight = 0.1;
+  config.distortion_start_step = 0;
+  config.seed = 5;
+  return config;
+}
+
+// The fast model on lego (random backgrounds) with the distortion loss on: every term of its
+// objective is in play.
+TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
+  ExpectFastStepGradientMatches(DistortionOnFromTheStart(), 0.0, {});
+}
+
+// Coarse-to-fine (camera refinement's level weights) a third of the way: some levels partly open.
+// The cameras themselves start later, so only the field's gradient is in play.
+TEST(StepGradient, FastModelStepWithLevelsHalfOpenMatchesDoublePrecisionAndCentralDifferences) {
+  FastModelConfig config = DistortionOnFromTheStart();
+  config.refine_cameras = "on";
+  config.cameras.start_step = 1000000;
+  config.cameras.coarse_to_fine_end = 1.0;
+  const std::vector<float> weights = CoarseToFineWeights(config.field.grid.levels, 0.3, 1.0);
+  ASSERT_GT(std::count_if(weights.begin(), weights.end(), [](float w) { return w > 0 && w < 1; }), 0);
+  ExpectFastStepGradientMatches(config, 0.3, weights);
 }
 
 NerfModelConfig TinySeedModel(const PreparedScene& scene, int n_importance) {

@@ -85,7 +85,8 @@ class Mlp {
     }
   }
 
-  // Accumulates d loss / d params into grads; d_input (optional) receives d loss / d input.
+  // Accumulates d loss / d params into grads (null: not wanted); d_input (optional) receives d loss /
+  // d input.
   void Backward(const T* params, Context* ctx, const Matrix& d_output, T* grads,
                 Matrix* d_input) const {
     const int n = layout_.n_layers();
@@ -93,7 +94,8 @@ class Mlp {
     for (int l = n - 1; l >= 0; --l) {
       const Matrix& x = ctx->activations[l];
       const DenseLayerShape s = layout_.shape(l);
-      if constexpr (std::is_same_v<T, float>) {
+      if (grads == nullptr) {
+      } else if constexpr (std::is_same_v<T, float>) {
         DenseAccumulateParamGrad(d_y->data(), s.out, x.data(), s.in, x.cols(), grads + s.offset,
                                  grads + s.offset + static_cast<size_t>(s.in) * s.out, precision_);
       } else {

@@ -10,17 +10,7 @@
 
 namespace nerf {
 
-void OccupancyGridConfig::Check() const {
-  if (resolution < 1 || resolution > 512) throw InputError("occupancy grid resolution must be in [1, 512]");
-  if (!(decay > 0 && decay <= 1)) throw InputError("occupancy grid decay must be in (0, 1]");
-  if (!(opacity_threshold > 0 && opacity_threshold < 1)) {
-    throw InputError("occupancy grid opacity_threshold must be in (0, 1)");
-  }
-  if (update_interval < 1) throw InputError("occupancy grid update_interval must be >= 1");
-  if (warmup_updates < 0 || update_stride < 1) {
-    throw InputError("occupancy grid warmup_updates must be >= 0 and update_stride >= 1");
-  }
-}
+void OccupancyGridConfig::Check() const { CheckOptionValues(*this); }
 
 OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
                              const Eigen::Vector3f& box_max, float step)

@@ -15,6 +15,7 @@
 #include <functional>
 #include <vector>
 
+#include "nerf/core/options.h"
 #include "nerf/core/random.h"
 
 namespace nerf {
@@ -26,8 +27,20 @@ struct OccupancyGridConfig {
   int update_interval = 16;  // training steps between updates
   int warmup_updates = 16;   // the first updates visit every cell; later ones 1 / update_stride
   int update_stride = 8;
-  void Check() const;        // throws InputError
+  void Check() const;        // throws InputError naming the option
 };
+
+// Keys, ranges and help (nerf/core/options.h).
+template <typename V>
+void VisitOptions(V& v, OccupancyGridConfig* c) {
+  v.Number("resolution", &c->resolution, 1, 512, "cells per side of the occupancy grid");
+  v.Number("decay", &c->decay, 1e-3, 1, "each update keeps max(decay * old, new) density per cell");
+  v.Number("opacity_threshold", &c->opacity_threshold, 1e-6, 0.999,
+           "a cell is occupied while one marching step through it would be at least this opaque");
+  v.Number("update_interval", &c->update_interval, 1, 1e6, "training steps between updates");
+  v.Number("warmup_updates", &c->warmup_updates, 0, 1e6, "first updates, which visit every cell");
+  v.Number("update_stride", &c->update_stride, 1, 1024, "later updates visit 1 / update_stride of the cells");
+}
 
 class OccupancyGrid {
  public:

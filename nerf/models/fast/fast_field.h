@@ -41,8 +41,20 @@ struct FastFieldConfig {
   // Both MLPs' products in bfloat16 with fp32 sums (nerf/networks/dense_kernels.h), forward and backward,
   // as instant-ngp trains them in fp16: more steps in a budget, no loss of PSNR (docs/EVIDENCE.md).
   bool bf16_mlp = true;
-  void Check() const;  // throws InputError
+  void Check() const;  // throws InputError naming the option
 };
+
+// Keys, ranges and help (nerf/core/options.h); the fast model's options hold these at their top.
+template <typename V>
+void VisitOptions(V& v, FastFieldConfig* c) {
+  v.Object("grid", [&](auto& grid) { VisitOptions(grid, &c->grid); });
+  v.Number("density_hidden", &c->density_hidden, 1, 1024, "hidden width of the density MLP (one hidden layer)");
+  v.Number("density_outputs", &c->density_outputs, 1, 256,
+           "density MLP outputs: the density logit and geometry features for the colour MLP");
+  v.Number("colour_hidden", &c->colour_hidden, 1, 1024, "hidden width of the colour MLP");
+  v.Number("colour_hidden_layers", &c->colour_hidden_layers, 0, 16, "hidden layers of the colour MLP");
+  v.Flag("bf16_mlp", &c->bf16_mlp, "both MLPs' products in bfloat16 with fp32 sums, forward and backward");
+}
 
 class FastFieldLayout {
  public:
@@ -98,6 +110,21 @@ class FastField {
         colour_mlp_(layout.colour(), MlpPrecision(layout.config())) {}
   const FastFieldLayout& layout() const { return layout_; }
 
+  // Coarse-to-fine training (BARF): the features of hash level l are scaled by level_weights[l];
+  // empty (the default) is all ones.
+  void set_level_weights(std::vector<float> level_weights) { level_weights_ = std::move(level_weights); }
+  const std::vector<float>& level_weights() const { return level_weights_; }
+  // Scales level l of n feature vectors ((L F) x n, sample-major) by its weight, in place. The
+  // weights are constants, so d loss / d grid output = weight * d loss / d weighted feature: the
+  // same call applies on the way back.
+  void WeighLevels(T* features, size_t n) const {
+    if (level_weights_.empty()) return;
+    const int F = layout_.grid().config().features, dims = layout_.grid().config().output_dims();
+    for (size_t s = 0; s < n; ++s) {
+      for (int k = 0; k < dims; ++k) features[s * dims + k] *= T(level_weights_[k / F]);
+    }
+  }
+
   // positions: 3n in [0, 1]^3 (grid space); directions: 3n unit vectors (or nullptr for density
   // only). raw: 4n (sample-major): rgb logits, density.
   void Forward(const T* params, const float* positions, const float* directions, size_t n,
@@ -105,6 +132,7 @@ class FastField {
     const int dims = layout_.grid().config().output_dims();
     ctx->features.resize(dims, n);
     layout_.grid().Forward(params, positions, n, ctx->features.data());
+    WeighLevels(ctx->features.data(), n);
     ForwardFromFeatures(params, directions, n, ctx, raw);
   }
 
@@ -152,8 +180,9 @@ class FastField {
     }
   }
 
-  // Accumulates the MLP gradients into grads and writes d loss / d features ((L F) x n) into
-  // d_features; the grid part of grads is left to HashGrid::Backward.
+  // Accumulates the MLP gradients into grads (null: not wanted, as when only the inputs' gradients
+  // matter) and writes d loss / d features ((L F) x n) into d_features; the grid part of grads is
+  // left to HashGrid::Backward.
   void Backward(const T* params, Context* ctx, const T* d_raw, T* grads, Matrix* d_features) const {
     const size_t n = ctx->n;
     const int geo = layout_.config().density_outputs;
@@ -162,18 +191,19 @@ class FastField {
       for (int c = 0; c < 3; ++c) ctx->d_colour_out(c, s) = d_raw[4 * s + c];
     }
     colour_mlp_.Backward(params + layout_.colour_offset(), &ctx->colour_ctx, ctx->d_colour_out,
-                         grads + layout_.colour_offset(), &ctx->d_colour_in);
+                         grads ? grads + layout_.colour_offset() : nullptr, &ctx->d_colour_in);
     ctx->d_density_out = ctx->d_colour_in.topRows(geo);
     for (size_t s = 0; s < n; ++s) {
       ctx->d_density_out(0, s) += d_raw[4 * s + 3] * Derivative1(TruncatedExp(), ctx->density_out(0, s));
     }
     density_mlp_.Backward(params + layout_.density_offset(), &ctx->density_ctx, ctx->d_density_out,
-                          grads + layout_.density_offset(), d_features);
+                          grads ? grads + layout_.density_offset() : nullptr, d_features);
   }
 
  private:
   const FastFieldLayout& layout_;
   Mlp<T> density_mlp_, colour_mlp_;
+  std::vector<float> level_weights_;
 };
 
 }  // namespace nerf

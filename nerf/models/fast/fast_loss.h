@@ -62,7 +62,7 @@ struct FastLossWorkspace {
 
 // Rays [r0, r1) of `samples`, whose samples' hash-grid features (dims x count, sample-major) are
 // `features`: forward through the MLPs and compositing to their terms of L, then backward. Adds
-// the MLP part of d L / d params to `grads` and leaves d L / d features in ws->d_features (the
+// the MLP part of d L / d params to `grads` (if not null) and leaves d L / d features in ws->d_features (the
 // hash scatter is the caller's, so that it can be split by level). d_sh (if not null; 16 per ray,
 // indexed by ray) receives d L / d SH4(view direction) of each ray of the chunk, summed over its
 // samples (camera refinement).
@@ -128,20 +128,24 @@ inline double FastObjective(const FastLossTerms& terms, const FastSamples& sampl
   return terms.squared_error / (3.0 * samples.n_rays()) + samples.distortion_weight / samples.n_rays() * terms.distortion;
 }
 
-// The whole batch's terms of L, with d L / d params written to grads: the hash encoding,
-// FastChunkLossAndBackward on all rays at once and the hash scatter, serially. The reference the
-// tests hold FastModel::Step's parallel float pass to.
+// The whole batch's terms of L, with d L / d params written to grads: the hash encoding (its levels
+// weighed by `level_weights`, FastField::WeighLevels), FastChunkLossAndBackward on all rays at once
+// and the hash scatter, serially. The reference the tests hold FastModel::Step's parallel float
+// pass to.
 template <typename T>
 FastLossTerms FastBatchLossAndGradient(const FastFieldLayout& layout, const T* params, const FastSamples& samples,
-                                       T* grads) {
-  const FastField<T> field(layout);
+                                       T* grads, const std::vector<float>& level_weights = {}) {
+  FastField<T> field(layout);
+  field.set_level_weights(level_weights);
   const int dims = layout.grid().config().output_dims();
   const size_t n = samples.n_samples();
   typename FastField<T>::Matrix features(dims, n);
   layout.grid().Forward(params, samples.positions.data(), n, features.data());
+  field.WeighLevels(features.data(), n);
   std::fill(grads, grads + layout.n_params(), T(0));
   FastLossWorkspace<T> ws;
   const FastLossTerms terms = FastChunkLossAndBackward(field, params, samples, 0, samples.n_rays(), features, &ws, grads);
+  field.WeighLevels(ws.d_features.data(), n);
   if (n > 0) layout.grid().Backward(samples.positions.data(), n, ws.d_features.data(), grads, 0, 1);
   return terms;
 }

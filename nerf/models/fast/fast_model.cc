@@ -19,27 +19,9 @@
 namespace nerf {
 
 void FastModelConfig::Check() const {
+  CheckOptionValues(*this);
   field.Check();
-  occupancy.Check();
-  if (marching_steps < 16) throw InputError("marching_steps must be >= 16");
-  if (!(outer_lattice_scale >= 1 && outer_lattice_scale <= 64)) throw InputError("outer_lattice_scale must be in [1, 64]");
-  if (ndc_depth_steps < 16) throw InputError("ndc_depth_steps must be >= 16");
-  if (max_samples_per_ray < 1) throw InputError("max_samples_per_ray must be >= 1");
-  if (batch_samples < 1024) throw InputError("batch_samples must be >= 1024");
-  if (initial_batch_rays < 1 || max_batch_rays < initial_batch_rays) {
-    throw InputError("need 1 <= initial_batch_rays <= max_batch_rays");
-  }
-  if (!(learning_rate > 0) || !(lrate_decay > 0)) throw InputError("learning_rate and lrate_decay must be > 0");
-  if (!(adam_epsilon > 0)) throw InputError("adam_epsilon must be > 0 (Adam divides by sqrt(v) + epsilon)");
-  if (distortion_start_step < 0) throw InputError("distortion_start_step must be >= 0");
-  if (!(budget_decay > 0 && budget_decay <= 1)) throw InputError("budget_decay must be in (0, 1]");
-  if (!(min_transmittance >= 0 && min_transmittance < 1)) throw InputError("min_transmittance must be in [0, 1)");
-  if (!(distortion_weight >= 0) || !(distortion_weight_ndc >= 0) || !(distortion_weight_360 >= 0)) {
-    throw InputError("distortion_weight, distortion_weight_ndc and distortion_weight_360 must be >= 0");
-  }
-  ParseToggle(refine_cameras, "fast.refine_cameras");
-  cameras.Check();
-  if (pose_fit_steps < 1 || pose_fit_rays < 1) throw InputError("pose_fit_steps and pose_fit_rays must be >= 1");
+  if (max_batch_rays < initial_batch_rays) throw InputError("need initial_batch_rays <= max_batch_rays");
 }
 
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
@@ -276,6 +258,7 @@ void FastModel::EncodeSamples() {
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
     const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
     layout_.grid().Forward(params_.data(), &samples_.positions[3 * first], last - first, &features_[dims * first]);
+    field_.WeighLevels(&features_[dims * first], last - first);
   }
 }
 
@@ -299,7 +282,7 @@ void FastModel::SetDistortionTerm(bool on) {
   }
 }
 
-FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient) {
+FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_param_gradient) {
   const FastSamples& s = samples_;
   const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
   // Chunks of whole rays with about 4096 samples each.
@@ -317,23 +300,26 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient) {
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
-    std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
+    if (with_param_gradient) std::fill(state.grads.begin() + mlp_begin, state.grads.begin() + mlp_end, 0.0f);
+    float* grads = with_param_gradient ? state.grads.data() : nullptr;
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
       const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
       const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
       const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
       chunk_terms[c] =
-          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, state.grads.data(), d_sh);
+          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, grads, d_sh);
       if (count > 0) {
         std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
       }
     }
   }
   // Sum the per-thread MLP gradients in a fixed order, and the chunks' terms.
-  std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
-  for (const ThreadState& state : threads_) {
-    for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
+  if (with_param_gradient) {
+    std::fill(grads_.begin() + mlp_begin, grads_.end(), 0.0f);
+    for (const ThreadState& state : threads_) {
+      for (size_t k = mlp_begin; k < mlp_end; ++k) grads_[k] += state.grads[k];
+    }
   }
   FastLossTerms terms;
   for (const FastLossTerms& t : chunk_terms) {
@@ -362,20 +348,27 @@ StepStats FastModel::Step() {
     *stage += now - clock;
     clock = now;
   };
+  if (cameras_) {
+    field_.set_level_weights(CoarseToFineWeights(layout_.grid().config().levels, run_progress_,
+                                                 config_.cameras.coarse_to_fine_end));
+  }
   const int drawn_rays = DrawRays();
   const bool refine_cameras = cameras_ && adam_.step() >= config_.cameras.start_step;
   if (refine_cameras) CorrectRays(*cameras_);
   lap(&timings_.sample);
   const int n_rays = MarchSamples(drawn_rays);
+  lap(&timings_.march);
   EncodeSamples();
+  lap(&timings_.encode);
   const size_t marched = samples_.n_samples();
   const size_t total = DropOccludedSamples();  // from here on, the visible samples
   SetDistortionTerm(distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step);
-  lap(&timings_.march);
+  lap(&timings_.visibility);
   timings_.samples += marched;
   timings_.occluded += marched - total;
   last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
   const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
+  field_.WeighLevels(d_features_.data(), total);  // to d loss / d grid output
   lap(&timings_.field);
   HashBackward();
   lap(&timings_.hash_backward);

@@ -89,8 +89,43 @@ struct FastModelConfig {
   int pose_fit_steps = 200;
   int pose_fit_rays = 1024;
   uint64_t seed = 0;
-  void Check() const;  // throws InputError
+  void Check() const;  // throws InputError naming the option
 };
+
+// Keys, ranges and help (nerf/core/options.h). The field's options sit at the top level.
+template <typename V>
+void VisitOptions(V& v, FastModelConfig* c) {
+  VisitOptions(v, &c->field);
+  v.Object("occupancy", [&](auto& occupancy) { VisitOptions(occupancy, &c->occupancy); });
+  v.Number("marching_steps", &c->marching_steps, 16, 1 << 16, "box and 360 scenes: samples along the box's diagonal");
+  v.Number("ndc_depth_steps", &c->ndc_depth_steps, 16, 1 << 16, "NDC scenes: samples across the depth range");
+  v.Number("outer_lattice_scale", &c->outer_lattice_scale, 1, 64,
+           "360 scenes: how much coarser the lattice is beyond the unit cube");
+  v.Number("max_samples_per_ray", &c->max_samples_per_ray, 1, 1 << 16, "samples per ray at most");
+  v.Number("batch_samples", &c->batch_samples, 1024, 1 << 24, "samples per training step (the rays per step adapt)");
+  v.Number("initial_batch_rays", &c->initial_batch_rays, 1, 1 << 20, "rays of the first step");
+  v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
+  v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
+  v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9, "thousands of steps over which the learning rate falls 10x");
+  v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
+           "the learning rate also falls over the budget to this fraction at its end (1: off)");
+  v.Number("adam_beta1", &c->adam_beta1, 0, 0.99999, "Adam's first-moment decay");
+  v.Number("adam_beta2", &c->adam_beta2, 0, 0.99999, "Adam's second-moment decay");
+  v.Number("adam_epsilon", &c->adam_epsilon, 1e-30, 1, "Adam's epsilon");
+  v.Number("min_transmittance", &c->min_transmittance, 0, 0.99, "rays end once their transmittance falls below this");
+  v.Flag("random_background", &c->random_background, "RGBA scenes: train on a random background colour per ray");
+  v.Flag("random_background_opaque", &c->random_background_opaque,
+         "opaque photos (not 360): train on a random background colour per ray");
+  v.Number("distortion_weight", &c->distortion_weight, 0, 1e3, "box scenes: weight of the distortion loss");
+  v.Number("distortion_weight_ndc", &c->distortion_weight_ndc, 0, 1e3, "NDC scenes: weight of the distortion loss");
+  v.Number("distortion_weight_360", &c->distortion_weight_360, 0, 1e3, "360 scenes: weight of the distortion loss");
+  v.Number("distortion_start_step", &c->distortion_start_step, 0, 1e9, "the distortion loss acts from this step on");
+  v.Choice("refine_cameras", &c->refine_cameras, {"auto", "on", "off"},
+           "refine the training cameras with the field (auto: off)");
+  v.Object("cameras", [&](auto& cameras) { VisitOptions(cameras, &c->cameras); });
+  v.Number("pose_fit_steps", &c->pose_fit_steps, 1, 1e6, "nerf eval --refine-test-poses: steps per held-out camera");
+  v.Number("pose_fit_rays", &c->pose_fit_rays, 1, 1 << 20, "nerf eval --refine-test-poses: rays per step");
+}
 
 // Whether the fast model refines `scene`'s cameras, and why (for the setup report).
 bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);
@@ -110,7 +145,11 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
 
 // Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
 struct FastStepTimings {
-  double sample = 0, march = 0, field = 0, hash_backward = 0, adam = 0, occupancy = 0;  // field: with the reduction
+  double sample = 0, march = 0, adam = 0, occupancy = 0;
+  double encode = 0;         // the hash encoding of every marched sample
+  double visibility = 0;     // the density MLP on every marched sample, and the cut behind opaque ones
+  double field = 0;          // loss and the MLPs' forward and reverse passes on the kept samples, summed
+  double hash_backward = 0;  // the tables' scatter
   double cameras = 0;  // camera refinement: corrected rays and the cameras' reverse pass
   double samples = 0;  // samples processed
   double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
@@ -187,7 +226,9 @@ class FastModel : public TrainableModel {
   void SetDistortionTerm(bool on);
   // The loss terms (nerf/models/fast/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
   // d loss / d features into d_features_.
-  FastLossTerms LossAndMlpBackward(bool with_view_gradient = false);
+  // with_param_gradient false: only d loss / d features and d loss / d SH (fitting a camera with the
+  // field frozen).
+  FastLossTerms LossAndMlpBackward(bool with_view_gradient = false, bool with_param_gradient = true);
   // The hash tables' part of grads_, from d_features_.
   void HashBackward();
   // Camera refinement (nerf/models/fast/fast_model_cameras.cc). CorrectRays: the drawn rays from the corrected

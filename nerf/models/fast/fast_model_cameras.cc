@@ -141,7 +141,7 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
     EncodeSamples();
     DropOccludedSamples();
     SetDistortionTerm(false);
-    LossAndMlpBackward(/*with_view_gradient=*/true);
+    LossAndMlpBackward(/*with_view_gradient=*/true, /*with_param_gradient=*/false);
     if (!CameraBackward(&fitted)) break;
     fitted.Step(static_cast<double>(k) / steps, std::min(samples_.n_rays(), options.max_rays));
   }

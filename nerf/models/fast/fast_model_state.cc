@@ -8,7 +8,8 @@
 namespace nerf {
 
 // Checkpoint parameters: the field's, then (with camera refinement) the corrections'; the same for
-// Adam's moments. The cameras' Adam step count follows from the field's and start_step.
+// Adam's moments. The extra state: the occupancy densities, then (with camera refinement) the
+// cameras' update state (CameraCorrections::AppendUpdateState).
 void FastModel::SaveState(Checkpoint* checkpoint) const {
   checkpoint->params.clear();
   checkpoint->adam_m.clear();
@@ -17,6 +18,7 @@ void FastModel::SaveState(Checkpoint* checkpoint) const {
   if (cameras_) AppendOptimisedBlock(cameras_->params().data(), cameras_->n_params(), cameras_->adam(), checkpoint);
   checkpoint->step = adam_.step();
   checkpoint->extra = occupancy_.density();
+  if (cameras_) cameras_->AppendUpdateState(&checkpoint->extra);
 }
 
 void FastModel::LoadState(const Checkpoint& checkpoint) {
@@ -24,7 +26,11 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
   CheckInput(checkpoint.params.size() == n, "checkpoint", "has ", checkpoint.params.size(),
              " parameters but the fast model configured here has ", n,
              cameras_ ? StrCat(" (", params_.size(), " of the field, ", n_cameras, " of the cameras)") : std::string());
-  CheckInput(checkpoint.extra.size() == occupancy_.density().size(), "checkpoint",
+  const size_t occupancy = occupancy_.density().size();
+  const size_t camera_state = cameras_ ? CameraCorrections::kUpdateStateHeader + n_cameras : 0;
+  // Checkpoints written before the cameras' update state was saved hold the occupancy grid alone.
+  const bool has_camera_state = cameras_ && checkpoint.extra.size() == occupancy + camera_state;
+  CheckInput(checkpoint.extra.size() == occupancy || has_camera_state, "checkpoint",
              "occupancy grid size does not match the configuration");
   CheckInput(checkpoint.adam_m.size() == n && checkpoint.adam_v.size() == n, "checkpoint",
              "optimiser state does not match the parameters");
@@ -32,9 +38,13 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
   adam_.set_step(checkpoint.step);
   if (cameras_) {
     ReadOptimisedBlock(checkpoint, field_end, n_cameras, cameras_->params().data(), &cameras_->adam());
-    cameras_->adam().set_step(std::max<int64_t>(0, checkpoint.step - config_.cameras.start_step));
+    if (has_camera_state) {
+      cameras_->LoadUpdateState(checkpoint.extra.data() + occupancy);
+    } else {  // an estimate: one camera step per training step since start_step
+      cameras_->adam().set_step(std::max<int64_t>(0, checkpoint.step - config_.cameras.start_step));
+    }
   }
-  occupancy_.density() = checkpoint.extra;
+  occupancy_.density().assign(checkpoint.extra.begin(), checkpoint.extra.begin() + occupancy);
   occupancy_.RefreshOccupancy();
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "nerf/cameras/rays.h"
+#include "nerf/core/options.h"
 #include "nerf/core/random.h"
 #include "nerf/encodings/positional_encoding.h"
 #include "nerf/networks/nerf_mlp.h"
@@ -41,10 +42,27 @@ struct NerfModelConfig {
   // beyond, to infinity) and points contracted before the positional encoding, as mip-NeRF 360.
   bool contract = false;
 
-  void Check() const;  // throws std::invalid_argument
+  void Check() const;  // throws InputError naming the option, std::invalid_argument for the MLPs
   NerfMlpConfig CoarseMlp() const;
   NerfMlpConfig FineMlp() const;
 };
+
+// Keys (nerf-pytorch's option names), ranges and help (nerf/core/options.h). The scene and its
+// setup decide white_background and contract.
+template <typename V>
+void VisitOptions(V& v, NerfModelConfig* c) {
+  v.Number("multires", &c->position.num_frequencies, 0, 32, "positional-encoding frequencies of positions");
+  v.Number("multires_views", &c->direction.num_frequencies, 0, 32, "positional-encoding frequencies of directions");
+  v.Number("netdepth", &c->depth, 1, 64, "layers of the coarse MLP");
+  v.Number("netwidth", &c->width, 2, 4096, "width of the coarse MLP");
+  v.Number("netdepth_fine", &c->depth_fine, 1, 64, "layers of the fine MLP");
+  v.Number("netwidth_fine", &c->width_fine, 2, 4096, "width of the fine MLP");
+  v.Flag("use_viewdirs", &c->use_viewdirs, "colour depends on the view direction");
+  v.Number("N_samples", &c->n_samples, 2, 4096, "stratified (coarse) samples per ray");
+  v.Number("N_importance", &c->n_importance, 0, 4096, "extra fine samples per ray from the coarse weights (0: coarse only)");
+  v.Flag("lindisp", &c->lindisp, "sample linearly in disparity rather than depth");
+  v.Number("raw_noise_std", &c->raw_noise_std, 0, 1e3, "noise added to the raw density while training");
+}
 
 // Per render call: training perturbs depths and adds density noise, evaluation does neither.
 struct RenderMode {
@@ -109,12 +127,7 @@ class NerfRenderer {
 // ---------------------------------------------------------------------------------------------
 
 inline void NerfModelConfig::Check() const {
-  if (n_samples < 2) throw std::invalid_argument("n_samples must be >= 2");
-  if (n_importance < 0) throw std::invalid_argument("n_importance must be >= 0");
-  if (raw_noise_std < 0) throw std::invalid_argument("raw_noise_std must be >= 0");
-  if (position.num_frequencies < 0 || direction.num_frequencies < 0) {
-    throw std::invalid_argument("encoding frequencies must be >= 0");
-  }
+  CheckOptionValues(*this);
   CoarseMlp().Check();
   if (n_importance > 0) FineMlp().Check();
 }

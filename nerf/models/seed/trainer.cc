@@ -12,14 +12,7 @@
 
 namespace nerf {
 
-void TrainOptions::Check() const {
-  if (batch_rays < 1) throw InputError(StrCat("batch_rays must be >= 1, got ", batch_rays));
-  if (!(learning_rate > 0)) throw InputError(StrCat("learning_rate must be > 0"));
-  if (!(lrate_decay > 0)) throw InputError(StrCat("lrate_decay must be > 0"));
-  if (precrop_iters < 0) throw InputError("precrop_iters must be >= 0");
-  if (!(precrop_frac > 0 && precrop_frac <= 1)) throw InputError("precrop_frac must be in (0, 1]");
-  if (chunk_rays < 1) throw InputError("chunk_rays must be >= 1");
-}
+void TrainOptions::Check() const { CheckOptionValues(*this); }
 
 NerfTrainer::NerfTrainer(const NerfModelConfig& model, const TrainOptions& options,
                          const PreparedScene* scene)

@@ -30,8 +30,20 @@ struct TrainOptions {
   double precrop_frac = 0.5;    // side of that crop as a fraction of the image
   uint64_t seed = 0;
   int chunk_rays = 32;  // rays per work item: bounds the per-thread working set
-  void Check() const;   // throws InputError
+  void Check() const;   // throws InputError naming the option
 };
+
+// Keys (nerf-pytorch's option names), ranges and help (nerf/core/options.h).
+template <typename V>
+void VisitOptions(V& v, TrainOptions* c) {
+  v.Number("N_rand", &c->batch_rays, 1, 1 << 20, "rays per training step");
+  v.Number("lrate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
+  v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9, "thousands of steps over which the learning rate falls 10x");
+  v.Flag("no_batching", &c->no_batching, "each step's rays come from one random image");
+  v.Number("precrop_iters", &c->precrop_iters, 0, 1e9, "first steps sample only the image centre (no_batching)");
+  v.Number("precrop_frac", &c->precrop_frac, 1e-3, 1, "side of that centre crop, as a fraction of the image");
+  v.Number("chunk_rays", &c->chunk_rays, 1, 1 << 16, "rays per work item (bounds each thread's working set)");
+}
 
 class NerfTrainer {
  public:
