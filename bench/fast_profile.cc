@@ -69,6 +69,11 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   if (t.cameras > 0) rows.push_back({"cameras", t.cameras, "-", 0, 0, "", ""});
   std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) can run at twice fp32's rate\n",
               gemm_peak);
+  // The table probes are uniform over the whole table; the grid's coarse levels are small and
+  // dense and a cell's corners share cache lines, so it can beat them. The cache-resident rates
+  // bound it from above.
+  std::printf("random gather / read-modify-write from a 1 MiB (cache-resident) table: %.2f / %.2f G per s\n",
+              nerf::GatherProbeRate(1 << 20) / 1e9, nerf::ScatterProbeRate(1 << 20) / 1e9);
   return rows;
 }
 

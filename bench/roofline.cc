@@ -70,40 +70,50 @@ double GemmProbeGflops(const std::vector<std::pair<int, int>>& layers_in_out, in
          1e9;
 }
 
+// 2^20 random entries in [first, first + count) for each thread, drawn before timing: the probes
+// read them in order, so that their loads are independent of each other as the hash grid's are
+// (a generator or a division in the loop would bound it instead of the memory).
+std::vector<std::vector<uint32_t>> RandomEntries(size_t entries, bool split_by_thread) {
+  const int n_threads = omp_get_max_threads();
+  std::vector<std::vector<uint32_t>> out(n_threads, std::vector<uint32_t>(1 << 20));
+  for (int t = 0; t < n_threads; ++t) {
+    const size_t count = split_by_thread ? entries / n_threads : entries, first = split_by_thread ? count * t : 0;
+    uint64_t key = Mix(t + 1);
+    for (uint32_t& e : out[t]) e = static_cast<uint32_t>(first + (key = Mix(key)) % count);
+  }
+  return out;
+}
+
 double GatherProbeRate(size_t bytes) {
   const size_t entries = bytes / 8;
   std::vector<float> table(2 * entries, 1.0f);
-  constexpr int kReads = 1 << 20;
+  const std::vector<std::vector<uint32_t>> picks = RandomEntries(entries, false);
   std::vector<float> sink(64 * omp_get_max_threads());
-  return RatePerSecond([&](int t, int, uint64_t round) {
-    uint64_t key = Mix(round * 977 + t);
-    float a = 0, b = 0;
-    for (int k = 0; k < kReads; ++k) {
-      key = Mix(key);
-      const size_t i = 2 * (key % entries);
-      a += table[i];
-      b += table[i + 1];
+  return RatePerSecond([&](int t, int, uint64_t) {
+    const std::vector<uint32_t>& at = picks[t];
+    float a = 0, b = 0, c = 0, d = 0;
+    for (size_t k = 0; k + 1 < at.size(); k += 2) {
+      a += table[2 * size_t{at[k]}];
+      b += table[2 * size_t{at[k]} + 1];
+      c += table[2 * size_t{at[k + 1]}];
+      d += table[2 * size_t{at[k + 1]} + 1];
     }
-    sink[64 * t] += a + b;
-    return static_cast<double>(kReads);
+    sink[64 * t] += a + b + c + d;
+    return static_cast<double>(at.size());
   });
 }
 
 double ScatterProbeRate(size_t bytes) {
   const size_t entries = bytes / 8;
   std::vector<float> table(2 * entries, 0.0f);
-  constexpr int kWrites = 1 << 20;
-  return RatePerSecond([&](int t, int n_threads, uint64_t round) {
-    // Each thread owns a contiguous share of the entries, as each owns its levels in the step.
-    const size_t share = entries / n_threads, first = share * t;
-    uint64_t key = Mix(round * 131 + t);
-    for (int k = 0; k < kWrites; ++k) {
-      key = Mix(key);
-      const size_t i = 2 * (first + key % share);
-      table[i] += 1e-3f;
-      table[i + 1] -= 1e-3f;
+  // Each thread owns a contiguous share of the entries, as each owns its levels in the step.
+  const std::vector<std::vector<uint32_t>> picks = RandomEntries(entries, true);
+  return RatePerSecond([&](int t, int, uint64_t) {
+    for (uint32_t e : picks[t]) {
+      table[2 * size_t{e}] += 1e-3f;
+      table[2 * size_t{e} + 1] -= 1e-3f;
     }
-    return static_cast<double>(kWrites);
+    return static_cast<double>(picks[t].size());
   });
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -33,13 +35,43 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   const float inv_sqrt_correction2 = 1.0 / std::sqrt(correction2);
   const float eps = options_.epsilon;
   const size_t n = m_.size();
-#pragma omp parallel for schedule(static, 4096)
-  for (size_t i = 0; i < n; ++i) {
-    const float g = grads[i];
-    if (g == 0.0f && i >= sparse_begin_ && i < sparse_end_) continue;
-    m_[i] = b1 * m_[i] + one_minus_b1 * g;
-    v_[i] = b2 * v_[i] + one_minus_b2 * g * g;
-    params[i] -= step_size * m_[i] / (std::sqrt(v_[i]) * inv_sqrt_correction2 + eps);
+  // In blocks of kBlock entries, each updated with SIMD arithmetic and a blend that keeps the
+  // entries to be left alone: a branch per entry would keep the loop scalar, and then Adam runs far
+  // below the memory bandwidth it needs (bench/fast_profile's roofline). Sparse blocks whose
+  // gradients are all 0 are skipped whole.
+  constexpr size_t kBlock = 64;
+  using Block = Eigen::Array<float, kBlock, 1>;
+  const size_t n_blocks = (n + kBlock - 1) / kBlock;
+#pragma omp parallel for schedule(static, 64)
+  for (size_t block = 0; block < n_blocks; ++block) {
+    const size_t begin = block * kBlock, end = std::min(n, begin + kBlock);
+    const bool sparse = begin < sparse_end_ && end > sparse_begin_;
+    if (end - begin < kBlock || (sparse && (begin < sparse_begin_ || end > sparse_end_))) {
+      for (size_t i = begin; i < end; ++i) {  // the last block, or one across a sparse range's edge
+        const float g = grads[i];
+        if (g == 0.0f && i >= sparse_begin_ && i < sparse_end_) continue;
+        m_[i] = b1 * m_[i] + one_minus_b1 * g;
+        v_[i] = b2 * v_[i] + one_minus_b2 * g * g;
+        params[i] -= step_size * m_[i] / (std::sqrt(v_[i]) * inv_sqrt_correction2 + eps);
+      }
+      continue;
+    }
+    const Eigen::Map<const Block> g(grads + begin);
+    if (sparse && (g == 0.0f).all()) continue;
+    Eigen::Map<Block> m(m_.data() + begin), v(v_.data() + begin), p(params + begin);
+    const Block m_new = b1 * m + one_minus_b1 * g;
+    const Block v_new = b2 * v + (one_minus_b2 * g) * g;
+    const Block p_new = p - (step_size * m_new) / (v_new.sqrt() * inv_sqrt_correction2 + eps);
+    if (sparse) {
+      const auto keep = g == 0.0f;
+      m = keep.select(m, m_new);
+      v = keep.select(v, v_new);
+      p = keep.select(p, p_new);
+    } else {
+      m = m_new;
+      v = v_new;
+      p = p_new;
+    }
   }
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 namespace nerf {
 namespace {
@@ -38,6 +39,46 @@ TEST(Adam, LearningRateDecaysTenfoldOverDecaySteps) {
   EXPECT_DOUBLE_EQ(DecayedLearningRate(5e-4, 250, 0), 5e-4);
   EXPECT_NEAR(DecayedLearningRate(5e-4, 250, 250000), 5e-5, 1e-15);
   EXPECT_NEAR(DecayedLearningRate(5e-4, 250, 125000), 5e-4 / std::sqrt(10.0), 1e-12);
+}
+
+// The blocked SIMD update against the rule entry by entry, over a length that is not a multiple of
+// the block, with a sparse range that starts and ends inside blocks: zero gradients in the range
+// leave their entries alone, everywhere else every entry moves.
+TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
+  const size_t n = 1000, sparse_begin = 100, sparse_end = 901;
+  AdamOptions options;
+  options.beta1 = 0.9;
+  options.beta2 = 0.99;
+  options.epsilon = 1e-15;
+  Adam adam(n, options);
+  adam.set_sparse_range(sparse_begin, sparse_end);
+  const float one_minus_b1 = static_cast<float>(1.0 - 0.9), one_minus_b2 = static_cast<float>(1.0 - 0.99);
+  std::vector<float> params(n), m(n, 0.0f), v(n, 0.0f);
+  for (size_t i = 0; i < n; ++i) params[i] = 0.01f * static_cast<float>(i % 17) - 0.05f;
+  std::vector<float> expected = params;
+  const std::vector<float> initial = params;
+  for (int step = 1; step <= 3; ++step) {
+    std::vector<float> grads(n, 0.0f);
+    for (size_t i = 0; i < n; ++i) {
+      if ((i * 7 + step) % 5 != 0 && !(i >= 256 && i < 320)) grads[i] = 0.1f * std::sin(0.37f * i + step);
+    }
+    adam.Step(1e-2, grads.data(), params.data());
+    const double c1 = 1 - std::pow(0.9, step), c2 = 1 - std::pow(0.99, step);
+    for (size_t i = 0; i < n; ++i) {
+      const float g = grads[i];
+      if (g == 0.0f && i >= sparse_begin && i < sparse_end) continue;
+      m[i] = 0.9f * m[i] + one_minus_b1 * g;
+      v[i] = 0.99f * v[i] + one_minus_b2 * g * g;
+      expected[i] -= static_cast<float>(1e-2 / c1) * m[i] / (std::sqrt(v[i]) * static_cast<float>(1 / std::sqrt(c2)) + 1e-15f);
+    }
+    for (size_t i = 0; i < n; ++i) {
+      ASSERT_NEAR(params[i], expected[i], 1e-6f * (1 + std::abs(expected[i]))) << "step " << step << ", entry " << i;
+    }
+  }
+  // A whole block (256..319) of zero gradients inside the range, and zeros outside it.
+  EXPECT_EQ(params[300], initial[300]);
+  EXPECT_EQ(adam.first_moment()[300], 0.0f);
+  EXPECT_NE(adam.first_moment()[0], 0.0f);
 }
 
 TEST(Adam, RejectsBadOptions) {
