@@ -27,6 +27,8 @@ std::vector<std::pair<int, int>> Layers(const nerf::MlpLayout& mlp) {
   return out;
 }
 
+constexpr size_t kCachedTableBytes = 1 << 20;
+
 std::string Giga(double x, const char* what) { return nerf::StrCat(x / 1e9 < 10 ? std::round(x / 1e8) / 10 : std::round(x / 1e9), " G ", what); }
 
 // Each stage's work from the counts of the run, beside the probe of that kind of work. The MLPs'
@@ -41,7 +43,10 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   const size_t table_bytes = layout.grid().n_params() * sizeof(float);
   const double gemm_density = nerf::GemmProbeGflops(density, 4096), gemm_both = nerf::GemmProbeGflops(both, 4096);
   const double gemm_peak = nerf::GemmProbeGflops({{1024, 1024}}, 1024);
-  const double gather = nerf::GatherProbeRate(table_bytes), scatter = nerf::ScatterProbeRate(table_bytes);
+  // The grid's coarse levels are small and dense and a cell's corners share cache lines, so its
+  // lookups run between a uniform random probe over the whole table (the floor, printed) and the
+  // same probe on a cache-resident table (the limit in the table).
+  const double gather = nerf::GatherProbeRate(kCachedTableBytes), scatter = nerf::ScatterProbeRate(kCachedTableBytes);
   // Adam reads every gradient and updates parameter, m and v where the gradient is not 0 (the last
   // step's count stands for every step's).
   const nerf::FloatBuffer& grads = model.last_gradient();
@@ -55,25 +60,22 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   rows.push_back({"march", t.march, nerf::StrCat(std::round(marched / 1e6), " M samples"), marched / t.march / 1e6, 0,
                   "M samples/s", ""});
   rows.push_back({"hash encoding", t.encode, Giga(marched * levels * 8, "lookups"), marched * levels * 8 / t.encode / 1e9,
-                  gather / 1e9, "G lookups/s", nerf::StrCat("random gather, ", table_bytes >> 20, " MiB")});
+                  gather / 1e9, "G lookups/s", "random gather, cache-resident 1 MiB table"});
   rows.push_back({"density MLP, all samples", t.visibility, Giga(visibility_flops, "FLOP"), visibility_flops / t.visibility / 1e9,
                   gemm_density, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
   rows.push_back({"loss + MLPs fwd/bwd, kept samples", t.field, Giga(field_flops, "FLOP"), field_flops / t.field / 1e9,
                   gemm_both, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
   rows.push_back({"hash scatter", t.hash_backward, Giga(kept * levels * 8, "updates"),
                   kept * levels * 8 / t.hash_backward / 1e9, scatter / 1e9, "G updates/s",
-                  nerf::StrCat("random read-modify-write, ", table_bytes >> 20, " MiB")});
+                  "random read-modify-write, cache-resident 1 MiB table"});
   rows.push_back({"Adam", t.adam, Giga(adam_bytes, "B"), adam_bytes / t.adam / 1e9, stream / 1e9, "GB/s",
                   "streaming copy"});
   rows.push_back({"occupancy updates", t.occupancy, "-", 0, 0, "", ""});
   if (t.cameras > 0) rows.push_back({"cameras", t.cameras, "-", 0, 0, "", ""});
   std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) can run at twice fp32's rate\n",
               gemm_peak);
-  // The table probes are uniform over the whole table; the grid's coarse levels are small and
-  // dense and a cell's corners share cache lines, so it can beat them. The cache-resident rates
-  // bound it from above.
-  std::printf("random gather / read-modify-write from a 1 MiB (cache-resident) table: %.2f / %.2f G per s\n",
-              nerf::GatherProbeRate(1 << 20) / 1e9, nerf::ScatterProbeRate(1 << 20) / 1e9);
+  std::printf("random gather / read-modify-write over the whole %zu MiB table (the floor): %.3f / %.3f G per s\n",
+              table_bytes >> 20, nerf::GatherProbeRate(table_bytes) / 1e9, nerf::ScatterProbeRate(table_bytes) / 1e9);
   return rows;
 }
 

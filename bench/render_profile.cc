@@ -108,13 +108,14 @@ std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const
   const nerf::FastFieldLayout& layout = fast.layout();
   const auto density = Layers(layout.density()), colour = Layers(layout.colour());
   const int threads = omp_get_max_threads();
-  const size_t table_bytes = layout.grid().n_params() * sizeof(float);
   const double lookups = stats.samples / n * layout.grid().config().levels * 8;
   const double density_flops = stats.samples / n * nerf::DenseForwardFlops(density);
   const double colour_flops = stats.coloured / n * nerf::DenseForwardFlops(colour);
   // Thread-seconds at the probes' rates: the probes run on every thread, so their per-thread rate
   // is the rate over the threads.
-  const double bound = threads * (lookups / nerf::GatherProbeRate(table_bytes) +
+  // Lookups at the rate of a cache-resident table: the grid's coarse levels are small and a cell's
+  // corners share cache lines, so a uniform probe over the whole table would bound it from below.
+  const double bound = threads * (lookups / nerf::GatherProbeRate(1 << 20) +
                                   density_flops / (nerf::GemmProbeGflops(density, 4096) * 1e9) +
                                   colour_flops / (nerf::GemmProbeGflops(colour, 4096) * 1e9));
   std::vector<nerf::RooflineRow> rows;
@@ -123,7 +124,7 @@ std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const
   nerf::RooflineRow field{"field", stats.field_seconds / n,
                           nerf::StrCat(std::round(lookups / 1e7) / 100, " G lookups + ",
                                        std::round((density_flops + colour_flops) / 1e7) / 100, " G FLOP"),
-                          0, 0, "", nerf::StrCat("random gather, ", table_bytes >> 20, " MiB; Eigen fp32 GEMM, same shapes")};
+                          0, 0, "", "random gather from a cache-resident table; Eigen fp32 GEMM, same shapes"};
   field.bound_seconds = bound;
   rows.push_back(field);
   rows.push_back({"composite", stats.composite_seconds / n, nerf::StrCat(std::round(stats.composited / n / 1e5) / 10, " M samples"),
