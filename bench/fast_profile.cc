@@ -21,12 +21,6 @@
 
 namespace {
 
-std::vector<std::pair<int, int>> Layers(const nerf::MlpLayout& mlp) {
-  std::vector<std::pair<int, int>> out;
-  for (int l = 0; l < mlp.n_layers(); ++l) out.emplace_back(mlp.widths()[l], mlp.widths()[l + 1]);
-  return out;
-}
-
 constexpr size_t kCachedTableBytes = 1 << 20;
 
 std::string Giga(double x, const char* what) { return nerf::StrCat(x / 1e9 < 10 ? std::round(x / 1e8) / 10 : std::round(x / 1e9), " G ", what); }
@@ -36,7 +30,7 @@ std::string Giga(double x, const char* what) { return nerf::StrCat(x / 1e9 < 10 
 std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, int steps) {
   const nerf::FastStepTimings& t = model.timings();
   const nerf::FastFieldLayout& layout = model.layout();
-  const auto density = Layers(layout.density()), colour = Layers(layout.colour());
+  const auto density = nerf::LayerShapes(layout.density().widths()), colour = nerf::LayerShapes(layout.colour().widths());
   auto both = density;
   both.insert(both.end(), colour.begin(), colour.end());
   const double marched = t.samples, kept = t.samples - t.occluded, levels = layout.grid().config().levels;

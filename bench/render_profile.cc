@@ -96,17 +96,11 @@ void PrintOccupancyDensities(const std::vector<float>& density, double step) {
   std::printf("\n");
 }
 
-std::vector<std::pair<int, int>> Layers(const nerf::MlpLayout& mlp) {
-  std::vector<std::pair<int, int>> out;
-  for (int l = 0; l < mlp.n_layers(); ++l) out.emplace_back(mlp.widths()[l], mlp.widths()[l + 1]);
-  return out;
-}
-
 // The field's work per frame (the hash encoding and the density MLP of every sample, the colour MLP
 // of the coloured ones) against the time it would take at the probes' rates.
 std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const nerf::FastRenderStats& stats, int n) {
   const nerf::FastFieldLayout& layout = fast.layout();
-  const auto density = Layers(layout.density()), colour = Layers(layout.colour());
+  const auto density = nerf::LayerShapes(layout.density().widths()), colour = nerf::LayerShapes(layout.colour().widths());
   const int threads = omp_get_max_threads();
   const double lookups = stats.samples / n * layout.grid().config().levels * 8;
   const double density_flops = stats.samples / n * nerf::DenseForwardFlops(density);

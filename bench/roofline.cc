@@ -43,6 +43,12 @@ inline uint64_t Mix(uint64_t x) {
 
 }  // namespace
 
+std::vector<std::pair<int, int>> LayerShapes(const std::vector<int>& widths) {
+  std::vector<std::pair<int, int>> out;
+  for (size_t l = 0; l + 1 < widths.size(); ++l) out.emplace_back(widths[l], widths[l + 1]);
+  return out;
+}
+
 double DenseForwardFlops(const std::vector<std::pair<int, int>>& layers_in_out) {
   double flops = 0;
   for (const auto& [in, out] : layers_in_out) flops += 2.0 * in * out;
@@ -130,7 +136,7 @@ double StreamProbeBytesPerSecond(size_t bytes) {
 std::string RooflineTable(const std::vector<RooflineRow>& rows) {
   std::string out = "| stage | seconds | work | achieved | limit (probe) | of limit |\n| --- | --- | --- | --- | --- | --- |\n";
   for (const RooflineRow& r : rows) {
-    char seconds[32], achieved[64], limit[96], fraction[32];
+    char seconds[32], achieved[64], limit[192], fraction[32];
     std::snprintf(seconds, sizeof(seconds), "%.2f", r.seconds);
     std::snprintf(achieved, sizeof(achieved), "%.3g %s", r.achieved, r.unit.c_str());
     if (r.bound_seconds > 0) {

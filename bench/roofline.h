@@ -25,6 +25,8 @@ double ScatterProbeRate(size_t bytes);
 // Bytes read plus written per second copying a buffer of `bytes`.
 double StreamProbeBytesPerSecond(size_t bytes);
 
+// (in, out) of each layer of an MLP with these widths (input, hidden..., output).
+std::vector<std::pair<int, int>> LayerShapes(const std::vector<int>& widths);
 // Floating-point operations of one forward pass through dense layers (2 per multiply-add).
 double DenseForwardFlops(const std::vector<std::pair<int, int>>& layers_in_out);
 

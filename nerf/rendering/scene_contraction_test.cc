@@ -7,6 +7,7 @@
 
 #include "nerf/core/jet_eval.h"
 #include "nerf/core/test_helpers.h"
+#include "nerf/rendering/march_test_helpers.h"
 #include "nerf/rendering/ray_marching.h"
 
 namespace nerf {
@@ -198,7 +199,7 @@ TEST(ContractedLattice, KeepsExactlyTheLatticePointsInOccupiedCells) {
   sparse.RefreshOccupancy();
   ASSERT_LT(sparse.OccupiedFraction(), 0.2);
   std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
-  int kept = 0, missed_at_boundaries = 0, reference_total = 0;
+  SparseMarchTally tally;
   for (int trial = 0; trial < 200; ++trial) {
     Ray<float> ray;
     for (int k = 0; k < 3; ++k) {
@@ -220,24 +221,18 @@ TEST(ContractedLattice, KeepsExactlyTheLatticePointsInOccupiedCells) {
       const int c[3] = {static_cast<int>(unit[0] * 64), static_cast<int>(unit[1] * 64), static_cast<int>(unit[2] * 64)};
       if (sparse.OccupiedCell(c[0], c[1], c[2])) expected.push_back(t_all[s]);
     }
-    reference_total += expected.size();
-    for (int s = 0; s < n_sparse; ++s) {
-      EXPECT_TRUE(std::binary_search(expected.begin(), expected.end(), t_sparse[s])) << trial << " " << s;
-    }
-    kept += n_sparse;
-    for (float t : expected) {
-      if (std::binary_search(t_sparse.begin(), t_sparse.begin() + n_sparse, t)) continue;
-      float unit[3];
-      SamplePosition(ray, t, box, unit);
-      float nearest = 1;
-      for (int k = 0; k < 3; ++k) nearest = std::min(nearest, std::abs(unit[k] * 64 - std::round(unit[k] * 64)));
-      EXPECT_LT(nearest, 1e-3f) << "trial " << trial << " t " << t;
-      ++missed_at_boundaries;
-    }
+    TallySparseMarch(
+        expected, t_sparse.data(), n_sparse,
+        [&](float t) {
+          float unit[3];
+          SamplePosition(ray, t, box, unit);
+          float nearest = 1;
+          for (int k = 0; k < 3; ++k) nearest = std::min(nearest, std::abs(unit[k] * 64 - std::round(unit[k] * 64)));
+          return nearest;
+        },
+        trial, &tally);
   }
-  EXPECT_GT(reference_total, 1000);
-  EXPECT_LE(missed_at_boundaries, reference_total / 1000);
-  EXPECT_EQ(kept + missed_at_boundaries, reference_total);
+  ExpectSparseMarchAgrees(tally);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "nerf/core/test_helpers.h"
 #include "nerf/models/fast/fast_model.h"
+#include "nerf/rendering/march_test_helpers.h"
 #include "nerf/rendering/volume_rendering.h"
 
 namespace nerf {
@@ -270,7 +271,7 @@ TEST(MarchRay, KeepsExactlyTheLatticePointsInOccupiedCells) {
   sparse.RefreshOccupancy();
   ASSERT_LT(sparse.OccupiedFraction(), 0.05);
   std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
-  int kept = 0, missed_at_boundaries = 0, reference_total = 0;
+  SparseMarchTally tally;
   for (int trial = 0; trial < 300; ++trial) {
     Ray<float> ray;
     // Half the rays aim at a blob, the others anywhere.
@@ -297,27 +298,21 @@ TEST(MarchRay, KeepsExactlyTheLatticePointsInOccupiedCells) {
       }
       if (inside && sparse.OccupiedCell(c[0], c[1], c[2])) expected.push_back(t);
     }
-    reference_total += expected.size();
-    // Every kept sample is a reference sample.
-    for (int s = 0; s < n_sparse; ++s) {
-      EXPECT_TRUE(std::binary_search(expected.begin(), expected.end(), t_sparse[s])) << trial << " " << s;
-    }
-    kept += n_sparse;
-    // A reference sample may be missed only where float rounding puts it on a cell boundary.
-    for (float t : expected) {
-      if (std::binary_search(t_sparse.begin(), t_sparse.begin() + n_sparse, t)) continue;
-      float nearest = 1;
-      for (int k = 0; k < 3; ++k) {
-        const float u = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / (box.max[k] - box.min[k]) * 64;
-        nearest = std::min(nearest, std::abs(u - std::round(u)));
-      }
-      EXPECT_LT(nearest, 1e-3f) << "trial " << trial << " t " << t;
-      ++missed_at_boundaries;
-    }
+    // Every kept sample is a reference sample; one may be missed only where float rounding puts it
+    // on a cell boundary.
+    TallySparseMarch(
+        expected, t_sparse.data(), n_sparse,
+        [&](float t) {
+          float nearest = 1;
+          for (int k = 0; k < 3; ++k) {
+            const float u = (ray.origin[k] + t * ray.direction[k] - box.min[k]) / (box.max[k] - box.min[k]) * 64;
+            nearest = std::min(nearest, std::abs(u - std::round(u)));
+          }
+          return nearest;
+        },
+        trial, &tally);
   }
-  EXPECT_GT(reference_total, 1000);
-  EXPECT_LE(missed_at_boundaries, reference_total / 1000);
-  EXPECT_EQ(kept + missed_at_boundaries, reference_total);
+  ExpectSparseMarchAgrees(tally);
 }
 
 }  // namespace
