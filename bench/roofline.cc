@@ -138,7 +138,11 @@ std::string RooflineTable(const std::vector<RooflineRow>& rows) {
   for (const RooflineRow& r : rows) {
     char seconds[32], achieved[64], limit[192], fraction[32];
     std::snprintf(seconds, sizeof(seconds), "%.2f", r.seconds);
-    std::snprintf(achieved, sizeof(achieved), "%.3g %s", r.achieved, r.unit.c_str());
+    if (r.unit.empty()) {  // a stage with no rate counted
+      std::snprintf(achieved, sizeof(achieved), "-");
+    } else {
+      std::snprintf(achieved, sizeof(achieved), "%.3g %s", r.achieved, r.unit.c_str());
+    }
     if (r.bound_seconds > 0) {
       std::snprintf(achieved, sizeof(achieved), "-");
       std::snprintf(limit, sizeof(limit), "%.2f s at the probes' rates (%s)", r.bound_seconds, r.limit_name.c_str());

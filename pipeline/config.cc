@@ -26,9 +26,7 @@ class JsonReader {
     if (v == nullptr) return;
     if (!v->is_number()) throw InputError(StrCat(Path(key), ": expected a number"));
     const double x = v->get<double>();
-    if (!(x >= lo && x <= hi)) {
-      throw InputError(StrCat(Path(key), ": ", x, " is out of range [", lo, ", ", hi, "]"));
-    }
+    CheckOptionRange(Path(key), x, lo, hi);  // before the cast, which could overflow
     if constexpr (std::is_integral_v<T>) {
       if (x != static_cast<double>(static_cast<int64_t>(x))) {
         throw InputError(StrCat(Path(key), ": expected an integer, got ", x));
@@ -214,21 +212,19 @@ void ApplyOptionText(const std::string& key, const std::string& text, const std:
 
 std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string& model) {
   if (model != "nerf") return {};
-  // configs/lego.txt and configs/fern.txt of nerf-pytorch.
-  if (format_kind == SceneKind::kSynthetic) {
-    return {{"nerf-pytorch lego",
-             "the seed model on a Blender scene trains with nerf-pytorch's settings for its synthetic scenes",
-             {{"nerf",
-               {{"N_samples", 64}, {"N_importance", 128}, {"use_viewdirs", true}, {"raw_noise_std", 0.0},
-                {"N_rand", 1024}, {"lrate_decay", 500}, {"no_batching", true}, {"precrop_iters", 500},
-                {"precrop_frac", 0.5}}}}}};
-  }
-  return {{"nerf-pytorch fern",
-           "the seed model on an LLFF scene trains with nerf-pytorch's settings for its forward-facing scenes",
-           {{"nerf",
-             {{"N_samples", 64}, {"N_importance", 64}, {"use_viewdirs", true}, {"raw_noise_std", 1.0},
-              {"N_rand", 1024}, {"lrate_decay", 250}, {"no_batching", false}, {"precrop_iters", 0},
-              {"precrop_frac", 0.5}}}}}};
+  // configs/lego.txt and configs/fern.txt of nerf-pytorch: shared values, then the differences.
+  const bool synthetic = format_kind == SceneKind::kSynthetic;
+  json values = {{"N_samples", 64}, {"use_viewdirs", true}, {"N_rand", 1024}, {"precrop_frac", 0.5}};
+  values["N_importance"] = synthetic ? 128 : 64;
+  values["raw_noise_std"] = synthetic ? 0.0 : 1.0;
+  values["lrate_decay"] = synthetic ? 500 : 250;
+  values["no_batching"] = synthetic;
+  values["precrop_iters"] = synthetic ? 500 : 0;
+  return {{synthetic ? "nerf-pytorch lego" : "nerf-pytorch fern",
+           StrCat("the seed model on ", synthetic ? "a Blender" : "an LLFF",
+                  " scene trains with nerf-pytorch's settings for its ",
+                  synthetic ? "synthetic" : "forward-facing", " scenes"),
+           {{"nerf", values}}}};
 }
 
 AppliedPreset BudgetPreset(double default_minutes, const std::string& why) {

@@ -56,6 +56,14 @@ inline std::string OptionPath(const std::string& parent, const std::string& key)
   return parent.empty() ? key : parent + "." + key;
 }
 
+// Throws InputError("path: x is out of range [lo, hi]") unless lo <= x <= hi (NaN never is).
+inline void CheckOptionRange(const std::string& path, double x, double lo, double hi) {
+  if (!(x >= lo && x <= hi)) {
+    throw InputError(StrCat(path, ": ", FormatOptionNumber(x), " is out of range [", FormatOptionNumber(lo), ", ",
+                            FormatOptionNumber(hi), "]"));
+  }
+}
+
 // One option as `nerf options` and the README list it.
 struct OptionInfo {
   enum class Kind { kNumber, kInteger, kFlag, kChoice };
@@ -127,11 +135,7 @@ class OptionValueChecker {
   explicit OptionValueChecker(std::string path = "") : path_(std::move(path)) {}
   template <typename T>
   void Number(const char* key, T* value, double lo, double hi, const char*) {
-    const double x = static_cast<double>(*value);
-    if (!(x >= lo && x <= hi)) {
-      throw InputError(StrCat(OptionPath(path_, key), ": ", FormatOptionNumber(x), " is out of range [",
-                              FormatOptionNumber(lo), ", ", FormatOptionNumber(hi), "]"));
-    }
+    CheckOptionRange(OptionPath(path_, key), static_cast<double>(*value), lo, hi);
   }
   void Flag(const char*, bool*, const char*) {}
   void Choice(const char* key, std::string* value, const std::vector<std::string>& choices, const char*) {

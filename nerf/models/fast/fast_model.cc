@@ -311,6 +311,7 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
           FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, grads, d_sh);
       if (count > 0) {
         std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
+        field_.WeighLevels(&d_features_[dims * s0], count);  // to d loss / d grid output
       }
     }
   }
@@ -368,7 +369,6 @@ StepStats FastModel::Step() {
   timings_.occluded += marched - total;
   last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
   const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
-  field_.WeighLevels(d_features_.data(), total);  // to d loss / d grid output
   lap(&timings_.field);
   HashBackward();
   lap(&timings_.hash_backward);

@@ -225,7 +225,7 @@ class FastModel : public TrainableModel {
   // The distortion loss's per-sample distances for this step, or none when it is off.
   void SetDistortionTerm(bool on);
   // The loss terms (nerf/models/fast/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
-  // d loss / d features into d_features_.
+  // d loss / d grid output (the features' gradient times their level weights) into d_features_.
   // with_param_gradient false: only d loss / d features and d loss / d SH (fitting a camera with the
   // field frozen).
   FastLossTerms LossAndMlpBackward(bool with_view_gradient = false, bool with_param_gradient = true);
