@@ -43,12 +43,16 @@ std::vector<float> Dilated(const std::vector<float>& grid, int k) {
   return out;
 }
 
-// Experiments on the configuration: MIN_T overrides the early-termination transmittance, OUTER the
+// Experiments on the configuration: MIN_T overrides the early-termination transmittance, MIN_W the
+// skipped colour weight per ray, RENDER_FACTOR and RENDER_POINTS the rendering grid's refinement, OUTER the
 // contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
 // (nerf/networks/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
 // threshold.
 void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("MIN_T")) config->fast.min_transmittance = std::stod(v);
+  if (const char* v = std::getenv("MIN_W")) config->fast.max_skipped_colour_weight = std::stod(v);
+  if (const char* v = std::getenv("RENDER_FACTOR")) config->fast.render_occupancy_factor = std::stoi(v);
+  if (const char* v = std::getenv("RENDER_POINTS")) config->fast.render_occupancy_points = std::stoi(v);
   if (const char* v = std::getenv("BF16")) config->fast.field.bf16_mlp = std::stoi(v) != 0;
   if (const char* v = std::getenv("NDC_STEPS")) config->fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config->fast.occupancy.opacity_threshold = std::stod(v);
@@ -149,10 +153,10 @@ void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene,
   }
   std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
               "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
-              "march %.3f field %.3f composite %.3f\n",
+              "march %.3f field %.3f composite %.3f; baking the rendering grid %.2f s (once)\n",
               n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
               100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples,
-              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n);
+              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n, stats->bake_seconds);
   std::printf("\nRoofline per frame, in thread-seconds (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
               nerf::RooflineTable(RenderRoofline(fast, *stats, n)).c_str());
 }

@@ -98,7 +98,7 @@ void OccupancyGrid::RefreshOccupancy() {
   // densities are all small) keeps its denser half instead of emptying the whole grid.
   double sum = 0;
   for (float d : density_) sum += d;
-  const float mean = static_cast<float>(sum / density_.size());
+  const float mean = mean_cap_ >= 0 ? mean_cap_ : static_cast<float>(sum / density_.size());
   const float threshold = std::min(density_threshold_, mean);
   if (cell_thresholds_.empty()) {
     for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
@@ -117,6 +117,65 @@ void OccupancyGrid::RefreshOccupancy() {
       }
     }
   }
+}
+
+OccupancyGrid OccupancyGrid::Refined(int factor, int points_per_axis, const DensityFunction& density,
+                                     uint64_t seed) const {
+  OccupancyGridConfig fine_config = config_;
+  fine_config.resolution = config_.resolution * factor;
+  // The step only sets the density threshold, copied below.
+  OccupancyGrid fine(fine_config, box_min_, box_max_, 1.0f);
+  fine.density_threshold_ = density_threshold_;
+  double sum = 0;
+  for (float d : density_) sum += d;
+  fine.mean_cap_ = mean_cap_ >= 0 ? mean_cap_ : static_cast<float>(sum / density_.size());
+  const int r = config_.resolution, fr = fine_config.resolution;
+  auto parent = [&](size_t c) {
+    const int x = c % fr, y = (c / fr) % fr, z = c / (static_cast<size_t>(fr) * fr);
+    return (static_cast<size_t>(z / factor) * r + y / factor) * r + x / factor;
+  };
+  if (!cell_thresholds_.empty()) {
+    fine.cell_thresholds_.resize(fine.density_.size());
+    for (size_t c = 0; c < fine.density_.size(); ++c) fine.cell_thresholds_[c] = cell_thresholds_[parent(c)];
+  }
+  std::vector<uint32_t> cells;
+  for (size_t c = 0; c < fine.density_.size(); ++c) {
+    fine.density_[c] = 0.0f;
+    if (occupied_[parent(c)]) cells.push_back(static_cast<uint32_t>(c));
+  }
+  const int points = points_per_axis * points_per_axis * points_per_axis;
+  const size_t batch_cells = (1 << 14) / points + 1;
+  const size_t n_batches = (cells.size() + batch_cells - 1) / batch_cells;
+#pragma omp parallel
+  {
+    std::vector<float> unit(3 * batch_cells * points), values(batch_cells * points);
+#pragma omp for schedule(dynamic)
+    for (size_t b = 0; b < n_batches; ++b) {
+      const size_t first = b * batch_cells, count = std::min(batch_cells, cells.size() - first);
+      RandomStream rng(seed, b);
+      size_t n = 0;
+      for (size_t k = 0; k < count; ++k) {
+        const size_t c = cells[first + k];
+        const int x = c % fr, y = (c / fr) % fr, z = c / (static_cast<size_t>(fr) * fr);
+        for (int p = 0; p < points; ++p, ++n) {
+          // One point in each of the fine cell's points_per_axis^3 sub-cells.
+          const int sub[3] = {p % points_per_axis, (p / points_per_axis) % points_per_axis,
+                              p / (points_per_axis * points_per_axis)};
+          const int corner[3] = {x, y, z};
+          for (int k = 0; k < 3; ++k) {
+            unit[3 * n + k] = (corner[k] + (sub[k] + rng.Uniform()) / points_per_axis) / fr;
+          }
+        }
+      }
+      density(unit.data(), n, values.data());
+      for (size_t k = 0; k < count; ++k) {
+        const auto cell_values = values.begin() + k * points;
+        fine.density_[cells[first + k]] = *std::max_element(cell_values, cell_values + points);
+      }
+    }
+  }
+  fine.RefreshOccupancy();
+  return fine;
 }
 
 double OccupancyGrid::OccupiedFraction() const {

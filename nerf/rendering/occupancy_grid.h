@@ -75,6 +75,11 @@ class OccupancyGrid {
   // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells, the
   // density evaluated in parallel batches by `density`.
   void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
+  // A grid `factor` times finer over the same box, for rendering a trained field: a fine cell inside
+  // an occupied cell of this grid takes the largest density at points_per_axis^3 stratified random
+  // points in it; the others are empty. The thresholds are this grid's (a contracted space's per
+  // cell: the parent cell's), capped by this grid's mean density.
+  OccupancyGrid Refined(int factor, int points_per_axis, const DensityFunction& density, uint64_t seed) const;
   double OccupiedFraction() const;
   // Raw state, for checkpoints.
   std::vector<float>& density() { return density_; }
@@ -88,6 +93,7 @@ class OccupancyGrid {
   std::vector<float> cell_thresholds_;  // per cell when SetSampleLengths was called
   std::vector<float> density_;
   std::vector<uint8_t> occupied_;
+  float mean_cap_ = -1;  // Refined: the coarse grid's mean density caps the thresholds; -1: this grid's
   // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the
   // block is occupied", at block_occupied_[offset...]. Level 0 (the cells) is occupied_.
   struct BlockLevel {

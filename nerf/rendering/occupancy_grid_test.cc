@@ -81,5 +81,66 @@ TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
   }
 }
 
+// A ball of density seen by a coarse grid whose cells touching it are occupied, all but one: the
+// refinement keeps the fine cells wholly inside the ball, empties those it misses and every fine
+// cell of an empty coarse cell, and may go either way only on the ball's surface.
+TEST(OccupancyGrid, RefinedKeepsTheFineCellsTheDensityFillsAndNoOthers) {
+  OccupancyGridConfig config;
+  config.resolution = 8;
+  const int r = config.resolution, factor = 4, fr = r * factor;
+  OccupancyGrid coarse(config, Eigen::Vector3f::Constant(-1), Eigen::Vector3f::Constant(1), 0.01f);
+  const Eigen::Vector3f centre(0.43f, 0.52f, 0.61f);
+  const float radius = 0.23f;
+  auto ball = [&](const float* p, size_t n, float* density) {
+    for (size_t k = 0; k < n; ++k) {
+      density[k] = (Eigen::Map<const Eigen::Vector3f>(p + 3 * k) - centre).norm() < radius ? 1e3f : 0.0f;
+    }
+  };
+  // Nearest and farthest distance from the ball's centre to the cell [x, x + 1]^3 / res.
+  auto distances = [&](int x, int y, int z, int res) {
+    const Eigen::Vector3f lo = Eigen::Vector3f(x, y, z) / res;
+    const Eigen::Vector3f hi = lo + Eigen::Vector3f::Constant(1.0f / res);
+    const Eigen::Vector3f nearest = centre.cwiseMax(lo).cwiseMin(hi);
+    Eigen::Vector3f farthest;
+    for (int k = 0; k < 3; ++k) farthest[k] = std::abs(centre[k] - lo[k]) > std::abs(centre[k] - hi[k]) ? lo[k] : hi[k];
+    return std::make_pair((nearest - centre).norm(), (farthest - centre).norm());
+  };
+  const int left_empty = (4 * r + 3) * r + 3;  // cell (3, 3, 4) touches the ball
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        const int c = (z * r + y) * r + x;
+        coarse.density()[c] = distances(x, y, z, r).first < radius && c != left_empty ? 1e6f : 0.0f;
+      }
+    }
+  }
+  coarse.RefreshOccupancy();
+  ASSERT_FALSE(coarse.OccupiedCell(3, 3, 4));
+  const OccupancyGrid fine = coarse.Refined(factor, 3, ball, 7);
+  ASSERT_EQ(fine.config().resolution, fr);
+  int inside = 0, outside = 0, of_empty_parent = 0;
+  for (int z = 0; z < fr; ++z) {
+    for (int y = 0; y < fr; ++y) {
+      for (int x = 0; x < fr; ++x) {
+        const auto [nearest, farthest] = distances(x, y, z, fr);
+        if (!coarse.OccupiedCell(x / factor, y / factor, z / factor)) {
+          ASSERT_FALSE(fine.OccupiedCell(x, y, z)) << x << " " << y << " " << z;
+          of_empty_parent += nearest < radius;
+        } else if (farthest < radius) {
+          ASSERT_TRUE(fine.OccupiedCell(x, y, z)) << x << " " << y << " " << z;
+          ++inside;
+        } else if (nearest > radius) {
+          ASSERT_FALSE(fine.OccupiedCell(x, y, z)) << x << " " << y << " " << z;
+          ++outside;
+        }
+      }
+    }
+  }
+  EXPECT_GT(inside, 500);
+  EXPECT_GT(outside, 1000);
+  EXPECT_GT(of_empty_parent, 10);  // the coarse cell left empty held some of the ball
+  EXPECT_LT(fine.OccupiedFraction(), 0.6 * coarse.OccupiedFraction());
+}
+
 }  // namespace
 }  // namespace nerf

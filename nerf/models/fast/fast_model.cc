@@ -22,6 +22,11 @@ void FastModelConfig::Check() const {
   CheckOptionValues(*this);
   field.Check();
   if (max_batch_rays < initial_batch_rays) throw InputError("need initial_batch_rays <= max_batch_rays");
+  if (occupancy.resolution * render_occupancy_factor > 512) {
+    throw InputError(StrCat("occupancy.resolution x render_occupancy_factor is ",
+                            occupancy.resolution * render_occupancy_factor,
+                            "; the rendering grid may have at most 512 cells per side"));
+  }
 }
 
 SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
@@ -343,6 +348,7 @@ void FastModel::HashBackward() {
 }
 
 StepStats FastModel::Step() {
+  DropRenderOccupancy();
   double clock = Now();
   auto lap = [&clock](double* stage) {
     const double now = Now();

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "nerf/cameras/camera_refinement.h"
@@ -53,6 +54,21 @@ struct FastModelConfig {
   // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
   // docs/EVIDENCE.md).
   double min_transmittance = 1e-2;
+  // Rendering gives a sample a colour (runs the colour MLP, two thirds of the MLP work, on it)
+  // unless the compositing weights T_i alpha_i of the ray's samples left without one, its own
+  // included, add up to at most this: the colours left out change each channel of a pixel by at most
+  // this much. Most of them are the faint samples in front of surfaces and on rays that miss.
+  double max_skipped_colour_weight = 1e-3;
+  // Rendering (not training) marches an occupancy grid render_occupancy_factor times finer than
+  // training's, baked from the field on the first render after the field changed
+  // (OccupancyGrid::Refined): the empty parts of occupied cells then cost no samples. 1: off. The
+  // bake takes the largest density at render_occupancy_points^3 stratified points per fine cell
+  // (one point misses thin parts); it is left out, and Describe says so, where it would evaluate
+  // more than render_occupancy_max_points points: grids with much fog, where it would cost seconds
+  // and save few samples (docs/EVIDENCE.md).
+  int render_occupancy_factor = 2;
+  int render_occupancy_points = 2;
+  double render_occupancy_max_points = 3.2e7;
   // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
@@ -113,6 +129,14 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("adam_beta2", &c->adam_beta2, 0, 0.99999, "Adam's second-moment decay");
   v.Number("adam_epsilon", &c->adam_epsilon, 1e-30, 1, "Adam's epsilon");
   v.Number("min_transmittance", &c->min_transmittance, 0, 0.99, "rays end once their transmittance falls below this");
+  v.Number("max_skipped_colour_weight", &c->max_skipped_colour_weight, 0, 1,
+           "rendering: per ray, samples get no colour while their summed weight stays within this");
+  v.Number("render_occupancy_factor", &c->render_occupancy_factor, 1, 4,
+           "rendering: how many times finer the occupancy grid baked from the field is (1: off)");
+  v.Number("render_occupancy_points", &c->render_occupancy_points, 1, 8,
+           "rendering: points per axis of each fine cell at which the bake evaluates the density");
+  v.Number("render_occupancy_max_points", &c->render_occupancy_max_points, 0, 1e12,
+           "rendering: no bake where it would evaluate more points than this");
   v.Flag("random_background", &c->random_background, "RGBA scenes: train on a random background colour per ray");
   v.Flag("random_background_opaque", &c->random_background_opaque,
          "opaque photos (not 360): train on a random background colour per ray");
@@ -155,17 +179,13 @@ struct FastStepTimings {
   double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
 };
 
-// Rendering gives a sample a colour (runs the colour MLP, two thirds of the MLP work, on it) only
-// when its compositing weight T_i alpha_i is at least this, so a skipped sample would have added
-// less than 1e-4 to each channel of its pixel (bonsai: a fifth of the samples are skipped).
-constexpr float kMinColourWeight = 1e-4f;
-
 // What one rendered image cost (summed over both cores' threads for the seconds).
 struct FastRenderStats {
   double march_seconds = 0, field_seconds = 0, composite_seconds = 0;
   double samples = 0;  // field evaluations
   double composited = 0;  // of those, the ones composited before their ray ended
-  double coloured = 0;    // of those, the ones whose weight is worth a colour (kMinColourWeight)
+  double coloured = 0;    // of those, the ones whose weight is given a colour (max_skipped_colour_weight)
+  double bake_seconds = 0;   // baking the finer occupancy grid (render_occupancy_factor), wall-clock
   double rays = 0;     // rays that entered the sampling box
   double outer_samples = 0;  // contracted space: samples beyond the unit cube
 };
@@ -186,6 +206,11 @@ class FastModel : public TrainableModel {
   // As Render, adding what it cost to *stats (if not null).
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                        FastRenderStats* stats) const;
+  // The grid rendering marches: the training grid, or its refinement (render_occupancy_factor),
+  // baked on the first call after the field changed, adding the bake's time to *stats (if not null).
+  const OccupancyGrid& RenderOccupancy(FastRenderStats* stats = nullptr) const;
+  // Points the refinement's bake evaluates now; 0 when it is off or over render_occupancy_max_points.
+  double RenderOccupancyPoints() const;
   void SaveState(Checkpoint* checkpoint) const override;
   void LoadState(const Checkpoint& checkpoint) override;
   std::string Describe() const override;
@@ -193,7 +218,11 @@ class FastModel : public TrainableModel {
   const FastFieldLayout& layout() const { return layout_; }
   const OccupancyGrid& occupancy() const { return occupancy_; }
   const SamplingBox& box() const { return box_; }
-  FloatBuffer& params() { return params_; }
+  // Writing through params() drops the rendering grid baked from them.
+  FloatBuffer& params() {
+    DropRenderOccupancy();
+    return params_;
+  }
   double mean_samples_per_ray() const { return mean_samples_per_ray_; }
   const FastStepTimings& timings() const { return timings_; }
   // The last step's samples (after occluded ones were dropped) and the gradient it gave Adam: what
@@ -213,6 +242,12 @@ class FastModel : public TrainableModel {
     FastLossWorkspace<float> loss;
   };
   void UpdateOccupancy();
+  // The field or the training grid changed: the next render bakes its grid again.
+  void DropRenderOccupancy() {
+    std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
+    render_occupancy_.reset();
+    render_occupancy_decided_ = false;
+  }
   // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
   // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
   // batch_samples are left out); returns the rays kept. EncodeSamples: the samples' hash features.
@@ -246,6 +281,10 @@ class FastModel : public TrainableModel {
   FastField<float> field_;
   SamplingBox box_;
   OccupancyGrid occupancy_;
+  // RenderOccupancy's bake, decided on the first render after a change (null: the training grid).
+  mutable std::mutex render_occupancy_mutex_;
+  mutable std::unique_ptr<OccupancyGrid> render_occupancy_;
+  mutable bool render_occupancy_decided_ = false;
   FloatBuffer params_, grads_;
   Adam adam_;
   std::unique_ptr<RayBatchSampler> sampler_;

@@ -46,6 +46,7 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
   }
   occupancy_.density().assign(checkpoint.extra.begin(), checkpoint.extra.begin() + occupancy);
   occupancy_.RefreshOccupancy();
+  DropRenderOccupancy();
 }
 
 std::string FastModel::Describe() const {
@@ -61,6 +62,16 @@ std::string FastModel::Describe() const {
     out << ", distortion loss x" << distortion_weight_ << " (last step's mean " << mean_distortion_ << ")";
   }
   if (cameras_) out << ", " << DescribeCorrections(*cameras_);
+  if (config_.render_occupancy_factor > 1) {
+    const double points = RenderOccupancyPoints();
+    if (points > 0) {
+      out << "; renders march a " << config_.render_occupancy_factor << "x finer occupancy grid baked from the field ("
+          << std::round(points / 1e5) / 10 << " M points)";
+    } else {
+      out << "; renders march the training occupancy grid (a " << config_.render_occupancy_factor
+          << "x finer one would take over " << config_.render_occupancy_max_points / 1e6 << " M points to bake)";
+    }
+  }
   return out.str();
 }
 

@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <mutex>
 #include <vector>
 
 #include "nerf/core/kernels.h"
@@ -63,6 +65,7 @@ struct RenderInputs {
   const OccupancyGrid& occupancy;
   const RaySpace& space;
   float min_transmittance;
+  float max_skipped_colour_weight;
   bool white_background;
 };
 
@@ -75,6 +78,7 @@ class RayPool {
     rays_.resize(kPoolRays);
     lattices_.resize(kPoolRays);
     transmittance_.resize(kPoolRays);
+    skipped_weight_.resize(kPoolRays);
     next_index_.resize(kPoolRays);
     pixel_.resize(kPoolRays);
     rgb_.resize(3 * kPoolRays);
@@ -128,6 +132,7 @@ class RayPool {
     pixel_[k] = p;
     rays_[k] = CastRay<float>(CameraRay(camera_, world_from_cam_, p % camera_.width, p / camera_.width, in_.space));
     transmittance_[k] = 1.0f;
+    skipped_weight_[k] = 0.0f;
     rgb_[3 * k] = rgb_[3 * k + 1] = rgb_[3 * k + 2] = depth_[k] = acc_[k] = 0.0f;
     if (!MakeRayLattice(rays_[k], in_.box, 0.5f, &lattices_[k])) {
       Finish(k);
@@ -183,7 +188,8 @@ class RayPool {
   }
 
   // Each ray composites its samples' opacity front to back (weights, depth, opacity) and ends when
-  // it is opaque; the samples whose weight is at least kMinColourWeight are listed for a colour.
+  // it is opaque. A sample is listed for a colour unless the ray's skipped weight, with its own,
+  // stays within max_skipped_colour_weight: what the skipped colours leave out of a pixel is bounded.
   void CompositeOpacity() {
     coloured_.clear();
     colour_directions_.clear();
@@ -198,7 +204,9 @@ class RayPool {
         ++stats_.composited;
         const CompositedSample<float> sample = CompositeSample(transmittance_[k], raw_[4 * i + 3], sample_delta_[i]);
         weight_[i] = sample.weight;
-        if (sample.weight >= kMinColourWeight) {
+        if (skipped_weight_[k] + sample.weight <= in_.max_skipped_colour_weight) {
+          skipped_weight_[k] += sample.weight;
+        } else {
           coloured_.push_back(static_cast<int>(i));
           colour_directions_.insert(colour_directions_.end(), rays_[k].viewdir, rays_[k].viewdir + 3);
         }
@@ -243,7 +251,7 @@ class RayPool {
   // Per pool slot.
   std::vector<Ray<float>> rays_;
   std::vector<RayLattice> lattices_;
-  std::vector<float> transmittance_, rgb_, depth_, acc_;
+  std::vector<float> transmittance_, skipped_weight_, rgb_, depth_, acc_;
   std::vector<int> next_index_, pixel_, free_slots_;
   // Per wave: the live slots, their sample counts, and per sample.
   std::vector<int> alive_, sample_count_, tile_pixels_, coloured_;
@@ -254,6 +262,7 @@ class RayPool {
 };
 
 void AddStats(const FastRenderStats& from, FastRenderStats* to) {
+  to->bake_seconds += from.bake_seconds;
   to->march_seconds += from.march_seconds;
   to->field_seconds += from.field_seconds;
   to->composite_seconds += from.composite_seconds;
@@ -266,14 +275,43 @@ void AddStats(const FastRenderStats& from, FastRenderStats* to) {
 
 }  // namespace
 
+double FastModel::RenderOccupancyPoints() const {
+  if (config_.render_occupancy_factor <= 1) return 0;
+  const double cells = occupancy_.OccupiedFraction() * std::pow(occupancy_.config().resolution, 3);
+  const double points = cells * std::pow(config_.render_occupancy_factor * config_.render_occupancy_points, 3);
+  return points <= config_.render_occupancy_max_points ? points : 0;
+}
+
+const OccupancyGrid& FastModel::RenderOccupancy(FastRenderStats* stats) const {
+  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
+  if (!render_occupancy_decided_) {
+    render_occupancy_decided_ = true;
+    if (RenderOccupancyPoints() > 0) {
+      const double start = Now();
+      // The density MLP only (no directions), in the grid's batches on every thread.
+      auto density = [this](const float* unit, size_t n, float* out) {
+        FastField<float>::Context ctx;
+        std::vector<float> raw(4 * n);
+        field_.Forward(params_.data(), unit, nullptr, n, &ctx, raw.data());
+        for (size_t k = 0; k < n; ++k) out[k] = raw[4 * k + 3];
+      };
+      render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
+          config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
+      if (stats) stats->bake_seconds += Now() - start;
+    }
+  }
+  return render_occupancy_ ? *render_occupancy_ : occupancy_;
+}
+
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
   RenderedImage out(camera.width, camera.height);
   // With camera refinement, every camera has the focal scale the training views learned.
   const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->focal_log_scale()) : camera;
   const RenderInputs inputs{field_,          params_.data(),
-                            box_,            occupancy_,
+                            box_,            RenderOccupancy(stats),
                             scene_->space,   static_cast<float>(config_.min_transmittance),
+                            static_cast<float>(config_.max_skipped_colour_weight),
                             scene_->white_background};
   TileQueue tiles(used);
 #pragma omp parallel

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <tuple>
 
 #include "datasets/blender_loader.h"
 #include "nerf/cameras/rays.h"
@@ -31,7 +32,9 @@ void MakeConstantField(const FastFieldLayout& layout, double sigma, const double
   }
 }
 
-class ConstantFieldRender : public ::testing::TestWithParam<double> {};
+// The optical thickness of one sample (sigma * step), and whether rendering marches a grid baked
+// finer from the field (render_occupancy_factor) or the training grid.
+class ConstantFieldRender : public ::testing::TestWithParam<std::tuple<double, bool>> {};
 
 TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
@@ -39,15 +42,27 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
   FastModelConfig config;
   config.field.grid.log2_table_size = 12;
   config.field.grid.finest_resolution = 64;
+  const auto [sigma_step, refined] = GetParam();
+  config.occupancy.resolution = 32;
+  config.render_occupancy_factor = refined ? 2 : 1;
+  config.render_occupancy_max_points = 1e12;
+  config.max_skipped_colour_weight = 0;  // every sample coloured (the bound is tested below)
   FastModel model(config, &scene);
-  const double sigma_step = GetParam();  // sigma * step: the optical thickness of one sample
   const double sigma = sigma_step / model.box().step;
   const double colour[3] = {0.2, 0.5, 0.9};
   MakeConstantField(model.layout(), sigma, colour, model.params().data());
 
   const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
-  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
+  FastRenderStats stats;
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam, &stats);
+  EXPECT_EQ(stats.bake_seconds > 0, refined);
   const double alpha = -std::expm1(-sigma_step);
+  // The baked grid holds only cells that one sample would make at least opacity_threshold opaque
+  // (the training grid holds every cell until its first update).
+  if (refined && alpha < config.occupancy.opacity_threshold) {
+    for (size_t p = 0; p < image.opacity.size(); ++p) ASSERT_EQ(image.opacity[p], 0.0f) << "pixel " << p;
+    return;
+  }
   int checked = 0;
   for (int y = 0; y < view.camera.height; y += 7) {
     for (int x = 0; x < view.camera.width; x += 7) {
@@ -82,7 +97,80 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
 }
 
 // Thin (the ray stays partly transparent), medium, and opaque within a few samples.
-INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender, ::testing::Values(1e-3, 1e-2, 0.5));
+INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender,
+                         ::testing::Combine(::testing::Values(1e-3, 1e-2, 0.03, 0.5), ::testing::Bool()));
+
+// Thin constant fog, where most samples' weights are small: the colours rendering leaves out
+// (max_skipped_colour_weight) change no channel of a pixel by more than that bound, and do leave
+// some out.
+TEST(FastModel, SkippedColoursChangeAPixelByAtMostTheirBound) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  config.render_occupancy_factor = 1;
+  config.max_skipped_colour_weight = 0;
+  FastModel exact(config, &scene);
+  config.max_skipped_colour_weight = 0.02;
+  FastModel skipping(config, &scene);
+  const double colour[3] = {0.2, 0.5, 0.9};
+  MakeConstantField(exact.layout(), 2e-3 / exact.box().step, colour, exact.params().data());
+  MakeConstantField(skipping.layout(), 2e-3 / skipping.box().step, colour, skipping.params().data());
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  FastRenderStats exact_stats, skipping_stats;
+  const RenderedImage expected = exact.Render(view.camera, view.world_from_cam, &exact_stats);
+  const RenderedImage image = skipping.Render(view.camera, view.world_from_cam, &skipping_stats);
+  double largest = 0;
+  for (size_t k = 0; k < image.rgb.pixels.size(); ++k) {
+    const double change = std::abs(image.rgb.pixels[k] - expected.rgb.pixels[k]);
+    ASSERT_LE(change, config.max_skipped_colour_weight + 1e-6) << "value " << k;
+    largest = std::max(largest, change);
+  }
+  EXPECT_GT(largest, 0.5 * config.max_skipped_colour_weight * (1 - colour[0]));
+  EXPECT_EQ(exact_stats.coloured, exact_stats.composited);
+  EXPECT_LT(skipping_stats.coloured, skipping_stats.composited);
+  EXPECT_EQ(image.opacity, expected.opacity);
+}
+
+// The finer grid rendering marches is baked on the first render after the field changed (a step,
+// a checkpoint loaded, the parameters written), once, and only where the bake fits its budget.
+TEST(FastModel, RenderingGridIsBakedOnceAfterEachChangeOfTheField) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 12;
+  config.field.grid.finest_resolution = 64;
+  config.occupancy.resolution = 16;
+  config.render_occupancy_max_points = 1e12;
+  FastModel model(config, &scene);
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  auto baked = [&] {
+    FastRenderStats stats;
+    model.Render(view.camera, view.world_from_cam, &stats);
+    return stats.bake_seconds > 0;
+  };
+  EXPECT_TRUE(baked());
+  EXPECT_FALSE(baked());
+  EXPECT_EQ(model.RenderOccupancy().config().resolution, 32);
+  model.Step();
+  EXPECT_TRUE(baked());
+  EXPECT_FALSE(baked());
+  Checkpoint state;
+  model.SaveState(&state);
+  model.LoadState(state);
+  EXPECT_TRUE(baked());
+  model.params()[0] += 1.0f;
+  EXPECT_TRUE(baked());
+  EXPECT_NE(model.Describe().find("2x finer occupancy grid"), std::string::npos) << model.Describe();
+
+  // Over the budget: renders march the training grid, and Describe says why.
+  config.render_occupancy_max_points = 1e3;
+  FastModel capped(config, &scene);
+  FastRenderStats stats;
+  capped.Render(view.camera, view.world_from_cam, &stats);
+  EXPECT_EQ(stats.bake_seconds, 0.0);
+  EXPECT_EQ(&capped.RenderOccupancy(), &capped.occupancy());
+  EXPECT_NE(capped.Describe().find("training occupancy grid"), std::string::npos) << capped.Describe();
+}
 
 // An occupancy grid with no occupied cell: rays march no sample, a training step still runs (every
 // ray shows its background) and changes nothing it should not, and a render is all background.
