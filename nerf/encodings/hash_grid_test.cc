@@ -143,6 +143,44 @@ TEST(HashGrid, BackwardMatchesJetsAndSplitsByLevel) {
   }
 }
 
+// The float scatter (F = 2, SIMD pairs) against the double path, on rays of small steps (runs of
+// samples in one cell at the coarse levels, none at the fine ones), some clamped onto the grid's
+// far faces (where a dense level's corners share entries).
+TEST(HashGrid, FloatScatterMatchesTheDoublePathAlongRays) {
+  HashGridConfig config = SmallGrid();
+  config.levels = 4;
+  config.finest_resolution = 256;
+  const HashGrid grid(config);
+  const int dims = config.output_dims();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> uniform(0, 1);
+  std::vector<float> positions;
+  for (int ray = 0; ray < 12; ++ray) {
+    float p[3], d[3];
+    for (int k = 0; k < 3; ++k) {
+      p[k] = uniform(rng);
+      d[k] = (uniform(rng) - 0.5f) * 0.02f;
+    }
+    for (int s = 0; s < 300; ++s) {  // rays past a face are clamped onto it
+      for (int k = 0; k < 3; ++k) positions.push_back(p[k] + s * d[k]);
+    }
+  }
+  const size_t n = positions.size() / 3;
+  std::vector<float> g(dims * n);
+  for (float& v : g) v = uniform(rng) - 0.5f;
+  const std::vector<double> g_double(g.begin(), g.end());
+  std::vector<float> grads(grid.n_params(), 0.0f);
+  std::vector<double> expected(grid.n_params(), 0.0);
+  grid.Backward(positions.data(), n, g.data(), grads.data(), 0, 1);
+  grid.Backward(positions.data(), n, g_double.data(), expected.data(), 0, 1);
+  double largest = 0;
+  for (double v : expected) largest = std::max(largest, std::abs(v));
+  for (size_t k = 0; k < expected.size(); ++k) {
+    ASSERT_NEAR(grads[k], expected[k], 1e-5 * largest) << "entry " << k;
+  }
+  EXPECT_GT(largest, 10.0);  // a coarse entry summed over many samples
+}
+
 // HashGrid::PositionBackward against (a) the Jet derivative of TrilinearWeights, contracted with
 // the corner entries by hand, and (b) central differences of the double forward.
 TEST(HashGrid, PositionBackwardMatchesJetsAndCentralDifferences) {
