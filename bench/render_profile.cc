@@ -153,10 +153,10 @@ void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene,
   }
   std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
               "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
-              "march %.3f field %.3f composite %.3f; baking the rendering grid %.2f s (once)\n",
+              "march %.3f field %.3f composite %.3f\n",
               n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
               100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples,
-              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n, stats->bake_seconds);
+              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n);
   std::printf("\nRoofline per frame, in thread-seconds (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
               nerf::RooflineTable(RenderRoofline(fast, *stats, n)).c_str());
 }
@@ -204,7 +204,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   model->LoadState(WithOccupancyExperiments(checkpoint, fast->box().step));
-  std::printf("%s\n", fast->Describe().c_str());
+  const auto bake_start = std::chrono::steady_clock::now();
+  fast->PrepareForRendering();
+  std::printf("%s\nPrepareForRendering: %.2f s\n", fast->Describe().c_str(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - bake_start).count());
   PrintOccupancyDensities(checkpoint.extra, fast->box().step);
   nerf::FastRenderStats stats;
   ProfileViews(*fast, loaded.prepared, n_views, &stats);

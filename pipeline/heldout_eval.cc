@@ -68,6 +68,8 @@ HeldOutMetrics EvaluateFull(const TrainableModel& model, const PreparedScene& sc
                             std::vector<Image>* rendered, const std::vector<Eigen::Matrix4d>* poses) {
   const auto start = std::chrono::steady_clock::now();
   HeldOutMetrics metrics;
+  model.PrepareForRendering();  // counted in the render time of the views it serves
+  metrics.render_seconds += Seconds(start);
   double mse_sum = 0;
   for (size_t k = 0; k < views.size(); ++k) {
     const PreparedView& view = scene.views[views[k]];

@@ -56,6 +56,7 @@ int RunRender(const RenderArgs& args) {
   VideoWriter rgb_video(rgb_path, camera.width, camera.height);
   std::vector<std::vector<float>> disparities;
   Progress progress("render", poses.size(), "frames");
+  model->PrepareForRendering();
   for (size_t i = 0; i < poses.size(); ++i) {
     if (StopRequested()) throw InputError("interrupted: no video written");
     const RenderedImage frame = model->Render(camera, poses[i]);

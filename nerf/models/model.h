@@ -28,6 +28,11 @@ class TrainableModel {
   virtual void SetRunProgress(double /*fraction*/) {}
   virtual RenderedImage Render(const PinholeCamera& camera,
                                const Eigen::Matrix4d& world_from_cam) const = 0;
+  // Before rendering many frames: work that makes each frame cheaper, kept until the model next
+  // changes (the fast model bakes a finer occupancy grid for rendering from its field). Renders
+  // without it are only slower; `nerf eval`, `nerf render` and a run's final evaluation call it, the
+  // estimates while training (a few pixels each) do not.
+  virtual void PrepareForRendering() const {}
   // Parameters and optimiser state (config_json is the caller's).
   virtual void SaveState(Checkpoint* checkpoint) const = 0;
   virtual void LoadState(const Checkpoint& checkpoint) = 0;

@@ -162,8 +162,8 @@ OccupancyGrid OccupancyGrid::Refined(int factor, int points_per_axis, const Dens
           const int sub[3] = {p % points_per_axis, (p / points_per_axis) % points_per_axis,
                               p / (points_per_axis * points_per_axis)};
           const int corner[3] = {x, y, z};
-          for (int k = 0; k < 3; ++k) {
-            unit[3 * n + k] = (corner[k] + (sub[k] + rng.Uniform()) / points_per_axis) / fr;
+          for (int axis = 0; axis < 3; ++axis) {
+            unit[3 * n + axis] = (corner[axis] + (sub[axis] + rng.Uniform()) / points_per_axis) / fr;
           }
         }
       }

@@ -60,8 +60,8 @@ struct FastModelConfig {
   // this much. Most of them are the faint samples in front of surfaces and on rays that miss.
   double max_skipped_colour_weight = 1e-3;
   // Rendering (not training) marches an occupancy grid render_occupancy_factor times finer than
-  // training's, baked from the field on the first render after the field changed
-  // (OccupancyGrid::Refined): the empty parts of occupied cells then cost no samples. 1: off. The
+  // training's, baked from the field by PrepareForRendering (OccupancyGrid::Refined): the empty
+  // parts of occupied cells then cost no samples. 1: off. The
   // bake takes the largest density at render_occupancy_points^3 stratified points per fine cell
   // (one point misses thin parts); it is left out, and Describe says so, where it would evaluate
   // more than render_occupancy_max_points points: grids with much fog, where it would cost seconds
@@ -185,7 +185,6 @@ struct FastRenderStats {
   double samples = 0;  // field evaluations
   double composited = 0;  // of those, the ones composited before their ray ended
   double coloured = 0;    // of those, the ones whose weight is given a colour (max_skipped_colour_weight)
-  double bake_seconds = 0;   // baking the finer occupancy grid (render_occupancy_factor), wall-clock
   double rays = 0;     // rays that entered the sampling box
   double outer_samples = 0;  // contracted space: samples beyond the unit cube
 };
@@ -206,9 +205,11 @@ class FastModel : public TrainableModel {
   // As Render, adding what it cost to *stats (if not null).
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                        FastRenderStats* stats) const;
-  // The grid rendering marches: the training grid, or its refinement (render_occupancy_factor),
-  // baked on the first call after the field changed, adding the bake's time to *stats (if not null).
-  const OccupancyGrid& RenderOccupancy(FastRenderStats* stats = nullptr) const;
+  // Bakes the rendering grid (render_occupancy_factor) unless it is baked, off, or over its budget.
+  void PrepareForRendering() const override;
+  // The grid rendering marches: the one PrepareForRendering baked, until the field next changes;
+  // otherwise the training grid.
+  const OccupancyGrid& RenderOccupancy() const;
   // Points the refinement's bake evaluates now; 0 when it is off or over render_occupancy_max_points.
   double RenderOccupancyPoints() const;
   void SaveState(Checkpoint* checkpoint) const override;
@@ -242,11 +243,10 @@ class FastModel : public TrainableModel {
     FastLossWorkspace<float> loss;
   };
   void UpdateOccupancy();
-  // The field or the training grid changed: the next render bakes its grid again.
+  // The field or the training grid changed: the baked rendering grid no longer holds.
   void DropRenderOccupancy() {
     std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
     render_occupancy_.reset();
-    render_occupancy_decided_ = false;
   }
   // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
   // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
@@ -281,10 +281,9 @@ class FastModel : public TrainableModel {
   FastField<float> field_;
   SamplingBox box_;
   OccupancyGrid occupancy_;
-  // RenderOccupancy's bake, decided on the first render after a change (null: the training grid).
+  // PrepareForRendering's grid (null: none since the last change).
   mutable std::mutex render_occupancy_mutex_;
   mutable std::unique_ptr<OccupancyGrid> render_occupancy_;
-  mutable bool render_occupancy_decided_ = false;
   FloatBuffer params_, grads_;
   Adam adam_;
   std::unique_ptr<RayBatchSampler> sampler_;

@@ -65,10 +65,10 @@ std::string FastModel::Describe() const {
   if (config_.render_occupancy_factor > 1) {
     const double points = RenderOccupancyPoints();
     if (points > 0) {
-      out << "; renders march a " << config_.render_occupancy_factor << "x finer occupancy grid baked from the field ("
-          << std::round(points / 1e5) / 10 << " M points)";
+      out << "; evaluations and videos march a " << config_.render_occupancy_factor
+          << "x finer occupancy grid baked from the field (" << std::round(points / 1e5) / 10 << " M points)";
     } else {
-      out << "; renders march the training occupancy grid (a " << config_.render_occupancy_factor
+      out << "; evaluations and videos march the training occupancy grid (a " << config_.render_occupancy_factor
           << "x finer one would take over " << config_.render_occupancy_max_points / 1e6 << " M points to bake)";
     }
   }

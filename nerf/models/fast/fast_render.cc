@@ -262,7 +262,6 @@ class RayPool {
 };
 
 void AddStats(const FastRenderStats& from, FastRenderStats* to) {
-  to->bake_seconds += from.bake_seconds;
   to->march_seconds += from.march_seconds;
   to->field_seconds += from.field_seconds;
   to->composite_seconds += from.composite_seconds;
@@ -282,24 +281,22 @@ double FastModel::RenderOccupancyPoints() const {
   return points <= config_.render_occupancy_max_points ? points : 0;
 }
 
-const OccupancyGrid& FastModel::RenderOccupancy(FastRenderStats* stats) const {
+void FastModel::PrepareForRendering() const {
   std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
-  if (!render_occupancy_decided_) {
-    render_occupancy_decided_ = true;
-    if (RenderOccupancyPoints() > 0) {
-      const double start = Now();
-      // The density MLP only (no directions), in the grid's batches on every thread.
-      auto density = [this](const float* unit, size_t n, float* out) {
-        FastField<float>::Context ctx;
-        std::vector<float> raw(4 * n);
-        field_.Forward(params_.data(), unit, nullptr, n, &ctx, raw.data());
-        for (size_t k = 0; k < n; ++k) out[k] = raw[4 * k + 3];
-      };
-      render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
-          config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
-      if (stats) stats->bake_seconds += Now() - start;
-    }
-  }
+  if (render_occupancy_ || RenderOccupancyPoints() == 0) return;
+  // The density MLP only (no directions), in the grid's batches on every thread.
+  auto density = [this](const float* unit, size_t n, float* out) {
+    FastField<float>::Context ctx;
+    std::vector<float> raw(4 * n);
+    field_.Forward(params_.data(), unit, nullptr, n, &ctx, raw.data());
+    for (size_t k = 0; k < n; ++k) out[k] = raw[4 * k + 3];
+  };
+  render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
+      config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
+}
+
+const OccupancyGrid& FastModel::RenderOccupancy() const {
+  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
   return render_occupancy_ ? *render_occupancy_ : occupancy_;
 }
 
@@ -309,7 +306,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
   // With camera refinement, every camera has the focal scale the training views learned.
   const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->focal_log_scale()) : camera;
   const RenderInputs inputs{field_,          params_.data(),
-                            box_,            RenderOccupancy(stats),
+                            box_,            RenderOccupancy(),
                             scene_->space,   static_cast<float>(config_.min_transmittance),
                             static_cast<float>(config_.max_skipped_colour_weight),
                             scene_->white_background};

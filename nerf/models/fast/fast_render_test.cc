@@ -53,9 +53,9 @@ TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
   MakeConstantField(model.layout(), sigma, colour, model.params().data());
 
   const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
-  FastRenderStats stats;
-  const RenderedImage image = model.Render(view.camera, view.world_from_cam, &stats);
-  EXPECT_EQ(stats.bake_seconds > 0, refined);
+  model.PrepareForRendering();
+  EXPECT_EQ(&model.RenderOccupancy() != &model.occupancy(), refined);
+  const RenderedImage image = model.Render(view.camera, view.world_from_cam);
   const double alpha = -std::expm1(-sigma_step);
   // The baked grid holds only cells that one sample would make at least opacity_threshold opaque
   // (the training grid holds every cell until its first update).
@@ -132,9 +132,9 @@ TEST(FastModel, SkippedColoursChangeAPixelByAtMostTheirBound) {
   EXPECT_EQ(image.opacity, expected.opacity);
 }
 
-// The finer grid rendering marches is baked on the first render after the field changed (a step,
-// a checkpoint loaded, the parameters written), once, and only where the bake fits its budget.
-TEST(FastModel, RenderingGridIsBakedOnceAfterEachChangeOfTheField) {
+// PrepareForRendering bakes the finer grid rendering marches, once, until the field changes (a
+// step, a checkpoint loaded, the parameters written), and only where the bake fits its budget.
+TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
   FastModelConfig config;
   config.field.grid.log2_table_size = 12;
@@ -142,32 +142,30 @@ TEST(FastModel, RenderingGridIsBakedOnceAfterEachChangeOfTheField) {
   config.occupancy.resolution = 16;
   config.render_occupancy_max_points = 1e12;
   FastModel model(config, &scene);
-  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
-  auto baked = [&] {
-    FastRenderStats stats;
-    model.Render(view.camera, view.world_from_cam, &stats);
-    return stats.bake_seconds > 0;
-  };
-  EXPECT_TRUE(baked());
+  auto baked = [&] { return &model.RenderOccupancy() != &model.occupancy(); };
   EXPECT_FALSE(baked());
-  EXPECT_EQ(model.RenderOccupancy().config().resolution, 32);
+  model.PrepareForRendering();
+  ASSERT_TRUE(baked());
+  const OccupancyGrid* grid = &model.RenderOccupancy();
+  EXPECT_EQ(grid->config().resolution, 32);
+  model.PrepareForRendering();
+  EXPECT_EQ(&model.RenderOccupancy(), grid);  // not baked again
   model.Step();
-  EXPECT_TRUE(baked());
   EXPECT_FALSE(baked());
+  model.PrepareForRendering();
   Checkpoint state;
   model.SaveState(&state);
   model.LoadState(state);
-  EXPECT_TRUE(baked());
+  EXPECT_FALSE(baked());
+  model.PrepareForRendering();
   model.params()[0] += 1.0f;
-  EXPECT_TRUE(baked());
+  EXPECT_FALSE(baked());
   EXPECT_NE(model.Describe().find("2x finer occupancy grid"), std::string::npos) << model.Describe();
 
   // Over the budget: renders march the training grid, and Describe says why.
   config.render_occupancy_max_points = 1e3;
   FastModel capped(config, &scene);
-  FastRenderStats stats;
-  capped.Render(view.camera, view.world_from_cam, &stats);
-  EXPECT_EQ(stats.bake_seconds, 0.0);
+  capped.PrepareForRendering();
   EXPECT_EQ(&capped.RenderOccupancy(), &capped.occupancy());
   EXPECT_NE(capped.Describe().find("training occupancy grid"), std::string::npos) << capped.Describe();
 }
