@@ -96,9 +96,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
 void OccupancyGrid::RefreshOccupancy() {
   // As instant-ngp: the threshold is capped by the mean density, so that an untrained field (whose
   // densities are all small) keeps its denser half instead of emptying the whole grid.
-  double sum = 0;
-  for (float d : density_) sum += d;
-  const float mean = mean_cap_ >= 0 ? mean_cap_ : static_cast<float>(sum / density_.size());
+  const float mean = ThresholdCap();
   const float threshold = std::min(density_threshold_, mean);
   if (cell_thresholds_.empty()) {
     for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
@@ -126,9 +124,7 @@ OccupancyGrid OccupancyGrid::Refined(int factor, int points_per_axis, const Dens
   // The step only sets the density threshold, copied below.
   OccupancyGrid fine(fine_config, box_min_, box_max_, 1.0f);
   fine.density_threshold_ = density_threshold_;
-  double sum = 0;
-  for (float d : density_) sum += d;
-  fine.mean_cap_ = mean_cap_ >= 0 ? mean_cap_ : static_cast<float>(sum / density_.size());
+  fine.mean_cap_ = ThresholdCap();
   const int r = config_.resolution, fr = fine_config.resolution;
   auto parent = [&](size_t c) {
     const int x = c % fr, y = (c / fr) % fr, z = c / (static_cast<size_t>(fr) * fr);
@@ -176,6 +172,13 @@ OccupancyGrid OccupancyGrid::Refined(int factor, int points_per_axis, const Dens
   }
   fine.RefreshOccupancy();
   return fine;
+}
+
+float OccupancyGrid::ThresholdCap() const {
+  if (mean_cap_ >= 0) return mean_cap_;
+  double sum = 0;
+  for (float d : density_) sum += d;
+  return static_cast<float>(sum / density_.size());
 }
 
 double OccupancyGrid::OccupiedFraction() const {

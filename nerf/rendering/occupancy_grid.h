@@ -94,6 +94,8 @@ class OccupancyGrid {
   std::vector<float> density_;
   std::vector<uint8_t> occupied_;
   float mean_cap_ = -1;  // Refined: the coarse grid's mean density caps the thresholds; -1: this grid's
+  // What caps the density thresholds: mean_cap_, or this grid's mean density.
+  float ThresholdCap() const;
   // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the
   // block is occupied", at block_occupied_[offset...]. Level 0 (the cells) is occupied_.
   struct BlockLevel {

@@ -117,9 +117,7 @@ void FastModel::UpdateOccupancy() {
   occupancy_.Update(
       [this](const float* unit, size_t n, float* density) {
         ThreadState& state = threads_[omp_get_thread_num()];
-        state.raw.resize(4 * n);
-        field_.Forward(params_.data(), unit, nullptr, n, &state.ctx, state.raw.data());
-        for (size_t k = 0; k < n; ++k) density[k] = state.raw[4 * k + 3];
+        DensitiesAt(unit, n, &state.ctx, &state.raw, density);
       },
       config_.seed * 7919 + adam_.step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
   ++occupancy_updates_;

@@ -243,6 +243,14 @@ class FastModel : public TrainableModel {
     FastLossWorkspace<float> loss;
   };
   void UpdateOccupancy();
+  // The field's densities at n points in [0, 1]^3 box coordinates (the density MLP only), in the
+  // caller's workspace: what the occupancy grids are updated and baked from.
+  void DensitiesAt(const float* unit, size_t n, FastField<float>::Context* ctx, std::vector<float>* raw,
+                   float* density) const {
+    raw->resize(4 * n);
+    field_.Forward(params_.data(), unit, nullptr, n, ctx, raw->data());
+    for (size_t k = 0; k < n; ++k) density[k] = (*raw)[4 * k + 3];
+  }
   // The field or the training grid changed: the baked rendering grid no longer holds.
   void DropRenderOccupancy() {
     std::lock_guard<std::mutex> lock(render_occupancy_mutex_);

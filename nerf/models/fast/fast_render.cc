@@ -284,12 +284,11 @@ double FastModel::RenderOccupancyPoints() const {
 void FastModel::PrepareForRendering() const {
   std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
   if (render_occupancy_ || RenderOccupancyPoints() == 0) return;
-  // The density MLP only (no directions), in the grid's batches on every thread.
+  // In the grid's batches on every thread, each with its own workspace.
   auto density = [this](const float* unit, size_t n, float* out) {
     FastField<float>::Context ctx;
-    std::vector<float> raw(4 * n);
-    field_.Forward(params_.data(), unit, nullptr, n, &ctx, raw.data());
-    for (size_t k = 0; k < n; ++k) out[k] = raw[4 * k + 3];
+    std::vector<float> raw;
+    DensitiesAt(unit, n, &ctx, &raw, out);
   };
   render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
       config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
