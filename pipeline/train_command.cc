@@ -269,9 +269,12 @@ class TrainingRun {
         ++recent_count_;
       }
       const double now = Now();
-      char extra[96];
-      std::snprintf(extra, sizeof(extra), "step %lld  train PSNR %.2f", static_cast<long long>(model_->step()),
-                    stats.psnr);
+      char extra[128];
+      int used = std::snprintf(extra, sizeof(extra), "step %lld  train PSNR %.2f",
+                               static_cast<long long>(model_->step()), stats.psnr);
+      if (std::isfinite(stats.camera_correction_deg)) {
+        std::snprintf(extra + used, sizeof(extra) - used, "  cameras moved %.3f deg", stats.camera_correction_deg);
+      }
       progress.Update(static_cast<double>(model_->step() - first_step), extra);
       const bool eval_due = curve_.Due(now);
       if (eval_due || now - last_row >= 10.0) {

@@ -115,18 +115,27 @@ void CameraCorrections::LoadUpdateState(const float* in) {
 
 namespace nerf {
 
-std::string DescribeCorrections(const CameraCorrections& corrections) {
-  double rotation = 0, translation = 0;
+double MeanRotationCorrectionDeg(const CameraCorrections& corrections) {
+  double rotation = 0;
   const int n = corrections.n_cameras();
   for (int k = 0; k < n; ++k) {
     double p[kCameraParams];
     corrections.CameraParams(k, p);
     rotation += Eigen::Vector3d(p[0], p[1], p[2]).norm();
+  }
+  return rotation / std::max(n, 1) * 180.0 / M_PI;
+}
+
+std::string DescribeCorrections(const CameraCorrections& corrections) {
+  double translation = 0;
+  const int n = corrections.n_cameras();
+  for (int k = 0; k < n; ++k) {
+    double p[kCameraParams];
+    corrections.CameraParams(k, p);
     translation += Eigen::Vector3d(p[3], p[4], p[5]).norm();
   }
-  return StrCat("cameras refined (", n, " views: mean correction ", rotation / std::max(n, 1) * 180.0 / M_PI,
-                " deg, ", translation / std::max(n, 1), " scene units; focal x", std::exp(corrections.focal_log_scale()),
-                ")");
+  return StrCat("cameras refined (", n, " views: mean correction ", MeanRotationCorrectionDeg(corrections), " deg, ",
+                translation / std::max(n, 1), " scene units; focal x", std::exp(corrections.focal_log_scale()), ")");
 }
 
 }  // namespace nerf

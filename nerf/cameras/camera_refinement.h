@@ -187,6 +187,8 @@ std::vector<float> CoarseToFineWeights(int levels, double progress, double end);
 
 // One line for logs: the corrections' mean rotation (degrees) and translation, and the focal scale.
 std::string DescribeCorrections(const CameraCorrections& corrections);
+// The mean over the cameras of their rotation corrections' angles, in degrees.
+double MeanRotationCorrectionDeg(const CameraCorrections& corrections);
 
 }  // namespace nerf
 

@@ -4,6 +4,7 @@
 #define NERF_CORE_STEP_STATS_H_
 
 #include <cstddef>
+#include <limits>
 #include <string>
 
 namespace nerf {
@@ -12,6 +13,9 @@ struct StepStats {
   double loss = 0;  // the step's photometric loss (seed model: coarse + fine MSE)
   double psnr = 0;  // of the rendered colour (seed model: the fine, else the coarse)
   double learning_rate = 0;
+  // Models that refine cameras: the mean angle of their rotation corrections, in degrees, so that
+  // progress shows whether the poses still move; NaN otherwise.
+  double camera_correction_deg = std::numeric_limits<double>::quiet_NaN();
   // Where the step met a value that is not finite ("loss", "gradients"); empty if none. The step
   // then leaves the parameters as they were.
   std::string non_finite;

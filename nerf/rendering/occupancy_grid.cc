@@ -29,6 +29,8 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
     offset += static_cast<size_t>(blocks) * blocks * blocks;
   }
   block_occupied_.resize(offset);
+  bricks_per_side_ = (config.resolution + 3) / 4;
+  occupied_bricks_.resize(static_cast<size_t>(bricks_per_side_) * bricks_per_side_ * bricks_per_side_);
   RefreshOccupancy();
 }
 
@@ -105,10 +107,12 @@ void OccupancyGrid::RefreshOccupancy() {
   }
   const int r = config_.resolution;
   std::fill(block_occupied_.begin(), block_occupied_.end(), 0);
+  std::fill(occupied_bricks_.begin(), occupied_bricks_.end(), 0);
   for (int z = 0; z < r; ++z) {
     for (int y = 0; y < r; ++y) {
       for (int x = 0; x < r; ++x) {
-        if (!OccupiedCell(x, y, z)) continue;
+        if (!occupied_[(static_cast<size_t>(z) * r + y) * r + x]) continue;
+        occupied_bricks_[BrickIndex(x, y, z)] |= uint64_t{1} << BrickBit(x, y, z);
         for (int k = 1; k < static_cast<int>(block_levels_.size()); ++k) {
           block_occupied_[BlockIndex(k, x, y, z)] = 1;
         }

@@ -11,6 +11,7 @@
 #define NERF_RENDERING_OCCUPANCY_GRID_H_
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -53,19 +54,28 @@ class OccupancyGrid {
   const OccupancyGridConfig& config() const { return config_; }
   // Cell (x, y, z), each in [0, resolution).
   bool OccupiedCell(int x, int y, int z) const {
-    const int r = config_.resolution;
-    return occupied_[(static_cast<size_t>(z) * r + y) * r + x] != 0;
+    return (occupied_bricks_[BrickIndex(x, y, z)] >> BrickBit(x, y, z) & 1) != 0;
   }
   // Side, in cells, of the largest empty block holding cell (x, y, z) among the aligned blocks of
   // 2^k cells per side (k >= 0); 0 if the cell itself is occupied. Marching jumps over such a block
   // at once, so a ray through empty space costs a few lookups per large block, not one per cell.
+  // Levels 0-2 are read from the cell's brick (one word: the marching's most frequent lookups,
+  // which would otherwise miss the cache in three large arrays), the coarser ones from
+  // block_occupied_.
   int EmptyBlockSize(int x, int y, int z) const {
-    if (OccupiedCell(x, y, z)) return 0;
-    int k = 1;
-    for (; k < static_cast<int>(block_levels_.size()); ++k) {
+    const uint64_t brick = occupied_bricks_[BrickIndex(x, y, z)];
+    const int bit = BrickBit(x, y, z);
+    if (brick >> bit & 1) return 0;
+    // The cell's 2^3 block in its brick: the bits of (0 or 1, 0 or 1, 0 or 1), moved to its corner.
+    constexpr uint64_t kBlockOfTwo = 0x330033;
+    if (brick & (kBlockOfTwo << (bit & 0b101010))) return 1;
+    if (brick != 0) return 2;
+    const int levels = static_cast<int>(block_levels_.size());
+    int k = 3;
+    for (; k < levels; ++k) {
       if (block_occupied_[BlockIndex(k, x, y, z)]) break;
     }
-    return 1 << (k - 1);
+    return 1 << (std::min(k, levels) - 1);
   }
   // Where samples stand for different lengths in different cells (a contracted space: far cells'
   // samples stand for long stretches of world), the length of a sample in each cell, given at the
@@ -109,6 +119,15 @@ class OccupancyGrid {
     return level.offset + (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
   }
   std::vector<uint8_t> block_occupied_;
+  // The occupied cells again, one bit each, in bricks of 4^3 cells: bit (z % 4) 16 + (y % 4) 4 +
+  // x % 4 of word BrickIndex (cells beyond the resolution: 0). A brick is a level-2 block and its
+  // eight 2^3 blocks are level 1's, so one word answers levels 0-2 (EmptyBlockSize).
+  std::vector<uint64_t> occupied_bricks_;
+  int bricks_per_side_ = 0;
+  size_t BrickIndex(int x, int y, int z) const {
+    return (static_cast<size_t>(z >> 2) * bricks_per_side_ + (y >> 2)) * bricks_per_side_ + (x >> 2);
+  }
+  static int BrickBit(int x, int y, int z) { return (z & 3) << 4 | (y & 3) << 2 | (x & 3); }
   std::vector<uint32_t> visited_;  // cells of the current update (kept to reuse its storage)
 };
 

@@ -394,6 +394,7 @@ StepStats FastModel::Step() {
   if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());
   if (refine_cameras) cameras_->Step(run_progress_, std::min(n_rays, config_.cameras.max_rays));
+  if (cameras_) stats.camera_correction_deg = MeanRotationCorrectionDeg(*cameras_);
   lap(&timings_.adam);
 
   // Rays per step follow the cost of each ray: its visible samples, and half of its occluded ones
