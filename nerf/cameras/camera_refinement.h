@@ -112,17 +112,6 @@ struct CameraRefinementOptions {
   // another, from the coarsest, until this fraction of the run; until then the field is smoother
   // than it will be, so that the cameras align on coarse structure first. 0: off.
   double coarse_to_fine_end = 0;
-  // The field starts over once, when the cameras' mean rotation correction has passed this many
-  // degrees and settled (grown by under 5 % in 100 steps): what the field learned on the poses the
-  // cameras started from is inconsistent with those they reached, and it is slower to unlearn than
-  // to learn afresh (docs/EVIDENCE.md). Good poses move far less (0.01-0.05 deg on lego, fern and
-  // bonsai), so they never restart it. 0: never.
-  double restart_field_deg = 0.25;
-  // No restart after this fraction of the run: too little of it would be left to learn the field.
-  double restart_before = 0.5;
-  // Whether the cameras go on being refined with the restarted field. Off: they have settled, and
-  // refining them costs a fifth of each step and lets them wander by their gradients' noise.
-  bool refine_after_restart = false;
   void Check() const;  // throws InputError naming the option
 };
 
@@ -139,10 +128,6 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
            "the corrections step once their summed gradient holds this many rays per camera");
   v.Number("coarse_to_fine_end", &c->coarse_to_fine_end, 0, 1,
            "the hash levels open from the coarsest until this fraction of the run (0: all open from the start)");
-  v.Number("restart_field_deg", &c->restart_field_deg, 0, 180,
-           "the field starts over once the cameras' mean rotation correction passes this and settles (0: never)");
-  v.Number("restart_before", &c->restart_before, 0, 1, "no field restart after this fraction of the run");
-  v.Flag("refine_after_restart", &c->refine_after_restart, "go on refining the cameras after a field restart");
 }
 
 // The corrections of a set of cameras and their optimiser; the parameters live in one flat

@@ -22,9 +22,7 @@ std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std
 
 // The embedded fern (1008x756, forward-facing, NDC): every training camera turned by 1 degree about
 // a random axis and moved by 1 % of the camera spread, as bench/camera_goals.sh does on the full
-// scene. Once the cameras have moved and settled, the field starts over (restart_field_deg): a new
-// field on the corrected cameras, which are refined no further, the steps counted on, and all of it
-// kept by a checkpoint.
+// scene.
 TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   LlffOptions llff;
   const PreparedScene truth = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), {});
@@ -56,29 +54,7 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   config.cameras.start_step = 100;
   config.seed = 3;
   FastModel model(config, &perturbed);
-  std::vector<int64_t> restarts;
-  for (int step = 0; step < 400; ++step) {
-    const StepStats stats = model.Step();
-    ASSERT_TRUE(stats.non_finite.empty());
-    if (!stats.event.empty()) restarts.push_back(model.step());
-  }
-  ASSERT_EQ(restarts.size(), 1u);
-  EXPECT_EQ(model.steps_before_restart(), restarts[0]);
-  EXPECT_GE(model.steps_before_restart(), config.cameras.start_step + 100);
-  EXPECT_NEAR(model.occupancy().OccupiedFraction(), 1.0, 0.05) << "the restarted field's grid";
-  const std::vector<float> corrections_at_restart(model.cameras()->params().begin(), model.cameras()->params().end());
-  for (int step = 0; step < 20; ++step) ASSERT_TRUE(model.Step().event.empty());
-  EXPECT_EQ(model.step(), 420);
-  for (size_t k = 0; k < corrections_at_restart.size(); ++k) {
-    EXPECT_EQ(model.cameras()->params()[k], corrections_at_restart[k]) << "refined no further: " << k;
-  }
-  Checkpoint checkpoint;
-  model.SaveState(&checkpoint);
-  FastModel resumed(config, &perturbed);
-  resumed.LoadState(checkpoint);
-  EXPECT_EQ(resumed.step(), model.step());
-  EXPECT_EQ(resumed.steps_before_restart(), model.steps_before_restart());
-  EXPECT_EQ(resumed.Describe(), model.Describe());
+  for (int step = 0; step < 400; ++step) ASSERT_TRUE(model.Step().non_finite.empty());
   std::vector<Eigen::Matrix4d> refined;
   double focal_scale = 0;
   ASSERT_TRUE(model.RefinedCameras(&refined, &focal_scale));
@@ -117,7 +93,6 @@ double TrainedLegoPsnr(const PreparedScene& scene, const std::string& refine_cam
     model.SetRunProgress(static_cast<double>(step) / steps);
     EXPECT_TRUE(model.Step().non_finite.empty());
   }
-  EXPECT_EQ(model.steps_before_restart(), 0) << "exact cameras never restart the field";
   if (moved_deg) {
     std::vector<Eigen::Matrix4d> refined;
     EXPECT_TRUE(model.RefinedCameras(&refined, focal_scale));
