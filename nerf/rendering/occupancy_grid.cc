@@ -20,13 +20,13 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
   const size_t cells = static_cast<size_t>(config.resolution) * config.resolution * config.resolution;
   density_.assign(cells, std::numeric_limits<float>::max());
   occupied_.assign(cells, 1);
-  // Levels 1, 2, ... up to the one with a single block.
+  // Levels 1, 2, ... up to the one with a single block; flags stored from kFirstFlagLevel on.
   block_levels_.resize(1);
   size_t offset = 0;
   for (int k = 1; (1 << (k - 1)) < config.resolution; ++k) {
     const int blocks = (config.resolution + (1 << k) - 1) >> k;
     block_levels_.push_back({blocks, offset});
-    offset += static_cast<size_t>(blocks) * blocks * blocks;
+    if (k >= kFirstFlagLevel) offset += static_cast<size_t>(blocks) * blocks * blocks;
   }
   block_occupied_.resize(offset);
   bricks_per_side_ = (config.resolution + 3) / 4;
@@ -113,7 +113,7 @@ void OccupancyGrid::RefreshOccupancy() {
       for (int x = 0; x < r; ++x) {
         if (!occupied_[(static_cast<size_t>(z) * r + y) * r + x]) continue;
         occupied_bricks_[BrickIndex(x, y, z)] |= uint64_t{1} << BrickBit(x, y, z);
-        for (int k = 1; k < static_cast<int>(block_levels_.size()); ++k) {
+        for (int k = kFirstFlagLevel; k < static_cast<int>(block_levels_.size()); ++k) {
           block_occupied_[BlockIndex(k, x, y, z)] = 1;
         }
       }

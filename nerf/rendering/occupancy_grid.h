@@ -71,7 +71,7 @@ class OccupancyGrid {
     if (brick & (kBlockOfTwo << (bit & 0b101010))) return 1;
     if (brick != 0) return 2;
     const int levels = static_cast<int>(block_levels_.size());
-    int k = 3;
+    int k = kFirstFlagLevel;
     for (; k < levels; ++k) {
       if (block_occupied_[BlockIndex(k, x, y, z)]) break;
     }
@@ -106,8 +106,10 @@ class OccupancyGrid {
   float mean_cap_ = -1;  // Refined: the coarse grid's mean density caps the thresholds; -1: this grid's
   // What caps the density thresholds: mean_cap_, or this grid's mean density.
   float ThresholdCap() const;
-  // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 flags, "some cell of the
-  // block is occupied", at block_occupied_[offset...]. Level 0 (the cells) is occupied_.
+  // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 blocks. Levels 0-2 (the
+  // cells, 2^3 and 4^3 blocks) are answered by occupied_bricks_; from kFirstFlagLevel on, flags
+  // "some cell of the block is occupied" at block_occupied_[offset...].
+  static constexpr int kFirstFlagLevel = 3;
   struct BlockLevel {
     int blocks = 0;
     size_t offset = 0;
