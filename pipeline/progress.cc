@@ -44,6 +44,11 @@ void Progress::Update(double done, const std::string& extra) {
   std::fflush(stderr);
 }
 
+void Progress::Note(const std::string& text) {
+  std::fprintf(stderr, "%s[%s] %s\n", tty_ ? "\r\033[K" : "", label_.c_str(), text.c_str());
+  std::fflush(stderr);
+}
+
 void Progress::Finish(const std::string& extra) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -14,6 +14,8 @@ class Progress {
   Progress(std::string label, double total, std::string unit, double budget_seconds = 0);
   void Update(double done, const std::string& extra = "");
   void Finish(const std::string& extra = "");
+  // A line of its own, between progress lines: "[label] text".
+  void Note(const std::string& text);
 
  private:
   std::string label_, unit_;

@@ -276,6 +276,7 @@ class TrainingRun {
         std::snprintf(extra + used, sizeof(extra) - used, "  cameras moved %.3f deg", stats.camera_correction_deg);
       }
       progress.Update(static_cast<double>(model_->step() - first_step), extra);
+      if (!stats.event.empty()) progress.Note(StrCat("step ", model_->step(), ": ", stats.event));
       const bool eval_due = curve_.Due(now);
       if (eval_due || now - last_row >= 10.0) {
         AddRow(stats.psnr, now, eval_due);

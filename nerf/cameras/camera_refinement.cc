@@ -75,7 +75,9 @@ bool CameraCorrections::Step(double progress, int rays) {
   std::fill(update_grads_.begin(), update_grads_.end(), 0.0);
   update_rays_ = 0;
   if (!options_.refine_focal) grads_float_.back() = 0.0f;
+  const float focal_before = params_.back();
   adam_.Step(LearningRate(progress), grads_float_.data(), params_.data());
+  params_.back() = focal_before + static_cast<float>(options_.focal_lr_factor) * (params_.back() - focal_before);
   if (n_cameras_ < 2) return true;
   double mean[6] = {0, 0, 0, 0, 0, 0};
   for (int k = 0; k < n_cameras_; ++k) {

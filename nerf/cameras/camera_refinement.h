@@ -99,6 +99,12 @@ struct CameraRefinementOptions {
   // gradients with respect to the cameras mean nothing.
   int start_step = 300;
   bool refine_focal = true;
+  // The focal scale's step, as a fraction of the poses'. It is one parameter whose gradient sums
+  // every ray of every camera, and it trades against a move of all cameras along their view axes
+  // (zoom against dolly), which the images barely tell apart; Adam, which normalises the step,
+  // would walk it along that weak direction at the poses' full step (lego's exact focal drifted by
+  // 0.07 % at 1, docs/EVIDENCE.md).
+  double focal_lr_factor = 0.1;
   // The cameras' gradient is taken on at most this many of a step's rays (they come in random
   // order, so the first ones are a uniform sample): six parameters per camera need far fewer rays
   // than the field, and the reverse pass to positions costs about one more hash encoding per sample.
@@ -112,6 +118,16 @@ struct CameraRefinementOptions {
   // another, from the coarsest, until this fraction of the run; until then the field is smoother
   // than it will be, so that the cameras align on coarse structure first. 0: off.
   double coarse_to_fine_end = 0;
+  // The field starts over once, when the cameras' mean rotation correction has passed this many
+  // degrees and settled (grown by under 5 % in 100 steps): what the field learned on the poses the
+  // cameras started from is inconsistent with those they reached, and it is slower to unlearn than
+  // to learn afresh (docs/EVIDENCE.md). The new field trains on the corrected rays from its first
+  // step, and the cameras go on being refined from its start_step on: at the restart they are still
+  // about 0.1 deg from where they end. Good poses move far less (0.01-0.05 deg on lego, fern and
+  // bonsai), so they never restart it. 0: never.
+  double restart_field_deg = 0.25;
+  // No restart after this fraction of the run: too little of it would be left to learn the field.
+  double restart_before = 0.5;
   void Check() const;  // throws InputError naming the option
 };
 
@@ -123,11 +139,15 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
            "the step falls exponentially with the run's progress to this fraction of learning_rate");
   v.Number("start_step", &c->start_step, 0, 1e9, "corrections stay zero before this training step");
   v.Flag("refine_focal", &c->refine_focal, "also learn one focal-length scale shared by all cameras");
+  v.Number("focal_lr_factor", &c->focal_lr_factor, 0, 1, "the focal scale's step as a fraction of the poses'");
   v.Number("max_rays", &c->max_rays, 1, 1 << 22, "rays of a step that the cameras' gradient is taken on");
   v.Number("rays_per_camera", &c->rays_per_camera, 1, 1 << 22,
            "the corrections step once their summed gradient holds this many rays per camera");
   v.Number("coarse_to_fine_end", &c->coarse_to_fine_end, 0, 1,
            "the hash levels open from the coarsest until this fraction of the run (0: all open from the start)");
+  v.Number("restart_field_deg", &c->restart_field_deg, 0, 180,
+           "the field starts over once the cameras' mean rotation correction passes this and settles (0: never)");
+  v.Number("restart_before", &c->restart_before, 0, 1, "no field restart after this fraction of the run");
 }
 
 // The corrections of a set of cameras and their optimiser; the parameters live in one flat

@@ -128,6 +128,24 @@ TEST(CameraRefinement, StepsOnTheGradientSummedUntilEnoughRaysPerCamera) {
   EXPECT_NEAR(once.LearningRate(0.5), options.learning_rate * std::sqrt(options.final_lr_factor), 1e-12);
 }
 
+// The focal scale steps focal_lr_factor times as far as Adam's step; the poses step as before.
+TEST(CameraRefinement, FocalStepsAFractionOfThePoses) {
+  CameraRefinementOptions full, tenth;
+  full.focal_lr_factor = 1;
+  tenth.focal_lr_factor = 0.1;
+  CameraCorrections a(2, full), b(2, tenth);
+  const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, 1, 1, -2, 2};
+  for (CameraCorrections* c : {&a, &b}) {
+    c->ZeroGradient();
+    c->AddGradient(0, g0);
+    c->AddGradient(1, g1);
+    ASSERT_TRUE(c->Step(0.0, 1000));
+  }
+  EXPECT_NEAR(a.focal_log_scale(), -full.learning_rate, 1e-9);  // Adam's first step: lr against the sign
+  EXPECT_NEAR(b.focal_log_scale(), 0.1 * a.focal_log_scale(), 1e-9);
+  for (size_t i = 0; i + 1 < a.params().size(); ++i) EXPECT_EQ(a.params()[i], b.params()[i]) << i;
+}
+
 TEST(CameraRefinement, CoarseToFineOpensTheLevelsInTurn) {
   EXPECT_TRUE(CoarseToFineWeights(4, 0.2, 0.0).empty());  // off
   EXPECT_TRUE(CoarseToFineWeights(4, 0.5, 0.5).empty());  // all open at the end

@@ -16,6 +16,8 @@ struct StepStats {
   // Models that refine cameras: the mean angle of their rotation corrections, in degrees, so that
   // progress shows whether the poses still move; NaN otherwise.
   double camera_correction_deg = std::numeric_limits<double>::quiet_NaN();
+  // What the step changed that the user should hear of (a restarted field), or empty.
+  std::string event;
   // Where the step met a value that is not finite ("loss", "gradients"); empty if none. The step
   // then leaves the parameters as they were.
   std::string non_finite;

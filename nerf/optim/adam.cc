@@ -24,6 +24,12 @@ Adam::Adam(size_t n_params, const AdamOptions& options)
   options.Check();
 }
 
+void Adam::Reset() {
+  std::fill(m_.begin(), m_.end(), 0.0f);
+  std::fill(v_.begin(), v_.end(), 0.0f);
+  step_ = 0;
+}
+
 void Adam::Step(double learning_rate, const float* grads, float* params) {
   ++step_;
   // 1 - beta in double, then rounded once: 1.0f - 0.999f would be off by 1.3e-5 relative.

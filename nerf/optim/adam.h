@@ -35,6 +35,8 @@ class Adam {
   const FloatBuffer& first_moment() const { return m_; }
   const FloatBuffer& second_moment() const { return v_; }
   void set_step(int64_t step) { step_ = step; }
+  // Back to the state of a new optimiser: zero moments, step 0.
+  void Reset();
   // Entries in [begin, end) whose gradient is exactly 0 are left alone (value and moments), as
   // tiny-cuda-nn does for hash tables: most entries see no sample in a step, and decaying their
   // moments would move them anyway.

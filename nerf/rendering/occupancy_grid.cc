@@ -95,6 +95,11 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
   RefreshOccupancy();
 }
 
+void OccupancyGrid::Reset() {
+  std::fill(density_.begin(), density_.end(), std::numeric_limits<float>::max());
+  RefreshOccupancy();
+}
+
 void OccupancyGrid::RefreshOccupancy() {
   // As instant-ngp: the threshold is capped by the mean density, so that an untrained field (whose
   // densities are all small) keeps its denser half instead of emptying the whole grid.

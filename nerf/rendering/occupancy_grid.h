@@ -95,6 +95,8 @@ class OccupancyGrid {
   std::vector<float>& density() { return density_; }
   const std::vector<float>& density() const { return density_; }
   void RefreshOccupancy();
+  // Every cell occupied again, as a new grid (its sample lengths kept).
+  void Reset();
 
  private:
   OccupancyGridConfig config_;

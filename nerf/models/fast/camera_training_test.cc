@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
 
 #include "datasets/blender_loader.h"
 #include "datasets/llff_loader.h"
@@ -22,7 +23,9 @@ std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std
 
 // The embedded fern (1008x756, forward-facing, NDC): every training camera turned by 1 degree about
 // a random axis and moved by 1 % of the camera spread, as bench/camera_goals.sh does on the full
-// scene.
+// scene. Once the cameras have moved and settled, the field starts over (restart_field_deg): a new
+// field on the corrected cameras, which wait for its start_step before they are refined again, the
+// steps counted on, and all of it kept by a checkpoint.
 TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   LlffOptions llff;
   const PreparedScene truth = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), {});
@@ -54,7 +57,35 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   config.cameras.start_step = 100;
   config.seed = 3;
   FastModel model(config, &perturbed);
-  for (int step = 0; step < 400; ++step) ASSERT_TRUE(model.Step().non_finite.empty());
+  std::vector<int64_t> restarts;
+  for (int step = 0; step < 400; ++step) {
+    const StepStats stats = model.Step();
+    ASSERT_TRUE(stats.non_finite.empty());
+    if (!stats.event.empty()) restarts.push_back(model.step());
+  }
+  ASSERT_EQ(restarts.size(), 1u);
+  EXPECT_EQ(model.steps_before_restart(), restarts[0]);
+  EXPECT_GE(model.steps_before_restart(), config.cameras.start_step + 100);
+  EXPECT_NEAR(model.occupancy().OccupiedFraction(), 1.0, 0.05) << "the restarted field's grid";
+  const std::vector<float> corrections_at_restart(model.cameras()->params().begin(), model.cameras()->params().end());
+  for (int step = 0; step < 20; ++step) ASSERT_TRUE(model.Step().event.empty());
+  EXPECT_EQ(model.step(), 420);
+  for (size_t k = 0; k < corrections_at_restart.size(); ++k) {
+    EXPECT_EQ(model.cameras()->params()[k], corrections_at_restart[k]) << "refined before start_step: " << k;
+  }
+  Checkpoint checkpoint;
+  model.SaveState(&checkpoint);
+  FastModel resumed(config, &perturbed);
+  resumed.LoadState(checkpoint);
+  EXPECT_EQ(resumed.step(), model.step());
+  EXPECT_EQ(resumed.steps_before_restart(), model.steps_before_restart());
+  const std::string restart = "field started over at step " + std::to_string(model.steps_before_restart());
+  EXPECT_NE(resumed.Describe().find(restart), std::string::npos) << resumed.Describe();
+  // From the new field's start_step on, the cameras are refined again.
+  while (model.step() < model.steps_before_restart() + config.cameras.start_step + 10) {
+    ASSERT_TRUE(model.Step().non_finite.empty());
+  }
+  EXPECT_NE(model.cameras()->params(), corrections_at_restart) << "refined again with the new field";
   std::vector<Eigen::Matrix4d> refined;
   double focal_scale = 0;
   ASSERT_TRUE(model.RefinedCameras(&refined, &focal_scale));
@@ -62,8 +93,8 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   std::cout << "relative rotation error " << before.mean_relative_rotation_deg << " -> "
             << after.mean_relative_rotation_deg << " deg, centre error " << before.mean_centre_error << " -> "
             << after.mean_centre_error << " of the spread; focal x" << focal_scale << "; " << model.Describe() << "\n";
-  // Tolerance, after 400 steps (300 of them refining): the relative rotation error at most a quarter
-  // of what it was, the centre error at most half, the focal length within 1 %.
+  // Tolerance, after 500-600 steps (most of them refining): the relative rotation error at most a
+  // quarter of what it was, the centre error at most half, the focal length within 1 %.
   EXPECT_LT(after.mean_relative_rotation_deg, 0.25 * before.mean_relative_rotation_deg);
   EXPECT_LT(after.mean_centre_error, 0.5 * before.mean_centre_error);
   EXPECT_NEAR(focal_scale, 1.0, 0.01);
@@ -93,6 +124,7 @@ double TrainedLegoPsnr(const PreparedScene& scene, const std::string& refine_cam
     model.SetRunProgress(static_cast<double>(step) / steps);
     EXPECT_TRUE(model.Step().non_finite.empty());
   }
+  EXPECT_EQ(model.steps_before_restart(), 0) << "exact cameras never restart the field";
   if (moved_deg) {
     std::vector<Eigen::Matrix4d> refined;
     EXPECT_TRUE(model.RefinedCameras(&refined, focal_scale));

@@ -119,7 +119,7 @@ void FastModel::UpdateOccupancy() {
         ThreadState& state = threads_[omp_get_thread_num()];
         DensitiesAt(unit, n, &state.ctx, &state.raw, density);
       },
-      config_.seed * 7919 + adam_.step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
+      config_.seed * 7919 + step(), stride, stride == 1 ? 0 : occupancy_updates_ % stride);
   ++occupancy_updates_;
 }
 
@@ -191,7 +191,7 @@ int FastModel::DrawRays() {
     sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
   }
   const int n_rays = batch_rays_;
-  sampler_->Sample(n_rays, adam_.step(), &batch_);
+  sampler_->Sample(n_rays, step(), &batch_);
   // Per ray: its lattice's jitter, the background it is composited on, and its target seen on that
   // background (the target pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
   const bool random_background = TrainsOnRandomBackgrounds();
@@ -358,8 +358,10 @@ StepStats FastModel::Step() {
                                                  config_.cameras.coarse_to_fine_end));
   }
   const int drawn_rays = DrawRays();
+  // Before the field's start_step the corrections are zero, unless the field has started over on
+  // them; they are refined from then on either way.
   const bool refine_cameras = cameras_ && adam_.step() >= config_.cameras.start_step;
-  if (refine_cameras) CorrectRays(*cameras_);
+  if (refine_cameras || (cameras_ && steps_before_restart_ > 0)) CorrectRays(*cameras_);
   lap(&timings_.sample);
   const int n_rays = MarchSamples(drawn_rays);
   lap(&timings_.march);
@@ -384,7 +386,7 @@ StepStats FastModel::Step() {
   mean_distortion_ = terms.distortion / n_rays;
   stats.psnr = Psnr(stats.loss);
   stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
-                        std::pow(config_.budget_decay, run_progress_);
+                        std::pow(config_.budget_decay, FieldProgress());
   // The tables' gradients are finite exactly when d loss / d features is (the scatter multiplies
   // it by trilinear weights in [0, 1]), and that is the smaller buffer to check.
   const size_t mlp_begin = layout_.density_offset();
@@ -404,6 +406,13 @@ StepStats FastModel::Step() {
   batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / cost_per_ray), 256, config_.max_batch_rays);
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
   lap(&timings_.occupancy);
+  // Last, so that the new field starts as a new model's does.
+  if (refine_cameras && FieldRestartDue(stats.camera_correction_deg)) {
+    RestartField(stats.camera_correction_deg);
+    stats.event = StrCat("the cameras moved ", stats.camera_correction_deg,
+                         " deg on average and settled: the field starts over on the corrected poses "
+                         "(fast.cameras.restart_field_deg)");
+  }
   return stats;
 }
 

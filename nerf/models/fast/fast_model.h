@@ -195,7 +195,8 @@ class FastModel : public TrainableModel {
   FastModel(const FastModelConfig& config, const PreparedScene* scene);
 
   StepStats Step() override;
-  int64_t step() const override { return adam_.step(); }
+  // Training steps, counted across a field restart (the field's own are adam_.step()).
+  int64_t step() const override { return steps_before_restart_ + adam_.step(); }
   void SetRunProgress(double fraction) override { run_progress_ = std::clamp(fraction, 0.0, 1.0); }
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam) const override {
     return Render(camera, world_from_cam, nullptr);
@@ -233,6 +234,9 @@ class FastModel : public TrainableModel {
   // Camera refinement: the corrections (null when off), and the last step's rays with their
   // sources (what the tests check against FastBatchCameraGradient).
   const CameraCorrections* cameras() const { return cameras_.get(); }
+  // Training steps before the field started over (CameraRefinementOptions::restart_field_deg); 0 if
+  // it has not.
+  int64_t steps_before_restart() const { return steps_before_restart_; }
   const std::vector<Ray<float>>& last_rays() const { return batch_.rays; }
   RayCameras LastRayCameras() const;
 
@@ -243,6 +247,13 @@ class FastModel : public TrainableModel {
     FastLossWorkspace<float> loss;
   };
   void UpdateOccupancy();
+  // CameraRefinementOptions::restart_field_deg: after a camera step, with the cameras' mean
+  // correction, whether the field starts over now, and starting it over.
+  bool FieldRestartDue(double correction_deg);
+  void RestartField(double correction_deg);
+  // The field's learning-rate progress: the run's, or after a restart the fraction of what was
+  // left at the restart, so that the restarted field gets the whole schedule in that time.
+  double FieldProgress() const;
   // The field's densities at n points in [0, 1]^3 box coordinates (the density MLP only), in the
   // caller's workspace: what the occupancy grids are updated and baked from.
   void DensitiesAt(const float* unit, size_t n, FastField<float>::Context* ctx, std::vector<float>* raw,
@@ -306,6 +317,11 @@ class FastModel : public TrainableModel {
   float distortion_scale_;  // ray-space distance -> units of the scene's depth range
   double distortion_weight_;  // config_.distortion_weight_for this scene's space
   double run_progress_ = 0;
+  // Field restart: the steps and the run's progress before it (0 if none), the cameras' mean
+  // correction then, and the settling test's correction at its last window.
+  static constexpr size_t kRestartState = 3;  // checkpoint values (fast_model_state.cc)
+  int64_t steps_before_restart_ = 0;
+  double restart_progress_ = 0, restart_correction_deg_ = 0, window_correction_deg_ = 0;
   // Per-step buffers: the samples, their features and densities, and spares to gather into.
   FastSamples samples_;
   std::vector<float> jitter_;  // per ray

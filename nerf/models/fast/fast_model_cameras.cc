@@ -116,6 +116,39 @@ bool FastModel::RefinedCameras(std::vector<Eigen::Matrix4d>* world_from_cams, do
   return true;
 }
 
+bool FastModel::FieldRestartDue(double correction_deg) {
+  constexpr int kWindowSteps = 100;
+  constexpr double kSettledGrowth = 0.05;  // of the correction, over one window
+  const CameraRefinementOptions& options = config_.cameras;
+  if (steps_before_restart_ > 0 || options.restart_field_deg <= 0 || run_progress_ >= options.restart_before) {
+    return false;
+  }
+  if (adam_.step() % kWindowSteps != 0) return false;
+  const double previous = window_correction_deg_;
+  window_correction_deg_ = correction_deg;
+  return correction_deg >= options.restart_field_deg && correction_deg - previous < kSettledGrowth * correction_deg;
+}
+
+void FastModel::RestartField(double correction_deg) {
+  steps_before_restart_ = adam_.step();
+  restart_progress_ = run_progress_;
+  restart_correction_deg_ = correction_deg;
+  // A new field, optimiser and occupancy grid, as at the start of training. The cameras keep their
+  // corrections and optimiser; every ray takes the corrections from now on, and they are refined
+  // again from the new field's start_step, once it is worth their gradient.
+  InitializeFastField(layout_, config_.seed, params_.data());
+  adam_.Reset();
+  occupancy_.Reset();
+  occupancy_updates_ = 0;
+  batch_rays_ = config_.initial_batch_rays;
+  DropRenderOccupancy();
+}
+
+double FastModel::FieldProgress() const {
+  if (steps_before_restart_ == 0) return run_progress_;
+  return std::clamp((run_progress_ - restart_progress_) / std::max(1e-9, 1.0 - restart_progress_), 0.0, 1.0);
+}
+
 Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
   CheckInput(view >= 0 && view < static_cast<int>(scene_->views.size()), "FitViewPose", "no view ", view);
   CameraRefinementOptions options = config_.cameras;

@@ -9,16 +9,23 @@ namespace nerf {
 
 // Checkpoint parameters: the field's, then (with camera refinement) the corrections'; the same for
 // Adam's moments. The extra state: the occupancy densities, then (with camera refinement) the
-// cameras' update state (CameraCorrections::AppendUpdateState).
+// cameras' update state (CameraCorrections::AppendUpdateState) and the field restart's
+// kRestartState values (steps and progress before it, the cameras' correction then).
 void FastModel::SaveState(Checkpoint* checkpoint) const {
   checkpoint->params.clear();
   checkpoint->adam_m.clear();
   checkpoint->adam_v.clear();
   AppendOptimisedBlock(params_.data(), params_.size(), adam_, checkpoint);
   if (cameras_) AppendOptimisedBlock(cameras_->params().data(), cameras_->n_params(), cameras_->adam(), checkpoint);
-  checkpoint->step = adam_.step();
+  checkpoint->step = step();
   checkpoint->extra = occupancy_.density();
-  if (cameras_) cameras_->AppendUpdateState(&checkpoint->extra);
+  if (cameras_) {
+    cameras_->AppendUpdateState(&checkpoint->extra);
+    // Floats hold the step count exactly up to 2^24.
+    checkpoint->extra.push_back(static_cast<float>(steps_before_restart_));
+    checkpoint->extra.push_back(static_cast<float>(restart_progress_));
+    checkpoint->extra.push_back(static_cast<float>(restart_correction_deg_));
+  }
 }
 
 void FastModel::LoadState(const Checkpoint& checkpoint) {
@@ -28,14 +35,27 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
              cameras_ ? StrCat(" (", params_.size(), " of the field, ", n_cameras, " of the cameras)") : std::string());
   const size_t occupancy = occupancy_.density().size();
   const size_t camera_state = cameras_ ? CameraCorrections::kUpdateStateHeader + n_cameras : 0;
-  // Checkpoints written before the cameras' update state was saved hold the occupancy grid alone.
-  const bool has_camera_state = cameras_ && checkpoint.extra.size() == occupancy + camera_state;
-  CheckInput(checkpoint.extra.size() == occupancy || has_camera_state, "checkpoint",
+  // Checkpoints written before the cameras' update state was saved hold the occupancy grid alone;
+  // those written before field restarts, no restart state.
+  const size_t extra = checkpoint.extra.size();
+  const bool has_restart_state = cameras_ && extra == occupancy + camera_state + kRestartState;
+  const bool has_camera_state = cameras_ && (extra == occupancy + camera_state || has_restart_state);
+  CheckInput(extra == occupancy || has_camera_state, "checkpoint",
              "occupancy grid size does not match the configuration");
+  steps_before_restart_ = 0;
+  restart_progress_ = restart_correction_deg_ = window_correction_deg_ = 0;
+  if (has_restart_state) {
+    const float* restart = checkpoint.extra.data() + occupancy + camera_state;
+    steps_before_restart_ = static_cast<int64_t>(restart[0]);
+    restart_progress_ = restart[1];
+    restart_correction_deg_ = restart[2];
+  }
+  CheckInput(steps_before_restart_ >= 0 && steps_before_restart_ <= checkpoint.step, "checkpoint",
+             "field restart after its step");
   CheckInput(checkpoint.adam_m.size() == n && checkpoint.adam_v.size() == n, "checkpoint",
              "optimiser state does not match the parameters");
   const size_t field_end = ReadOptimisedBlock(checkpoint, 0, params_.size(), params_.data(), &adam_);
-  adam_.set_step(checkpoint.step);
+  adam_.set_step(checkpoint.step - steps_before_restart_);
   if (cameras_) {
     ReadOptimisedBlock(checkpoint, field_end, n_cameras, cameras_->params().data(), &cameras_->adam());
     if (has_camera_state) {
@@ -62,6 +82,10 @@ std::string FastModel::Describe() const {
     out << ", distortion loss x" << distortion_weight_ << " (last step's mean " << mean_distortion_ << ")";
   }
   if (cameras_) out << ", " << DescribeCorrections(*cameras_);
+  if (steps_before_restart_ > 0) {
+    out << ", field started over at step " << steps_before_restart_ << " (" << std::round(100 * restart_progress_)
+        << "% of the run) once the cameras had moved " << restart_correction_deg_ << " deg";
+  }
   if (config_.render_occupancy_factor > 1) {
     const double points = RenderOccupancyPoints();
     if (points > 0) {
