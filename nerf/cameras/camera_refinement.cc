@@ -64,7 +64,10 @@ bool CameraCorrections::GradientIsFinite() const {
 }
 
 double CameraCorrections::LearningRate(double progress) const {
-  return options_.learning_rate * std::pow(options_.final_lr_factor, std::clamp(progress, 0.0, 1.0));
+  const double ramp = options_.warmup_updates > 0
+                          ? std::min(1.0, static_cast<double>(adam_.step() + 1) / options_.warmup_updates)
+                          : 1.0;
+  return ramp * options_.learning_rate * std::pow(options_.final_lr_factor, std::clamp(progress, 0.0, 1.0));
 }
 
 bool CameraCorrections::Step(double progress, int rays) {

@@ -95,6 +95,11 @@ struct CameraRefinementOptions {
   // schedules do: Adam moves the corrections by about the step size even where their gradient is
   // only noise, so a camera that is already right wanders by an amount that grows with the step.
   double final_lr_factor = 0.01;
+  // The step ramps up linearly over the corrections' first warmup_updates Adam steps. Adam's first
+  // steps move every parameter by about the full step whatever its gradient (the moments are one
+  // sample old): lego's exact cameras were 0.055 deg off 25 steps after start_step and 0.034-0.042
+  // at step 500 without a ramp, 0.016-0.019 at step 500 with it (docs/EVIDENCE.md). 0: no ramp.
+  int warmup_updates = 100;
   // Corrections are held at zero for the first steps, while the field is still fog and its
   // gradients with respect to the cameras mean nothing.
   int start_step = 300;
@@ -137,6 +142,8 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
   v.Number("learning_rate", &c->learning_rate, 1e-9, 1, "Adam's step on the camera corrections at the start");
   v.Number("final_lr_factor", &c->final_lr_factor, 1e-9, 1,
            "the step falls exponentially with the run's progress to this fraction of learning_rate");
+  v.Number("warmup_updates", &c->warmup_updates, 0, 1e9,
+           "the step ramps up linearly over the corrections' first this many Adam steps");
   v.Number("start_step", &c->start_step, 0, 1e9, "corrections stay zero before this training step");
   v.Flag("refine_focal", &c->refine_focal, "also learn one focal-length scale shared by all cameras");
   v.Number("focal_lr_factor", &c->focal_lr_factor, 0, 1, "the focal scale's step as a fraction of the poses'");
@@ -169,11 +176,12 @@ class CameraCorrections {
   void AddFlatGradient(const double* d_params);
   bool GradientIsFinite() const;
   // Adds the gradient (of `rays` rays) to the update's sum; once that sum holds rays_per_camera
-  // rays per camera, one Adam step on it at learning_rate * final_lr_factor^progress (progress:
-  // the run's fraction done, in [0, 1]), then the gauge projection (see the top of this file) when
+  // rays per camera, one Adam step on it at LearningRate(progress) (progress: the run's fraction
+  // done, in [0, 1]), then the gauge projection (see the top of this file) when
   // there is more than one camera. Returns whether it stepped.
   bool Step(double progress, int rays);
-  // Adam's step on the corrections at that progress.
+  // Adam's next step on the corrections at that progress: learning_rate * final_lr_factor^progress,
+  // times the warm-up's ramp.
   double LearningRate(double progress) const;
   // What a checkpoint needs besides the parameters and moments, so that a resumed run steps as the
   // uninterrupted one would: Adam's step count, then the update's sum so far (its rays, then its

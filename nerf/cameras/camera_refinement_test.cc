@@ -110,6 +110,7 @@ TEST(CameraRefinement, StepKeepsTheMeanCorrectionAtZero) {
 TEST(CameraRefinement, StepsOnTheGradientSummedUntilEnoughRaysPerCamera) {
   CameraRefinementOptions options;
   options.rays_per_camera = 100;
+  options.warmup_updates = 0;
   CameraCorrections summed(2, options), once(2, options);
   const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, 1, 1, -2, 2};
   summed.ZeroGradient();
@@ -128,11 +129,31 @@ TEST(CameraRefinement, StepsOnTheGradientSummedUntilEnoughRaysPerCamera) {
   EXPECT_NEAR(once.LearningRate(0.5), options.learning_rate * std::sqrt(options.final_lr_factor), 1e-12);
 }
 
+// The step ramps up linearly over the first warmup_updates Adam steps, then follows the decay alone.
+TEST(CameraRefinement, StepRampsUpOverTheWarmUp) {
+  CameraRefinementOptions options;
+  options.rays_per_camera = 1;
+  options.warmup_updates = 4;
+  CameraCorrections cameras(1, options);
+  const double g[kCameraParams] = {1, 0, 0, 0, 0, 0, 0};
+  const double full = options.learning_rate;
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_NEAR(cameras.LearningRate(0), full * std::min(1.0, (k + 1) / 4.0), 1e-15) << k;
+    const float before = cameras.params()[0];
+    cameras.ZeroGradient();
+    cameras.AddGradient(0, g);
+    ASSERT_TRUE(cameras.Step(0, 1));
+    // A constant gradient: Adam's bias-corrected step is the step size itself.
+    EXPECT_NEAR(before - cameras.params()[0], full * std::min(1.0, (k + 1) / 4.0), 1e-7) << k;
+  }
+}
+
 // The focal scale steps focal_lr_factor times as far as Adam's step; the poses step as before.
 TEST(CameraRefinement, FocalStepsAFractionOfThePoses) {
   CameraRefinementOptions full, tenth;
   full.focal_lr_factor = 1;
   tenth.focal_lr_factor = 0.1;
+  full.warmup_updates = tenth.warmup_updates = 0;
   CameraCorrections a(2, full), b(2, tenth);
   const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, 1, 1, -2, 2};
   for (CameraCorrections* c : {&a, &b}) {

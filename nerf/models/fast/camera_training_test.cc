@@ -54,7 +54,10 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   config.field.grid.log2_table_size = 17;
   config.batch_samples = 1 << 17;
   config.refine_cameras = "on";
+  // The refinement schedule shortened with the run: start_step and the warm-up a third and a
+  // quarter of the defaults.
   config.cameras.start_step = 100;
+  config.cameras.warmup_updates = 25;
   config.seed = 3;
   FastModel model(config, &perturbed);
   std::vector<int64_t> restarts;

@@ -156,6 +156,7 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
   options.refine_focal = false;  // the focal scale is the training views', shared
   options.final_lr_factor = 0.1;  // the step falls tenfold over the fit
   options.rays_per_camera = 1;    // an Adam step every step: one camera, all of a step's rays
+  options.warmup_updates = 0;     // the field is final: its gradient means something from the first step
   CameraCorrections fitted(1, options);
   if (cameras_) fitted.params().back() = cameras_->params().back();
   // This view's rays only, with the field, the occupancy grid and the step count left as they are.
