@@ -177,8 +177,9 @@ class CameraCorrections {
   bool GradientIsFinite() const;
   // Adds the gradient (of `rays` rays) to the update's sum; once that sum holds rays_per_camera
   // rays per camera, one Adam step on it at LearningRate(progress) (progress: the run's fraction
-  // done, in [0, 1]), then the gauge projection (see the top of this file) when
-  // there is more than one camera. Returns whether it stepped.
+  // done, in [0, 1]), the focal scale's move cut to focal_lr_factor of Adam's, then the gauge
+  // projection (see the top of this file) when there is more than one camera. Returns whether it
+  // stepped.
   bool Step(double progress, int rays);
   // Adam's next step on the corrections at that progress: learning_rate * final_lr_factor^progress,
   // times the warm-up's ramp.

@@ -54,10 +54,12 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   config.field.grid.log2_table_size = 17;
   config.batch_samples = 1 << 17;
   config.refine_cameras = "on";
-  // The refinement schedule shortened with the run: start_step and the warm-up a third and a
-  // quarter of the defaults.
+  // The refinement schedule shortened with the run: start_step a third of the default, and no
+  // warm-up (CameraRefinement.StepRampsUpOverTheWarmUp tests it): with one, the restart came
+  // close to the 400 steps' end, and after it in some runs of one build (multithreaded training
+  // is not bit-for-bit repeatable).
   config.cameras.start_step = 100;
-  config.cameras.warmup_updates = 25;
+  config.cameras.warmup_updates = 0;
   config.seed = 3;
   FastModel model(config, &perturbed);
   std::vector<int64_t> restarts;
