@@ -10,6 +10,8 @@
 #include <cmath>
 #include <exception>
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <thread>
 
 #include "util/atomic_file.h"
@@ -20,11 +22,26 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// OpenImageIO 2.4.7 (Debian's package) can crash when two threads open JPEGs at once: reading the
+// header decodes the ICC profile, which is not thread-safe there (OpenImageIO issue #3756; phone
+// photos carry such profiles, and the embedded fern's loader test crashed once). So images are
+// opened, which reads the header, one at a time; their pixels are decoded in parallel.
+std::unique_ptr<OIIO::ImageInput> OpenImage(const std::string& path) {
+  static std::mutex open_mutex;
+  std::lock_guard<std::mutex> lock(open_mutex);
+  auto input = OIIO::ImageInput::open(path);
+  if (!input) throw InputError(StrCat(path, ": cannot read image (", OIIO::geterror(), ")"));
+  return input;
+}
+
 OIIO::ImageBuf ReadOriented(const std::string& path) {
   CheckInput(fs::exists(path), path, "image file not found");
-  OIIO::ImageBuf source(path);
-  if (!source.read(0, 0, /*force=*/true, OIIO::TypeDesc::FLOAT)) {
-    throw InputError(StrCat(path, ": cannot read image (", source.geterror(), ")"));
+  const std::unique_ptr<OIIO::ImageInput> input = OpenImage(path);
+  OIIO::ImageSpec spec = input->spec();
+  spec.set_format(OIIO::TypeDesc::FLOAT);
+  OIIO::ImageBuf source(spec);
+  if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, source.localpixels())) {
+    throw InputError(StrCat(path, ": cannot read image (", input->geterror(), ")"));
   }
   // EXIF orientation (phones often store portrait shots rotated).
   if (source.orientation() != 1) return OIIO::ImageBufAlgo::reorient(source);
@@ -105,8 +122,7 @@ std::vector<Image> ReadImages(const std::vector<std::string>& paths,
 
 ImageSize ReadImageSize(const std::string& path) {
   CheckInput(fs::exists(path), path, "image file not found");
-  auto input = OIIO::ImageInput::open(path);
-  if (!input) throw InputError(StrCat(path, ": cannot read image (", OIIO::geterror(), ")"));
+  const std::unique_ptr<OIIO::ImageInput> input = OpenImage(path);
   const OIIO::ImageSpec& spec = input->spec();
   const int orientation = spec.get_int_attribute("Orientation", 1);
   ImageSize size{spec.width, spec.height, spec.nchannels >= 4 ? 4 : 3, orientation};
