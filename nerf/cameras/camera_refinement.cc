@@ -29,7 +29,12 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
   return out;
 }
 
-void CameraRefinementOptions::Check() const { CheckOptionValues(*this); }
+void CameraRefinementOptions::Check() const {
+  CheckOptionValues(*this);
+  CheckInput(good_poses_check_step == 0 || good_poses_resume_step >= good_poses_check_step,
+             "fast.cameras.good_poses_resume_step", "must not come before good_poses_check_step (",
+             good_poses_check_step, "), not ", good_poses_resume_step);
+}
 
 CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
     : n_cameras_(n_cameras),
@@ -90,6 +95,13 @@ bool CameraCorrections::Step(double progress, int rays) {
     for (int i = 0; i < 6; ++i) params_[6 * k + i] -= static_cast<float>(mean[i] / n_cameras_);
   }
   return true;
+}
+
+void CameraCorrections::Reset() {
+  std::fill(params_.begin(), params_.end(), 0.0f);
+  std::fill(update_grads_.begin(), update_grads_.end(), 0.0);
+  update_rays_ = 0;
+  adam_.Reset();
 }
 
 std::vector<float> CoarseToFineWeights(int levels, double progress, double end) {

@@ -133,6 +133,18 @@ struct CameraRefinementOptions {
   double restart_field_deg = 0.25;
   // No restart after this fraction of the run: too little of it would be left to learn the field.
   double restart_before = 0.5;
+  // Good poses are told from poor ones by how far refinement has moved them at good_poses_check_step:
+  // a mean rotation correction under good_poses_deg there is taken for good poses, and their
+  // corrections are zeroed and held at zero (with a new optimiser) until good_poses_resume_step.
+  // Refined from the start, good cameras drift along a deformation that the young field follows
+  // and then keeps (lego's exact cameras cost it 0.4 dB; refined from step 1500 on, 0.04); poor
+  // ones must move from the start (perturbed fern's travel 1 deg by step 900). At the check,
+  // lego's exact cameras had moved 0.011-0.023 deg; fern's and bonsai's COLMAP poses end their runs
+  // 0.01-0.05 deg from where they started (docs/EVIDENCE.md). A check step of 0, or one not after
+  // start_step, turns it off; so does a field restart before it.
+  int good_poses_check_step = 1000;
+  double good_poses_deg = 0.1;
+  int good_poses_resume_step = 1500;
   void Check() const;  // throws InputError naming the option
 };
 
@@ -155,6 +167,12 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
   v.Number("restart_field_deg", &c->restart_field_deg, 0, 180,
            "the field starts over once the cameras' mean rotation correction passes this and settles (0: never)");
   v.Number("restart_before", &c->restart_before, 0, 1, "no field restart after this fraction of the run");
+  v.Number("good_poses_check_step", &c->good_poses_check_step, 0, 1e9,
+           "at this step, corrections under good_poses_deg are zeroed and held (0: no check)");
+  v.Number("good_poses_deg", &c->good_poses_deg, 0, 180,
+           "a mean rotation correction under this at the check is taken for good poses");
+  v.Number("good_poses_resume_step", &c->good_poses_resume_step, 0, 1e9,
+           "good poses' corrections are refined again from this training step");
 }
 
 // The corrections of a set of cameras and their optimiser; the parameters live in one flat
@@ -181,6 +199,8 @@ class CameraCorrections {
   // projection (see the top of this file) when there is more than one camera. Returns whether it
   // stepped.
   bool Step(double progress, int rays);
+  // Corrections, their update's sum and the optimiser back to those of new corrections.
+  void Reset();
   // Adam's next step on the corrections at that progress: learning_rate * final_lr_factor^progress,
   // times the warm-up's ramp.
   double LearningRate(double progress) const;

@@ -3,6 +3,7 @@
 // they stay where they are.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <string>
 
@@ -60,6 +61,10 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   // is not bit-for-bit repeatable).
   config.cameras.start_step = 100;
   config.cameras.warmup_updates = 0;
+  // The good-poses check before the restart: these cameras have moved far more than good ones by
+  // then, so it must leave them alone (an event there would be a second one).
+  config.cameras.good_poses_check_step = 150;
+  config.cameras.good_poses_resume_step = 250;
   config.seed = 3;
   FastModel model(config, &perturbed);
   std::vector<int64_t> restarts;
@@ -159,6 +164,51 @@ TEST(CameraRefinementTraining, LeavesTheExactCamerasOfTheEmbeddedLegoInPlace) {
   EXPECT_LT(moved_deg, 0.06);
   EXPECT_NEAR(focal_scale, 1.0, 0.002);
   EXPECT_GT(psnr, 27.0);
+}
+
+// Exact cameras at the good-poses check (its schedule shortened with the run): their corrections
+// are zeroed there and held until the resume step, also across a checkpoint, then refined again.
+TEST(CameraRefinementTraining, HoldsTheExactCamerasOfTheEmbeddedLegoAfterTheGoodPosesCheck) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 17;
+  config.batch_samples = 1 << 17;
+  config.refine_cameras = "on";
+  config.cameras.start_step = 50;
+  config.cameras.good_poses_check_step = 150;
+  config.cameras.good_poses_resume_step = 200;
+  config.seed = 3;
+  FastModel model(config, &scene);
+  std::vector<int64_t> events;
+  double moved_before_check = 0;
+  while (model.step() < config.cameras.good_poses_check_step + 20) {
+    const StepStats stats = model.Step();
+    ASSERT_TRUE(stats.non_finite.empty());
+    if (model.step() == config.cameras.good_poses_check_step - 1) {
+      moved_before_check = MeanRotationCorrectionDeg(*model.cameras());
+    }
+    if (!stats.event.empty()) events.push_back(model.step());
+  }
+  EXPECT_GT(moved_before_check, 0.0) << "refined before the check";
+  EXPECT_LT(moved_before_check, config.cameras.good_poses_deg);
+  ASSERT_EQ(events, std::vector<int64_t>{config.cameras.good_poses_check_step});
+  auto all_zero = [](const std::vector<float>& p) {
+    return std::all_of(p.begin(), p.end(), [](float x) { return x == 0.0f; });
+  };
+  EXPECT_TRUE(all_zero(model.cameras()->params())) << "held after the check";
+  EXPECT_EQ(model.cameras()->adam().step(), 0) << "with a new optimiser";
+  Checkpoint checkpoint;
+  model.SaveState(&checkpoint);
+  FastModel resumed(config, &scene);
+  resumed.LoadState(checkpoint);
+  for (FastModel* m : {&model, &resumed}) {
+    while (m->step() < config.cameras.good_poses_resume_step) {
+      ASSERT_TRUE(m->Step().event.empty());
+      ASSERT_TRUE(all_zero(m->cameras()->params())) << "held until the resume step, step " << m->step();
+    }
+    while (m->step() < config.cameras.good_poses_resume_step + 20) ASSERT_TRUE(m->Step().non_finite.empty());
+    EXPECT_FALSE(all_zero(m->cameras()->params())) << "refined again from the resume step";
+  }
 }
 
 }  // namespace

@@ -359,8 +359,10 @@ StepStats FastModel::Step() {
   }
   const int drawn_rays = DrawRays();
   // Before the field's start_step the corrections are zero, unless the field has started over on
-  // them; they are refined from then on either way.
-  const bool refine_cameras = cameras_ && adam_.step() >= config_.cameras.start_step;
+  // them; they are refined from then on either way, except while they are held at zero for good
+  // poses.
+  const bool refine_cameras =
+      cameras_ && adam_.step() >= config_.cameras.start_step && !CamerasHeldForGoodPoses();
   if (refine_cameras || (cameras_ && steps_before_restart_ > 0)) CorrectRays(*cameras_);
   lap(&timings_.sample);
   const int n_rays = MarchSamples(drawn_rays);
@@ -412,6 +414,13 @@ StepStats FastModel::Step() {
     stats.event = StrCat("the cameras moved ", stats.camera_correction_deg,
                          " deg on average and settled: the field starts over on the corrected poses "
                          "(fast.cameras.restart_field_deg)");
+  } else if (refine_cameras && GoodPosesResetDue(stats.camera_correction_deg)) {
+    cameras_->Reset();
+    good_poses_reset_ = true;
+    stats.event = StrCat("the cameras moved only ", stats.camera_correction_deg, " deg on average by step ",
+                         adam_.step(), ": taken for good poses, their corrections are zeroed and held until step ",
+                         config_.cameras.good_poses_resume_step, " (fast.cameras.good_poses_deg)");
+    stats.camera_correction_deg = 0;
   }
   return stats;
 }

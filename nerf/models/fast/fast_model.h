@@ -251,6 +251,10 @@ class FastModel : public TrainableModel {
   // correction, whether the field starts over now, and starting it over.
   bool FieldRestartDue(double correction_deg);
   void RestartField(double correction_deg);
+  // CameraRefinementOptions::good_poses_check_step: after a camera step, whether the corrections
+  // are zeroed and held for good poses now; and whether they are held at this step.
+  bool GoodPosesResetDue(double correction_deg) const;
+  bool CamerasHeldForGoodPoses() const;
   // The field's learning-rate progress: the run's, or after a restart the fraction of what was
   // left at the restart, so that the restarted field gets the whole schedule in that time.
   double FieldProgress() const;
@@ -322,6 +326,9 @@ class FastModel : public TrainableModel {
   static constexpr size_t kRestartState = 3;  // checkpoint values (fast_model_state.cc)
   int64_t steps_before_restart_ = 0;
   double restart_progress_ = 0, restart_correction_deg_ = 0, window_correction_deg_ = 0;
+  // Whether the good-poses check zeroed the corrections (known, after a resume, only while they are
+  // held: a checkpoint keeps no flag, the held corrections are exactly zero).
+  bool good_poses_reset_ = false;
   // Per-step buffers: the samples, their features and densities, and spares to gather into.
   FastSamples samples_;
   std::vector<float> jitter_;  // per ray

@@ -129,6 +129,16 @@ bool FastModel::FieldRestartDue(double correction_deg) {
   return correction_deg >= options.restart_field_deg && correction_deg - previous < kSettledGrowth * correction_deg;
 }
 
+bool FastModel::GoodPosesResetDue(double correction_deg) const {
+  const CameraRefinementOptions& options = config_.cameras;
+  return steps_before_restart_ == 0 && options.good_poses_check_step > options.start_step &&
+         adam_.step() == options.good_poses_check_step && correction_deg < options.good_poses_deg;
+}
+
+bool FastModel::CamerasHeldForGoodPoses() const {
+  return good_poses_reset_ && steps_before_restart_ == 0 && adam_.step() < config_.cameras.good_poses_resume_step;
+}
+
 void FastModel::RestartField(double correction_deg) {
   steps_before_restart_ = adam_.step();
   restart_progress_ = run_progress_;

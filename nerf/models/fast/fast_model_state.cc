@@ -64,6 +64,12 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
       cameras_->adam().set_step(std::max<int64_t>(0, checkpoint.step - config_.cameras.start_step));
     }
   }
+  good_poses_reset_ = false;
+  if (cameras_ && steps_before_restart_ == 0 && config_.cameras.good_poses_check_step > config_.cameras.start_step &&
+      checkpoint.step >= config_.cameras.good_poses_check_step) {
+    const std::vector<float>& p = cameras_->params();
+    good_poses_reset_ = std::all_of(p.begin(), p.end(), [](float x) { return x == 0.0f; });
+  }
   occupancy_.density().assign(checkpoint.extra.begin(), checkpoint.extra.begin() + occupancy);
   occupancy_.RefreshOccupancy();
   DropRenderOccupancy();
