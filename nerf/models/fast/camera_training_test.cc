@@ -22,6 +22,16 @@ std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std
   return out;
 }
 
+// The fast model at the embedded scenes' size, with camera refinement set to `refine_cameras`.
+FastModelConfig EmbeddedSceneConfig(const std::string& refine_cameras, int seed) {
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 17;
+  config.batch_samples = 1 << 17;
+  config.refine_cameras = refine_cameras;
+  config.seed = seed;
+  return config;
+}
+
 // The embedded fern (1008x756, forward-facing, NDC): every training camera turned by 1 degree about
 // a random axis and moved by 1 % of the camera spread, as bench/camera_goals.sh does on the full
 // scene. Once the cameras have moved and settled, the field starts over (restart_field_deg): a new
@@ -51,10 +61,7 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   for (const PreparedView& view : perturbed.views) start_poses.push_back(view.world_from_cam);
   const PoseErrors before = ComparePoses(TrainingPoses(truth, start_poses), true_train);
 
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 17;
-  config.batch_samples = 1 << 17;
-  config.refine_cameras = "on";
+  FastModelConfig config = EmbeddedSceneConfig("on", 3);
   // The refinement schedule shortened with the run: start_step a third of the default, and no
   // warm-up (CameraRefinement.StepRampsUpOverTheWarmUp tests it): with one, the restart came
   // close to the 400 steps' end, and after it in some runs of one build (multithreaded training
@@ -65,7 +72,6 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   // then, so it must leave them alone (an event there would be a second one).
   config.cameras.good_poses_check_step = 150;
   config.cameras.good_poses_resume_step = 250;
-  config.seed = 3;
   FastModel model(config, &perturbed);
   std::vector<int64_t> restarts;
   for (int step = 0; step < 400; ++step) {
@@ -124,12 +130,7 @@ double HeldOutPsnr(const TrainableModel& model, const PreparedScene& scene) {
 // `nerf train --steps` runs it (the run's progress drives the schedules).
 double TrainedLegoPsnr(const PreparedScene& scene, const std::string& refine_cameras, int steps, int seed,
                        double* moved_deg, double* focal_scale) {
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 17;
-  config.batch_samples = 1 << 17;
-  config.refine_cameras = refine_cameras;
-  config.seed = seed;
-  FastModel model(config, &scene);
+  FastModel model(EmbeddedSceneConfig(refine_cameras, seed), &scene);
   for (int step = 0; step < steps; ++step) {
     model.SetRunProgress(static_cast<double>(step) / steps);
     EXPECT_TRUE(model.Step().non_finite.empty());
@@ -170,14 +171,10 @@ TEST(CameraRefinementTraining, LeavesTheExactCamerasOfTheEmbeddedLegoInPlace) {
 // are zeroed there and held until the resume step, also across a checkpoint, then refined again.
 TEST(CameraRefinementTraining, HoldsTheExactCamerasOfTheEmbeddedLegoAfterTheGoodPosesCheck) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 17;
-  config.batch_samples = 1 << 17;
-  config.refine_cameras = "on";
+  FastModelConfig config = EmbeddedSceneConfig("on", 3);
   config.cameras.start_step = 50;
   config.cameras.good_poses_check_step = 150;
   config.cameras.good_poses_resume_step = 200;
-  config.seed = 3;
   FastModel model(config, &scene);
   std::vector<int64_t> events;
   double moved_before_check = 0;
