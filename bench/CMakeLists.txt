@@ -1,7 +1,7 @@
 # Benchmarks: run by hand (see README "Benchmarks"), never by ctest.
 add_library(nerf_roofline STATIC roofline.cc)
 target_include_directories(nerf_roofline PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(nerf_roofline PUBLIC nerf_util Eigen3::Eigen OpenMP::OpenMP_CXX)
+target_link_libraries(nerf_roofline PUBLIC nerf_util nerf_networks Eigen3::Eigen OpenMP::OpenMP_CXX)
 add_executable(fast_profile fast_profile.cc)
 target_link_libraries(fast_profile PRIVATE nerf_models nerf_roofline)
 add_executable(nerf_mlp_bench nerf_mlp_bench.cc)

@@ -15,6 +15,7 @@
 #include <string>
 
 #include "bench/roofline.h"
+#include "nerf/networks/dense_kernels.h"
 #include "datasets/scene_loader.h"
 #include "nerf/models/fast/fast_model.h"
 #include "util/huge_page_malloc.h"
@@ -35,7 +36,9 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   both.insert(both.end(), colour.begin(), colour.end());
   const double marched = t.samples, kept = t.samples - t.occluded, levels = layout.grid().config().levels;
   const size_t table_bytes = layout.grid().n_params() * sizeof(float);
-  const double gemm_density = nerf::GemmProbeGflops(density, 4096), gemm_both = nerf::GemmProbeGflops(both, 4096);
+  const bool bf16 = layout.config().bf16_mlp;
+  const nerf::DenseLimit limit_density = nerf::DenseProductLimit(density, bf16),
+                         limit_both = nerf::DenseProductLimit(both, bf16);
   const double gemm_peak = nerf::GemmProbeGflops({{1024, 1024}}, 1024);
   // The grid's coarse levels are small and dense and a cell's corners share cache lines, so its
   // lookups run between a uniform random probe over the whole table (the floor, printed) and the
@@ -56,9 +59,9 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   rows.push_back({"hash encoding", t.encode, Giga(marched * levels * 8, "lookups"), marched * levels * 8 / t.encode / 1e9,
                   gather / 1e9, "G lookups/s", "random gather, cache-resident 1 MiB table"});
   rows.push_back({"density MLP, all samples", t.visibility, Giga(visibility_flops, "FLOP"), visibility_flops / t.visibility / 1e9,
-                  gemm_density, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
+                  limit_density.gflops, "GFLOP/s", limit_density.name});
   rows.push_back({"loss + MLPs fwd/bwd, kept samples", t.field, Giga(field_flops, "FLOP"), field_flops / t.field / 1e9,
-                  gemm_both, "GFLOP/s", "Eigen fp32 GEMM, same shapes"});
+                  limit_both.gflops, "GFLOP/s", limit_both.name});
   rows.push_back({"hash scatter", t.hash_backward, Giga(kept * levels * 8, "updates"),
                   kept * levels * 8 / t.hash_backward / 1e9, scatter / 1e9, "G updates/s",
                   "random read-modify-write, cache-resident 1 MiB table"});
@@ -66,8 +69,8 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
                   "streaming copy"});
   rows.push_back({"occupancy updates", t.occupancy, "-", 0, 0, "", ""});
   if (t.cameras > 0) rows.push_back({"cameras", t.cameras, "-", 0, 0, "", ""});
-  std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) can run at twice fp32's rate\n",
-              gemm_peak);
+  std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) run on %s\n", gemm_peak,
+              nerf::DenseBf16BackendName(nerf::ActiveDenseBf16Backend()));
   std::printf("random gather / read-modify-write over the whole %zu MiB table (the floor): %.3f / %.3f G per s\n",
               table_bytes >> 20, nerf::GatherProbeRate(table_bytes) / 1e9, nerf::ScatterProbeRate(table_bytes) / 1e9);
   return rows;

@@ -113,16 +113,19 @@ std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const
   // is the rate over the threads.
   // Lookups at the rate of a cache-resident table: the grid's coarse levels are small and a cell's
   // corners share cache lines, so a uniform probe over the whole table would bound it from below.
+  const bool bf16 = layout.config().bf16_mlp;
+  const nerf::DenseLimit density_limit = nerf::DenseProductLimit(density, bf16),
+                         colour_limit = nerf::DenseProductLimit(colour, bf16);
   const double bound = threads * (lookups / nerf::GatherProbeRate(1 << 20) +
-                                  density_flops / (nerf::GemmProbeGflops(density, 4096) * 1e9) +
-                                  colour_flops / (nerf::GemmProbeGflops(colour, 4096) * 1e9));
+                                  density_flops / (density_limit.gflops * 1e9) +
+                                  colour_flops / (colour_limit.gflops * 1e9));
   std::vector<nerf::RooflineRow> rows;
   rows.push_back({"march", stats.march_seconds / n, nerf::StrCat(std::round(stats.samples / n / 1e5) / 10, " M samples"),
                   stats.samples / stats.march_seconds / 1e6, 0, "M samples/thread-s", ""});
   nerf::RooflineRow field{"field", stats.field_seconds / n,
                           nerf::StrCat(std::round(lookups / 1e7) / 100, " G lookups + ",
                                        std::round((density_flops + colour_flops) / 1e7) / 100, " G FLOP"),
-                          0, 0, "", "random gather from a cache-resident table; Eigen fp32 GEMM, same shapes"};
+                          0, 0, "", nerf::StrCat("random gather from a cache-resident table; ", density_limit.name)};
   field.bound_seconds = bound;
   rows.push_back(field);
   rows.push_back({"composite", stats.composite_seconds / n, nerf::StrCat(std::round(stats.composited / n / 1e5) / 10, " M samples"),

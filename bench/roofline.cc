@@ -9,7 +9,12 @@
 #include <cstring>
 #include <vector>
 
+#include "nerf/networks/dense_kernels.h"
 #include "util/error.h"
+
+#if defined(__AMX_TILE__) && defined(__AMX_BF16__)
+#include <immintrin.h>
+#endif
 
 namespace nerf {
 namespace {
@@ -76,6 +81,50 @@ double GemmProbeGflops(const std::vector<std::pair<int, int>>& layers_in_out, in
          1e9;
 }
 
+double AmxTilePeakGflops() {
+#if defined(__AMX_TILE__) && defined(__AMX_BF16__)
+  if (ActiveDenseBf16Backend() != DenseBf16Backend::kAmx) return 0;  // also asks the kernel for the tiles
+  constexpr int kProducts = 4096;
+  return RatePerSecond([](int, int, uint64_t) {
+           struct alignas(64) {
+             uint8_t palette_id = 1, start_row = 0, reserved[14] = {};
+             uint16_t colsb[16] = {};
+             uint8_t rows[16] = {};
+           } config;
+           for (int t = 0; t < 8; ++t) {
+             config.colsb[t] = 64;
+             config.rows[t] = 16;
+           }
+           _tile_loadconfig(&config);
+           alignas(64) static const uint16_t ones[512] = {0x3f80};  // bf16 1.0, then zeros
+           _tile_loadd(4, ones, 64);
+           _tile_loadd(6, ones, 64);
+           _tile_zero(0);
+           _tile_zero(1);
+           _tile_zero(2);
+           _tile_zero(3);
+           for (int i = 0; i < kProducts / 4; ++i) {
+             _tile_dpbf16ps(0, 4, 6);
+             _tile_dpbf16ps(1, 4, 6);
+             _tile_dpbf16ps(2, 4, 6);
+             _tile_dpbf16ps(3, 4, 6);
+           }
+           _tile_release();
+           return kProducts * 2.0 * 16 * 16 * 32;
+         }) /
+         1e9;
+#else
+  return 0;
+#endif
+}
+
+DenseLimit DenseProductLimit(const std::vector<std::pair<int, int>>& layers_in_out, bool bf16) {
+  if (bf16 && ActiveDenseBf16Backend() == DenseBf16Backend::kAmx) {
+    return {AmxTilePeakGflops(), "AMX bf16 tile peak (TDPBF16PS, operands in tiles)"};
+  }
+  return {GemmProbeGflops(layers_in_out, 4096), "Eigen fp32 GEMM, same shapes"};
+}
+
 // 2^20 random entries in [first, first + count) for each thread, drawn before timing: the probes
 // read them in order, so that their loads are independent of each other as the hash grid's are
 // (a generator or a division in the loop would bound it instead of the memory).
@@ -133,6 +182,17 @@ double StreamProbeBytesPerSecond(size_t bytes) {
   });
 }
 
+namespace {
+
+// Three significant digits, without an exponent for rates in the thousands.
+std::string ThreeDigits(double x) {
+  char out[32];
+  std::snprintf(out, sizeof(out), x >= 1000 ? "%.0f" : "%.3g", x);
+  return out;
+}
+
+}  // namespace
+
 std::string RooflineTable(const std::vector<RooflineRow>& rows) {
   std::string out = "| stage | seconds | work | achieved | limit (probe) | of limit |\n| --- | --- | --- | --- | --- | --- |\n";
   for (const RooflineRow& r : rows) {
@@ -141,14 +201,15 @@ std::string RooflineTable(const std::vector<RooflineRow>& rows) {
     if (r.unit.empty()) {  // a stage with no rate counted
       std::snprintf(achieved, sizeof(achieved), "-");
     } else {
-      std::snprintf(achieved, sizeof(achieved), "%.3g %s", r.achieved, r.unit.c_str());
+      std::snprintf(achieved, sizeof(achieved), "%s %s", ThreeDigits(r.achieved).c_str(), r.unit.c_str());
     }
     if (r.bound_seconds > 0) {
       std::snprintf(achieved, sizeof(achieved), "-");
       std::snprintf(limit, sizeof(limit), "%.2f s at the probes' rates (%s)", r.bound_seconds, r.limit_name.c_str());
       std::snprintf(fraction, sizeof(fraction), "%.0f %%", 100.0 * r.bound_seconds / r.seconds);
     } else if (r.limit > 0) {
-      std::snprintf(limit, sizeof(limit), "%.3g %s (%s)", r.limit, r.unit.c_str(), r.limit_name.c_str());
+      std::snprintf(limit, sizeof(limit), "%s %s (%s)", ThreeDigits(r.limit).c_str(), r.unit.c_str(),
+                    r.limit_name.c_str());
       std::snprintf(fraction, sizeof(fraction), "%.0f %%", 100.0 * r.achieved / r.limit);
     } else {
       std::snprintf(limit, sizeof(limit), "-");

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -9,6 +10,9 @@
 #ifdef __AVX512F__
 #include <immintrin.h>
 #endif
+
+#include "nerf/networks/bf16_packing.h"
+#include "nerf/networks/dense_kernels_amx.h"
 
 namespace nerf {
 namespace {
@@ -156,35 +160,8 @@ void DispatchTiles(int rows, F&& f) {
 
 #ifdef __AVX512BF16__
 
-// bf16 operands travel as uint16_t (their bit patterns); a pair of them as one uint32_t, the unit
-// that vdpbf16ps multiplies and adds: lane r of acc += a[2r] b[2r] + a[2r + 1] b[2r + 1].
-
-// out[0, 2 pairs) = bf16(x[0, len)) followed by zeros (pairs = ceil(len / 2)).
-inline void ConvertToBf16(const float* x, int len, int pairs, uint16_t* out) {
-  for (int i = 0; i < 2 * pairs; i += 16) {
-    const __mmask16 mask = FirstLanes(len - i);
-    const __m256bh v = _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(mask, x + i));
-    _mm256_mask_storeu_epi16(out + i, FirstLanes(2 * pairs - i), (__m256i)v);
-  }
-}
-
-// out[2 i + e] = bf16((e ? b : a)[i]) for i < padded_len, zero where i >= len or b is null: the
-// rows of two sample columns interleaved into pairs, for the weight gradient's sum over samples.
-inline void InterleaveToBf16(const float* a, const float* b, int len, int padded_len, uint16_t* out) {
-  alignas(64) static constexpr uint16_t kOrder[32] = {0, 16, 1, 17, 2,  18, 3,  19, 4,  20, 5,
-                                                      21, 6, 22, 7, 23, 8, 24, 9, 25, 10, 26,
-                                                      11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
-  const __m512i order = _mm512_load_si512(kOrder);
-  for (int i = 0; i < padded_len; i += 16) {
-    const __mmask16 mask = FirstLanes(len - i);
-    const __m512 va = _mm512_maskz_loadu_ps(mask, a + i);
-    const __m512 vb = b ? _mm512_maskz_loadu_ps(mask, b + i) : _mm512_setzero_ps();
-    // Elements 0-15 from va, 16-31 from vb; then a0 b0 a1 b1 ...
-    const __m512i both = _mm512_permutexvar_epi16(order, (__m512i)_mm512_cvtne2ps_pbh(vb, va));
-    const int store = 2 * std::min(16, padded_len - i);
-    _mm512_mask_storeu_epi16(out + 2 * i, store >= 32 ? ~__mmask32(0) : (__mmask32(1) << store) - 1, both);
-  }
-}
+using bf16::ConvertToBf16;
+using bf16::InterleaveToBf16;
 
 // DenseApply's tile in bf16: A_panel holds, per input pair p, Q vectors of 16 rows x 2 inputs; x
 // holds each sample's inputs as `pairs` bf16 pairs.
@@ -323,6 +300,38 @@ void DenseApplyFp32(const float* A, const float* bias, int m, int k, const float
 
 }  // namespace
 
+namespace {
+
+std::atomic<bool> amx_allowed{true};
+
+// AMX for batches of at least two tiles of samples: smaller ones are not worth configuring the tiles.
+bool UseAmx(size_t n) { return n >= 32 && amx_allowed.load(std::memory_order_relaxed) && amx::AmxReady(); }
+
+// Products over fewer inputs are padded to a tile's 32: the 64->3 layer's input gradient (3
+// inputs) ran faster on AVX512-BF16 (docs/EVIDENCE.md).
+constexpr int kAmxMinInputs = 16;
+
+}  // namespace
+
+DenseBf16Backend ActiveDenseBf16Backend() {
+  if (amx_allowed.load() && amx::AmxReady()) return DenseBf16Backend::kAmx;
+  return DenseHasBf16Instructions() ? DenseBf16Backend::kAvx512Bf16 : DenseBf16Backend::kEmulated;
+}
+
+const char* DenseBf16BackendName(DenseBf16Backend backend) {
+  switch (backend) {
+    case DenseBf16Backend::kAmx:
+      return "AMX";
+    case DenseBf16Backend::kAvx512Bf16:
+      return "AVX512-BF16";
+    case DenseBf16Backend::kEmulated:
+      return "emulated";
+  }
+  return "?";
+}
+
+void AllowDenseAmx(bool allowed) { amx_allowed.store(allowed); }
+
 bool DenseHasBf16Instructions() {
 #ifdef __AVX512BF16__
   return true;
@@ -344,6 +353,10 @@ float RoundToBf16(float x) {
 void DenseApply(const float* A, const float* bias, int m, int k, const float* x, size_t n,
                 DenseEpilogue epilogue, const float* post, float* y, DensePrecision precision) {
   if (precision == DensePrecision::kBf16) {
+    if (UseAmx(n) && k >= kAmxMinInputs) {
+      amx::DenseApplyAmx(A, bias, m, k, x, n, epilogue, post, y);
+      return;
+    }
 #ifdef __AVX512BF16__
     DenseApplyBf16(A, bias, m, k, x, n, epilogue, post, y);
 #else
@@ -401,10 +414,43 @@ void DenseInputGrad(const float* W, int out, int in, const float* d_y, size_t n,
              post ? DenseEpilogue::kReluMask : DenseEpilogue::kNone, post, d_x, precision);
 }
 
+namespace {
+
+// sums += d_y's row sums (d_y: rows x n, column-major), in one pass over the samples.
+void AccumulateRowSums(const float* d_y, int rows, size_t n, float* sums) {
+#ifdef __AVX512F__
+  for (int row0 = 0; row0 < rows; row0 += 64) {
+    const int panel = std::min(64, rows - row0), tiles = (panel + 15) / 16;
+    __mmask16 mask[4];
+    __m512 acc[4];
+    for (int q = 0; q < 4; ++q) {
+      mask[q] = FirstLanes(panel - 16 * q);
+      acc[q] = _mm512_setzero_ps();
+    }
+    for (size_t s = 0; s < n; ++s) {
+      const float* column = d_y + s * rows + row0;
+      for (int q = 0; q < tiles; ++q) acc[q] = _mm512_add_ps(acc[q], _mm512_maskz_loadu_ps(mask[q], column + 16 * q));
+    }
+    for (int q = 0; q < tiles; ++q) {
+      float* out = sums + row0 + 16 * q;
+      _mm512_mask_storeu_ps(out, mask[q], _mm512_add_ps(_mm512_maskz_loadu_ps(mask[q], out), acc[q]));
+    }
+  }
+#else
+  Eigen::Map<Eigen::VectorXf>(sums, rows) += ConstMatrixMap(d_y, rows, n).rowwise().sum();
+#endif
+}
+
+}  // namespace
+
 void DenseAccumulateParamGrad(const float* d_y, int out, const float* x, int in, size_t n, float* grad_W,
                               float* grad_b, DensePrecision precision) {
-  Eigen::Map<Eigen::VectorXf>(grad_b, out) += ConstMatrixMap(d_y, out, n).rowwise().sum();
+  AccumulateRowSums(d_y, out, n, grad_b);
   if (precision == DensePrecision::kBf16) {
+    if (UseAmx(n)) {
+      amx::DenseAccumulateWeightGradAmx(d_y, out, x, in, n, grad_W);
+      return;
+    }
 #ifdef __AVX512BF16__
     DenseAccumulateParamGradBf16(d_y, out, x, in, n, grad_W);
     return;

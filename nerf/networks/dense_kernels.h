@@ -29,6 +29,16 @@ enum class DensePrecision {
 // True where kBf16 runs on the bf16 dot-product instruction (built with AVX512-BF16).
 bool DenseHasBf16Instructions();
 
+// Where kBf16's products run: on AMX tiles (TDPBF16PS, nerf/networks/dense_kernels_amx.h) where the
+// CPU and the kernel allow them, else on AVX512-BF16's vdpbf16ps, else emulated. The AMX kernels
+// sum the same products in another order, so results agree to fp32 summation error.
+enum class DenseBf16Backend { kAmx, kAvx512Bf16, kEmulated };
+DenseBf16Backend ActiveDenseBf16Backend();
+const char* DenseBf16BackendName(DenseBf16Backend backend);
+// Process-wide, default true: whether kBf16 may use AMX where it can. Tests and benchmarks turn it
+// off to run the AVX512-BF16 kernels on the same machine.
+void AllowDenseAmx(bool allowed);
+
 // x rounded to the nearest bfloat16 (ties to even), as a float. NaN stays NaN.
 float RoundToBf16(float x);
 

@@ -21,8 +21,10 @@ struct Shape {
   int out, in;
   size_t n;
 };
-const Shape kShapes[] = {{64, 32, 4096}, {64, 64, 23}, {16, 64, 100}, {3, 64, 37},
-                         {17, 5, 11},    {70, 9, 6},   {1, 1, 1},     {48, 33, 16}};
+// The AMX kernels (batches of 32 samples and more) work in passes of 2048 samples, in tiles of 16
+// samples and 16 rows; 2111 samples end in a partial pass and a partial tile.
+const Shape kShapes[] = {{64, 32, 4096}, {64, 64, 23}, {16, 64, 100}, {3, 64, 37}, {17, 5, 11},
+                         {70, 9, 6},     {1, 1, 1},    {48, 33, 16},  {64, 64, 2111}};
 
 struct Data {
   std::vector<float> params, x, d_y, post;
@@ -127,7 +129,7 @@ MatrixD AsMatrix(const std::vector<float>& v, int rows) {
   return Eigen::Map<const Eigen::MatrixXf>(v.data(), rows, v.size() / rows).cast<double>();
 }
 
-TEST(DenseKernels, Bf16ProductsMatchTheLayerDefinitionOnRoundedFactors) {
+void ExpectBf16ProductsMatchTheLayerDefinition() {
   for (const Shape& s : kShapes) {
     SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
     const Data d = RandomData(s, 4);
@@ -165,6 +167,21 @@ TEST(DenseKernels, Bf16ProductsMatchTheLayerDefinitionOnRoundedFactors) {
                              DensePrecision::kBf16);
     ExpectClose(grads.data(), want_grads, static_cast<int>(s.n));
   }
+}
+
+// On the fastest backend this machine has (AMX where the CPU and the kernel allow it).
+TEST(DenseKernels, Bf16ProductsMatchTheLayerDefinitionOnRoundedFactors) {
+  SCOPED_TRACE(DenseBf16BackendName(ActiveDenseBf16Backend()));
+  ExpectBf16ProductsMatchTheLayerDefinition();
+}
+
+// With AMX turned off: the AVX512-BF16 kernels (or the emulation), also on machines that have AMX.
+TEST(DenseKernels, Bf16ProductsWithoutAmxMatchTheLayerDefinitionOnRoundedFactors) {
+  AllowDenseAmx(false);
+  SCOPED_TRACE(DenseBf16BackendName(ActiveDenseBf16Backend()));
+  EXPECT_NE(ActiveDenseBf16Backend(), DenseBf16Backend::kAmx);
+  ExpectBf16ProductsMatchTheLayerDefinition();
+  AllowDenseAmx(true);
 }
 
 }  // namespace

@@ -1,0 +1,335 @@
+#include "nerf/networks/dense_kernels_amx.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#if defined(__AMX_TILE__) && defined(__AMX_BF16__) && defined(__AVX512BF16__) && defined(__linux__)
+#define NERF_HAVE_AMX 1
+#include <cpuid.h>
+#include <immintrin.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include "nerf/networks/bf16_packing.h"
+#endif
+
+namespace nerf {
+namespace amx {
+
+#ifdef NERF_HAVE_AMX
+
+namespace {
+
+// Every tile is 16 rows of 64 bytes: C tiles (0-3) 16 x 16 fp32, A tiles (4, 5) 16 rows of 32
+// bf16, B tiles (6, 7) 16 pairs of rows of 16 bf16 pairs (VNNI layout: B[p][j][e] is the factor
+// of row 2p + e, column j).
+struct alignas(64) TileConfig {
+  uint8_t palette_id = 1;
+  uint8_t start_row = 0;
+  uint8_t reserved[14] = {};
+  uint16_t colsb[16] = {};
+  uint8_t rows[16] = {};
+};
+
+void ConfigureTiles() {
+  TileConfig config;
+  for (int t = 0; t < 8; ++t) {
+    config.colsb[t] = 64;
+    config.rows[t] = 16;
+  }
+  _tile_loadconfig(&config);
+}
+
+constexpr size_t RoundUp(size_t x, size_t to) { return (x + to - 1) / to * to; }
+
+// Samples per pass: the pass's bf16 operands stay in the core's L2 cache.
+constexpr size_t kChunkSamples = 2048;
+
+using bf16::FirstLanes;
+
+// ---- DenseApply: y (n x m, sample-major) = x (n x k) W^T, W = A (m x k) ----
+
+// Stores C tile `tile` (16 samples from s0, outputs o0..o0 + 15) through the epilogue.
+void StoreOutputTile(const float* c, size_t s0, size_t n, int o0, int m, DenseEpilogue epilogue, const float* post,
+                     float* y) {
+  const __mmask16 mask = FirstLanes(m - o0);
+  const int rows = static_cast<int>(std::min<size_t>(16, n - s0));
+  for (int r = 0; r < rows; ++r) {
+    __m512 v = _mm512_load_ps(c + 16 * r);
+    const size_t at = (s0 + r) * m + o0;
+    if (epilogue == DenseEpilogue::kRelu) {
+      v = _mm512_max_ps(v, _mm512_setzero_ps());
+    } else if (epilogue == DenseEpilogue::kReluMask) {
+      const __m512 p = _mm512_maskz_loadu_ps(mask, post + at);
+      v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(p, _mm512_setzero_ps(), _CMP_GT_OQ), v);
+    }
+    _mm512_mask_storeu_ps(y + at, mask, v);
+  }
+}
+
+// The operands of one pass: xb holds each sample's inputs as kc bf16 (zero beyond k); wb, per
+// 32-input chunk c and 16-output tile t, one B tile of 1 KiB; bb, per output tile, 16 rows of its bias.
+struct ApplyOperands {
+  const uint16_t* xb;
+  int kc, chunks;
+  const uint16_t* wb;
+  int tiles;
+  const float* bb;  // null: no bias
+};
+
+// C tiles (sample tile st [+1]) x (output tile t [+1]), over all input chunks, then stored.
+template <bool kTwoSamples, bool kTwoOutputs>
+void ApplyBlock(const ApplyOperands& op, size_t st, int t, size_t s_first, size_t n, int m,
+                DenseEpilogue epilogue, const float* post, float* y) {
+  if (op.bb) {
+    _tile_loadd(0, op.bb + 256 * t, 64);
+    if constexpr (kTwoOutputs) _tile_loadd(1, op.bb + 256 * (t + 1), 64);
+    if constexpr (kTwoSamples) _tile_loadd(2, op.bb + 256 * t, 64);
+    if constexpr (kTwoSamples && kTwoOutputs) _tile_loadd(3, op.bb + 256 * (t + 1), 64);
+  } else {
+    _tile_zero(0);
+    if constexpr (kTwoOutputs) _tile_zero(1);
+    if constexpr (kTwoSamples) _tile_zero(2);
+    if constexpr (kTwoSamples && kTwoOutputs) _tile_zero(3);
+  }
+  const int x_stride = 2 * op.kc;  // bytes
+  for (int c = 0; c < op.chunks; ++c) {
+    const uint16_t* a = op.xb + 16 * st * op.kc + 32 * c;
+    _tile_loadd(4, a, x_stride);
+    if constexpr (kTwoSamples) _tile_loadd(5, a + 16 * op.kc, x_stride);
+    const uint16_t* b = op.wb + 512 * (static_cast<size_t>(c) * op.tiles + t);
+    _tile_loadd(6, b, 64);
+    if constexpr (kTwoOutputs) _tile_loadd(7, b + 512, 64);
+    _tile_dpbf16ps(0, 4, 6);
+    if constexpr (kTwoOutputs) _tile_dpbf16ps(1, 4, 7);
+    if constexpr (kTwoSamples) _tile_dpbf16ps(2, 5, 6);
+    if constexpr (kTwoSamples && kTwoOutputs) _tile_dpbf16ps(3, 5, 7);
+  }
+  alignas(64) float c[256];
+  const size_t s0 = s_first + 16 * st;
+  _tile_stored(0, c, 64);
+  StoreOutputTile(c, s0, n, 16 * t, m, epilogue, post, y);
+  if constexpr (kTwoOutputs) {
+    _tile_stored(1, c, 64);
+    StoreOutputTile(c, s0, n, 16 * (t + 1), m, epilogue, post, y);
+  }
+  if constexpr (kTwoSamples) {
+    _tile_stored(2, c, 64);
+    StoreOutputTile(c, s0 + 16, n, 16 * t, m, epilogue, post, y);
+  }
+  if constexpr (kTwoSamples && kTwoOutputs) {
+    _tile_stored(3, c, 64);
+    StoreOutputTile(c, s0 + 16, n, 16 * (t + 1), m, epilogue, post, y);
+  }
+}
+
+// ---- Weight gradient: G (in x out, = grad_W's column-major layout) += x^T d_y ----
+
+// The 16 x 16 block of x^T at inputs i0.., samples s0.. (rows beyond n or columns beyond `in` read
+// as zero), rounded to bf16 into xt (row stride `stride` elements).
+void TransposeBlockToBf16(const float* x, int in, size_t n, size_t s0, int i0, uint16_t* xt, size_t stride) {
+  const __mmask16 mask = FirstLanes(in - i0);
+  __m512 r[16], t[16];
+  for (int j = 0; j < 16; ++j) {
+    r[j] = s0 + j < n ? _mm512_maskz_loadu_ps(mask, x + (s0 + j) * in + i0) : _mm512_setzero_ps();
+  }
+  // Within 128-bit lanes: pairs, then quadruples of rows; then the lanes themselves.
+  for (int j = 0; j < 8; ++j) {
+    t[2 * j] = _mm512_unpacklo_ps(r[2 * j], r[2 * j + 1]);
+    t[2 * j + 1] = _mm512_unpackhi_ps(r[2 * j], r[2 * j + 1]);
+  }
+  for (int g = 0; g < 4; ++g) {
+    const __m512d t0 = _mm512_castps_pd(t[4 * g]), t1 = _mm512_castps_pd(t[4 * g + 1]);
+    const __m512d t2 = _mm512_castps_pd(t[4 * g + 2]), t3 = _mm512_castps_pd(t[4 * g + 3]);
+    r[4 * g] = _mm512_castpd_ps(_mm512_unpacklo_pd(t0, t2));      // columns 0, 4, 8, 12 of rows 4g..4g+3
+    r[4 * g + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(t0, t2));  // columns 1, 5, 9, 13
+    r[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(t1, t3));  // columns 2, 6, 10, 14
+    r[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(t1, t3));  // columns 3, 7, 11, 15
+  }
+  for (int j = 0; j < 4; ++j) {
+    const __m512 u = _mm512_shuffle_f32x4(r[j], r[4 + j], 0x44), v = _mm512_shuffle_f32x4(r[j], r[4 + j], 0xEE);
+    const __m512 w = _mm512_shuffle_f32x4(r[8 + j], r[12 + j], 0x44);
+    const __m512 z = _mm512_shuffle_f32x4(r[8 + j], r[12 + j], 0xEE);
+    const __m512 column[4] = {_mm512_shuffle_f32x4(u, w, 0x88), _mm512_shuffle_f32x4(u, w, 0xDD),
+                              _mm512_shuffle_f32x4(v, z, 0x88), _mm512_shuffle_f32x4(v, z, 0xDD)};
+    for (int q = 0; q < 4; ++q) {
+      const int i = i0 + j + 4 * q;
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(xt + i * stride + s0), (__m256i)_mm512_cvtneps_pbh(column[q]));
+    }
+  }
+}
+
+struct WeightGradOperands {
+  const uint16_t* xt;  // in16 x samples32 bf16: x^T
+  size_t samples32;
+  const uint16_t* dyv;  // samples32 / 2 pairs x out16 x 2 bf16: d_y in pairs of samples
+  int out16;
+};
+
+void AddGradTile(const float* c, int i0, int in, int o0, int out, float* grad_W) {
+  const __mmask16 mask = FirstLanes(out - o0);
+  for (int r = 0; r < 16 && i0 + r < in; ++r) {
+    float* g = grad_W + static_cast<size_t>(i0 + r) * out + o0;
+    _mm512_mask_storeu_ps(g, mask, _mm512_add_ps(_mm512_maskz_loadu_ps(mask, g), _mm512_load_ps(c + 16 * r)));
+  }
+}
+
+template <bool kTwoInputs, bool kTwoOutputs>
+void WeightGradBlock(const WeightGradOperands& op, int it, int ot, int in, int out, float* grad_W) {
+  _tile_zero(0);
+  if constexpr (kTwoOutputs) _tile_zero(1);
+  if constexpr (kTwoInputs) _tile_zero(2);
+  if constexpr (kTwoInputs && kTwoOutputs) _tile_zero(3);
+  const int a_stride = static_cast<int>(2 * op.samples32), b_stride = 4 * op.out16;  // bytes
+  for (size_t sc = 0; sc < op.samples32 / 32; ++sc) {
+    const uint16_t* a = op.xt + 16 * it * op.samples32 + 32 * sc;
+    _tile_loadd(4, a, a_stride);
+    if constexpr (kTwoInputs) _tile_loadd(5, a + 16 * op.samples32, a_stride);
+    const uint16_t* b = op.dyv + 2 * (16 * sc * op.out16 + 16 * ot);
+    _tile_loadd(6, b, b_stride);
+    if constexpr (kTwoOutputs) _tile_loadd(7, b + 32, b_stride);
+    _tile_dpbf16ps(0, 4, 6);
+    if constexpr (kTwoOutputs) _tile_dpbf16ps(1, 4, 7);
+    if constexpr (kTwoInputs) _tile_dpbf16ps(2, 5, 6);
+    if constexpr (kTwoInputs && kTwoOutputs) _tile_dpbf16ps(3, 5, 7);
+  }
+  alignas(64) float c[256];
+  _tile_stored(0, c, 64);
+  AddGradTile(c, 16 * it, in, 16 * ot, out, grad_W);
+  if constexpr (kTwoOutputs) {
+    _tile_stored(1, c, 64);
+    AddGradTile(c, 16 * it, in, 16 * (ot + 1), out, grad_W);
+  }
+  if constexpr (kTwoInputs) {
+    _tile_stored(2, c, 64);
+    AddGradTile(c, 16 * (it + 1), in, 16 * ot, out, grad_W);
+  }
+  if constexpr (kTwoInputs && kTwoOutputs) {
+    _tile_stored(3, c, 64);
+    AddGradTile(c, 16 * (it + 1), in, 16 * (ot + 1), out, grad_W);
+  }
+}
+
+// Runs f(bool_constant<two_a>, bool_constant<two_b>).
+template <typename F>
+void DispatchPair(bool two_a, bool two_b, F&& f) {
+  if (two_a && two_b) f(std::true_type(), std::true_type());
+  if (two_a && !two_b) f(std::true_type(), std::false_type());
+  if (!two_a && two_b) f(std::false_type(), std::true_type());
+  if (!two_a && !two_b) f(std::false_type(), std::false_type());
+}
+
+}  // namespace
+
+bool AmxReady() {
+  static const bool ready = [] {
+    unsigned eax, ebx, ecx, edx;
+    if (!__get_cpuid_count(7, 0, &eax, &ebx, &ecx, &edx)) return false;
+    const bool amx_bf16 = edx & (1u << 22), amx_tile = edx & (1u << 24);
+    constexpr long kArchReqXcompPerm = 0x1023, kXfeatureXtiledata = 18;
+    return amx_bf16 && amx_tile && syscall(SYS_arch_prctl, kArchReqXcompPerm, kXfeatureXtiledata) == 0;
+  }();
+  return ready;
+}
+
+void DenseApplyAmx(const float* A, const float* bias, int m, int k, const float* x, size_t n,
+                   DenseEpilogue epilogue, const float* post, float* y) {
+  const int kc = static_cast<int>(RoundUp(k, 32)), chunks = kc / 32, tiles = (m + 15) / 16;
+  thread_local std::vector<uint16_t> xb, wb;
+  thread_local std::vector<float> bb;
+  // B tile (c, t), row p: outputs 16 t.. of inputs 32 c + 2 p and the next, interleaved in pairs.
+  wb.assign(static_cast<size_t>(chunks) * tiles * 512, 0);
+  for (int c = 0; c < chunks; ++c) {
+    for (int t = 0; t < tiles; ++t) {
+      uint16_t* b = wb.data() + 512 * (static_cast<size_t>(c) * tiles + t);
+      for (int p = 0; p < 16 && 32 * c + 2 * p < k; ++p) {
+        const int i = 32 * c + 2 * p;
+        const float* first = A + static_cast<size_t>(i) * m + 16 * t;
+        bf16::InterleaveToBf16(first, i + 1 < k ? first + m : nullptr, std::min(16, m - 16 * t), 16, b + 32 * p);
+      }
+    }
+  }
+  if (bias) {
+    bb.assign(static_cast<size_t>(tiles) * 256, 0.0f);
+    for (int t = 0; t < tiles; ++t) {
+      for (int r = 0; r < 16; ++r) std::copy_n(bias + 16 * t, std::min(16, m - 16 * t), bb.data() + 256 * t + 16 * r);
+    }
+  }
+  xb.resize(kChunkSamples * kc);
+  ConfigureTiles();
+  for (size_t first = 0; first < n; first += kChunkSamples) {
+    const size_t count = std::min(kChunkSamples, n - first), sample_tiles = (count + 15) / 16;
+    if (k == kc) {  // the chunk's inputs are already laid out as xb: one flat conversion
+      const float* from = x + first * k;
+      uint16_t* to = xb.data();
+      for (size_t i = 0; i < count * k; i += 16) {
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(to + i), (__m256i)_mm512_cvtneps_pbh(_mm512_loadu_ps(from + i)));
+      }
+    } else {
+      for (size_t s = 0; s < count; ++s) bf16::ConvertToBf16(x + (first + s) * k, k, kc / 2, xb.data() + s * kc);
+    }
+    std::fill(xb.data() + count * kc, xb.data() + 16 * sample_tiles * kc, 0);
+    const ApplyOperands op{xb.data(), kc, chunks, wb.data(), tiles, bias ? bb.data() : nullptr};
+    for (size_t st = 0; st < sample_tiles; st += 2) {
+      for (int t = 0; t < tiles; t += 2) {
+        DispatchPair(st + 1 < sample_tiles, t + 1 < tiles, [&](auto two_samples, auto two_outputs) {
+          ApplyBlock<decltype(two_samples)::value, decltype(two_outputs)::value>(op, st, t, first, n, m, epilogue,
+                                                                                 post, y);
+        });
+      }
+    }
+  }
+  _tile_release();
+}
+
+void DenseAccumulateWeightGradAmx(const float* d_y, int out, const float* x, int in, size_t n, float* grad_W) {
+  const int in16 = static_cast<int>(RoundUp(in, 16)), out16 = static_cast<int>(RoundUp(out, 16));
+  thread_local std::vector<uint16_t> xt, dyv;
+  xt.resize(in16 * kChunkSamples);
+  dyv.resize(kChunkSamples * out16);
+  ConfigureTiles();
+  for (size_t first = 0; first < n; first += kChunkSamples) {
+    const size_t count = std::min(kChunkSamples, n - first), samples32 = RoundUp(count, 32);
+    const float* x_chunk = x + first * in;
+    for (size_t s0 = 0; s0 < samples32; s0 += 16) {
+      for (int i0 = 0; i0 < in16; i0 += 16) TransposeBlockToBf16(x_chunk, in, count, s0, i0, xt.data(), samples32);
+    }
+    for (size_t p = 0; p < samples32 / 2; ++p) {
+      uint16_t* row = dyv.data() + 2 * p * out16;
+      if (2 * p >= count) {
+        std::fill_n(row, 2 * out16, 0);
+        continue;
+      }
+      const float* a = d_y + (first + 2 * p) * out;
+      bf16::InterleaveToBf16(a, 2 * p + 1 < count ? a + out : nullptr, out, out16, row);
+    }
+    const WeightGradOperands op{xt.data(), samples32, dyv.data(), out16};
+    for (int it = 0; it < in16 / 16; it += 2) {
+      for (int ot = 0; ot < out16 / 16; ot += 2) {
+        DispatchPair(it + 1 < in16 / 16, ot + 1 < out16 / 16, [&](auto two_inputs, auto two_outputs) {
+          WeightGradBlock<decltype(two_inputs)::value, decltype(two_outputs)::value>(op, it, ot, in, out, grad_W);
+        });
+      }
+    }
+  }
+  _tile_release();
+}
+
+#else  // no AMX in this build
+
+bool AmxReady() { return false; }
+
+void DenseApplyAmx(const float*, const float*, int, int, const float*, size_t, DenseEpilogue, const float*, float*) {
+  throw std::logic_error("DenseApplyAmx: this build has no AMX (check AmxReady() first)");
+}
+
+void DenseAccumulateWeightGradAmx(const float*, int, const float*, int, size_t, float*) {
+  throw std::logic_error("DenseAccumulateWeightGradAmx: this build has no AMX (check AmxReady() first)");
+}
+
+#endif
+
+}  // namespace amx
+}  // namespace nerf
