@@ -69,12 +69,57 @@ void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t c
   }
 }
 
+#ifdef __AVX512F__
+namespace {
+
+// Lane j of axis k is element 3 j + k of 16 interleaved positions (48 floats in three registers):
+// first taken from the first two registers (indices 0-31), then, where it lies in the third, from
+// there (index 16 + its place in the third; the other lanes keep their own, index j).
+struct AxisLanes {
+  alignas(64) int32_t from_first_two[3][16];
+  alignas(64) int32_t from_third[3][16];
+};
+constexpr AxisLanes MakeAxisLanes() {
+  AxisLanes out{};
+  for (int k = 0; k < 3; ++k) {
+    for (int j = 0; j < 16; ++j) {
+      const int element = 3 * j + k;
+      out.from_first_two[k][j] = element < 32 ? element : 0;
+      out.from_third[k][j] = element >= 32 ? 16 + element - 32 : j;
+    }
+  }
+  return out;
+}
+constexpr AxisLanes kAxisLanes = MakeAxisLanes();
+
+}  // namespace
+#endif
+
 void HashGrid::BlockCorners(const float* positions, size_t count, int level, uint32_t* index,
                             float* weight, float* frac_out) const {
   const float scale = static_cast<float>(scales_[level]);
   alignas(64) uint32_t cell[3][kBlock];
   alignas(64) float frac[3][kBlock];
-  for (size_t s = 0; s < count; ++s) {
+  size_t vectorised = 0;
+#ifdef __AVX512F__
+  // 16 samples at a time, their x, y, z picked out of three registers (the positions are
+  // interleaved, which the compiler leaves to scalar code). max(x, 0) sends NaN to 0 as below.
+  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f), scale16 = _mm512_set1_ps(scale);
+  for (; vectorised + 16 <= count; vectorised += 16) {
+    const size_t s = vectorised;
+    const float* xyz = positions + 3 * s;
+    const __m512 v0 = _mm512_loadu_ps(xyz), v1 = _mm512_loadu_ps(xyz + 16), v2 = _mm512_loadu_ps(xyz + 32);
+    for (int k = 0; k < 3; ++k) {
+      const __m512 from01 = _mm512_permutex2var_ps(v0, _mm512_load_si512(kAxisLanes.from_first_two[k]), v1);
+      const __m512 x = _mm512_permutex2var_ps(from01, _mm512_load_si512(kAxisLanes.from_third[k]), v2);
+      const __m512 p = _mm512_mul_ps(_mm512_min_ps(_mm512_max_ps(x, zero), one), scale16);
+      const __m512 floor_p = _mm512_roundscale_ps(p, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+      _mm512_store_si512(cell[k] + s, _mm512_cvttps_epu32(floor_p));
+      _mm512_store_ps(frac[k] + s, _mm512_sub_ps(p, floor_p));
+    }
+  }
+#endif
+  for (size_t s = vectorised; s < count; ++s) {
     for (int k = 0; k < 3; ++k) {
       // Clamped into [0, 1], with NaN sent to 0 (std::clamp would pass it on, and a NaN cell
       // index is undefined behaviour): a bad position never indexes outside the tables.

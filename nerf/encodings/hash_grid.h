@@ -80,9 +80,10 @@ class HashGrid {
                     float* frac = nullptr) const;
 
   // positions: 3 x n (sample-major), features: (L * F) x n column-major.
-  // Level by level, so that one level's table stays in cache while all samples read it, and in
+  // Level by level, so that one level's table stays in cache while the n samples read it, and in
   // blocks whose corner indices are computed first: the gathers that follow are independent loads
-  // the core can overlap, instead of a chain of cache misses.
+  // the core can overlap, instead of a chain of cache misses. Callers pass a few thousand samples
+  // at a time, so that the features written at each level stay in cache too (FastModel).
   template <typename T>
   void Forward(const T* params, const float* positions, size_t n, T* features) const {
     const int F = config_.features;

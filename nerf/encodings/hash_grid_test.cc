@@ -3,6 +3,7 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "nerf/core/jet_eval.h"
@@ -107,6 +108,33 @@ TEST(HashGrid, FloatForwardMatchesTheDefinition) {
     }
   }
   EXPECT_EQ(dense_levels, 1);
+}
+
+// Positions outside [0, 1] read the cube's face and NaN reads 0, both in the 16-sample blocks and
+// in the samples left over after them: 35 samples, each bad one beside its clamped twin.
+TEST(HashGrid, ClampsPositionsOutsideTheUnitCubeAndNaNToIt) {
+  const HashGrid grid(SmallGrid());
+  const int dims = grid.config().output_dims();
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  const float bad[] = {-0.5f, 1.5f, nan, inf, -inf, 0.3f, -1e-30f};
+  const float clamped[] = {0.0f, 1.0f, 0.0f, 1.0f, 0.0f, 0.3f, 0.0f};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> uniform(0, 1);
+  std::vector<float> params(grid.n_params());
+  for (float& v : params) v = uniform(rng) - 0.5f;
+  const int n = 35;
+  std::vector<float> positions(3 * n), twins(3 * n);
+  for (int i = 0; i < 3 * n; ++i) {
+    const int pick = (i * 5 + i / 7) % 7;
+    positions[i] = bad[pick];
+    twins[i] = clamped[pick];
+  }
+  std::vector<float> features(dims * n), expected(dims * n);
+  grid.Forward(params.data(), positions.data(), n, features.data());
+  grid.Forward(params.data(), twins.data(), n, expected.data());
+  for (int i = 0; i < dims * n; ++i) {
+    ASSERT_EQ(features[i], expected[i]) << "sample " << i / dims << ", feature " << i % dims;
+  }
 }
 
 TEST(HashGrid, BackwardMatchesJetsAndSplitsByLevel) {

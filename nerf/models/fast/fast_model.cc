@@ -59,6 +59,12 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
 
 namespace {
 
+// The hash grid's forward and scatter run level by level over chunks of this many samples, so a
+// chunk's features (32 floats a sample) stay in the core's cache across the levels; over the whole
+// batch, every level streamed all of it (33 MB on lego). Lego, 150 steps of fast_profile: encoding
+// and scatter 11.4 s at 2048 and 4096, 12.4-12.5 at 8192 and 16384, 13.9-14.8 unchunked.
+constexpr size_t kGridChunkSamples = 4096;
+
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -255,13 +261,16 @@ void FastModel::EncodeSamples() {
   const int dims = layout_.grid().config().output_dims();
   const size_t total = samples_.n_samples();
   features_.resize(static_cast<size_t>(dims) * total);
-  // The whole batch, level by level within each thread's half.
+  // Each thread's half, level by level within each chunk.
 #pragma omp parallel
   {
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
     const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
-    layout_.grid().Forward(params_.data(), &samples_.positions[3 * first], last - first, &features_[dims * first]);
-    field_.WeighLevels(&features_[dims * first], last - first);
+    for (size_t c0 = first; c0 < last; c0 += kGridChunkSamples) {
+      const size_t count = std::min(kGridChunkSamples, last - c0);
+      layout_.grid().Forward(params_.data(), &samples_.positions[3 * c0], count, &features_[dims * c0]);
+      field_.WeighLevels(&features_[dims * c0], count);
+    }
   }
 }
 
@@ -336,12 +345,17 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
 void FastModel::HashBackward() {
   // Each thread scatters its own levels.
   const size_t grid_params = layout_.grid().n_params(), total = samples_.n_samples();
+  const int dims = layout_.grid().config().output_dims();
 #pragma omp parallel
   {
     const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
 #pragma omp for schedule(static)
     for (size_t k = 0; k < grid_params; ++k) grads_[k] = 0.0f;
-    layout_.grid().Backward(samples_.positions.data(), total, d_features_.data(), grads_.data(), thread, n_threads);
+    for (size_t c0 = 0; c0 < total; c0 += kGridChunkSamples) {
+      const size_t count = std::min(kGridChunkSamples, total - c0);
+      layout_.grid().Backward(&samples_.positions[3 * c0], count, &d_features_[dims * c0], grads_.data(), thread,
+                              n_threads);
+    }
   }
 }
 
