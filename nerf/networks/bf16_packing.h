@@ -13,13 +13,12 @@
 #include <algorithm>
 #include <cstdint>
 
+#include "nerf/networks/avx512_tiles.h"
+
 namespace nerf {
 namespace bf16 {
 
-// Mask of the first `count` of 16 lanes (count clamped to [0, 16]).
-inline __mmask16 FirstLanes(int count) {
-  return count <= 0 ? 0 : count >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << count) - 1);
-}
+using tiles::FirstLanes;
 
 // out[0, 2 pairs) = bf16(x[0, len)) followed by zeros (pairs = ceil(len / 2)).
 inline void ConvertToBf16(const float* x, int len, int pairs, uint16_t* out) {

@@ -11,8 +11,9 @@
 #include <immintrin.h>
 #endif
 
-#include "nerf/networks/bf16_packing.h"
+#include "nerf/networks/avx512_tiles.h"
 #include "nerf/networks/dense_kernels_amx.h"
+#include "nerf/networks/dense_kernels_avx512bf16.h"
 
 namespace nerf {
 namespace {
@@ -22,64 +23,13 @@ using ConstMatrixMap = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eig
 
 #ifdef __AVX512F__
 
-// Samples (or weight-gradient columns) per register tile for Q 16-row tiles: as many as keep
-// S * Q accumulators and Q weight vectors within the 32 zmm registers.
-constexpr int TileWidth(int q) { return q == 1 ? 16 : q == 2 ? 10 : q == 3 ? 7 : 5; }
-
-// Mask of the first `count` of 16 lanes (count clamped to [0, 16]).
-inline __mmask16 FirstLanes(int count) {
-  return count <= 0 ? 0 : count >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << count) - 1);
-}
-
-// Mask of the real rows in the last of Q 16-row tiles that hold `rows` rows.
-template <int Q>
-inline __mmask16 LastTileMask(int rows) {
-  return FirstLanes(rows - 16 * (Q - 1));
-}
-
-// Starts each of DenseApply's S x Q accumulators at the panel's bias (or zero).
-template <int Q, int S>
-inline void InitApplyTile(const float* bias_panel, __m512 (&acc)[S][Q]) {
-  for (int j = 0; j < S; ++j) {
-    for (int q = 0; q < Q; ++q)
-      acc[j][q] = bias_panel ? _mm512_loadu_ps(bias_panel + 16 * q) : _mm512_setzero_ps();
-  }
-}
-
-// Writes the S x Q accumulator tile of DenseApply (samples s0.., rows row0..) through the epilogue.
-template <int Q, int S>
-inline void StoreApplyTile(const __m512 (&acc)[S][Q], int rows, size_t s0, DenseEpilogue epilogue,
-                           const float* post, int m, int row0, float* y) {
-  const __mmask16 last = LastTileMask<Q>(rows);
-  for (int j = 0; j < S; ++j) {
-    float* out = y + (s0 + j) * m + row0;
-    for (int q = 0; q < Q; ++q) {
-      const __mmask16 mask = q + 1 < Q ? static_cast<__mmask16>(0xFFFF) : last;
-      __m512 v = acc[j][q];
-      if (epilogue == DenseEpilogue::kRelu) {
-        v = _mm512_max_ps(v, _mm512_setzero_ps());
-      } else if (epilogue == DenseEpilogue::kReluMask) {
-        const __m512 p = _mm512_maskz_loadu_ps(mask, post + (s0 + j) * m + row0 + 16 * q);
-        v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(p, _mm512_setzero_ps(), _CMP_GT_OQ), v);
-      }
-      _mm512_mask_storeu_ps(out + 16 * q, mask, v);
-    }
-  }
-}
-
-// Adds the C x Q accumulator tile of a weight gradient (columns c0.., rows row0..) to grad_W.
-template <int Q, int C>
-inline void AddParamGradTile(const __m512 (&acc)[C][Q], int out, int rows, int row0, int c0, float* grad_W) {
-  const __mmask16 last = LastTileMask<Q>(rows);
-  for (int j = 0; j < C; ++j) {
-    float* column = grad_W + static_cast<size_t>(c0 + j) * out + row0;
-    for (int q = 0; q < Q; ++q) {
-      const __mmask16 mask = q + 1 < Q ? static_cast<__mmask16>(0xFFFF) : last;
-      const __m512 old = _mm512_maskz_loadu_ps(mask, column + 16 * q);
-      _mm512_mask_storeu_ps(column + 16 * q, mask, _mm512_add_ps(old, acc[j][q]));
-    }
-  }
-}
+using tiles::DispatchTiles;
+using tiles::FirstLanes;
+using tiles::InitApplyTile;
+using tiles::LastTileMask;
+using tiles::StoreApplyTile;
+using tiles::AddParamGradTile;
+using tiles::TileWidth;
 
 // One panel of at most 64 rows: A_panel is k x (16 Q) column-major, zero-padded; rows = the
 // panel's real row count (the last tile is stored under a mask).
@@ -138,152 +88,6 @@ void ParamGradPanel(const float* d_y, int out, int rows, int row0, const float* 
   for (; c + C <= in; c += C) ParamGradTile<Q, C>(d_y, out, rows, row0, x, in, c, n, grad_W);
   for (; c < in; ++c) ParamGradTile<Q, 1>(d_y, out, rows, row0, x, in, c, n, grad_W);
 }
-
-// Runs f.template operator()<Q>() for Q = ceil(rows / 16) in 1..4.
-template <typename F>
-void DispatchTiles(int rows, F&& f) {
-  switch ((rows + 15) / 16) {
-    case 1:
-      f(std::integral_constant<int, 1>());
-      break;
-    case 2:
-      f(std::integral_constant<int, 2>());
-      break;
-    case 3:
-      f(std::integral_constant<int, 3>());
-      break;
-    default:
-      f(std::integral_constant<int, 4>());
-      break;
-  }
-}
-
-#ifdef __AVX512BF16__
-
-using bf16::ConvertToBf16;
-using bf16::InterleaveToBf16;
-
-// DenseApply's tile in bf16: A_panel holds, per input pair p, Q vectors of 16 rows x 2 inputs; x
-// holds each sample's inputs as `pairs` bf16 pairs.
-template <int Q, int S>
-inline void ApplyTileBf16(const uint16_t* A_panel, const float* bias_panel, int rows, int pairs,
-                          const uint32_t* x, size_t s0, DenseEpilogue epilogue, const float* post, int m,
-                          int row0, float* y) {
-  __m512 acc[S][Q];
-  InitApplyTile<Q, S>(bias_panel, acc);
-  for (int p = 0; p < pairs; ++p) {
-    __m512bh w[Q];
-    for (int q = 0; q < Q; ++q) {
-      w[q] = (__m512bh)_mm512_loadu_si512(A_panel + (static_cast<size_t>(p) * Q + q) * 32);
-    }
-    for (int j = 0; j < S; ++j) {
-      const __m512bh v = (__m512bh)_mm512_set1_epi32(static_cast<int>(x[(s0 + j) * pairs + p]));
-      for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_dpbf16_ps(acc[j][q], w[q], v);
-    }
-  }
-  StoreApplyTile<Q, S>(acc, rows, s0, epilogue, post, m, row0, y);
-}
-
-template <int Q>
-void ApplyPanelBf16(const uint16_t* A_panel, const float* bias_panel, int rows, int pairs, const uint32_t* x,
-                    size_t n, DenseEpilogue epilogue, const float* post, int m, int row0, float* y) {
-  constexpr int S = TileWidth(Q);
-  size_t s = 0;
-  for (; s + S <= n; s += S) {
-    ApplyTileBf16<Q, S>(A_panel, bias_panel, rows, pairs, x, s, epilogue, post, m, row0, y);
-  }
-  for (; s < n; ++s) ApplyTileBf16<Q, 1>(A_panel, bias_panel, rows, pairs, x, s, epilogue, post, m, row0, y);
-}
-
-void DenseApplyBf16(const float* A, const float* bias, int m, int k, const float* x, size_t n,
-                    DenseEpilogue epilogue, const float* post, float* y) {
-  const int pairs = (k + 1) / 2;
-  thread_local std::vector<uint16_t> x_bf16, packed;
-  thread_local std::vector<float> packed_bias;
-  x_bf16.resize(n * 2 * pairs);
-  for (size_t s = 0; s < n; ++s) {
-    ConvertToBf16(x + s * k, k, pairs, x_bf16.data() + s * 2 * pairs);
-  }
-  const uint32_t* x_pairs = reinterpret_cast<const uint32_t*>(x_bf16.data());
-  for (int row0 = 0; row0 < m; row0 += 64) {
-    const int rows = std::min(64, m - row0);
-    const int width = 16 * ((rows + 15) / 16);
-    // Per input pair p: rows of the panel interleaved with their two inputs 2p, 2p + 1.
-    packed.resize(static_cast<size_t>(pairs) * 2 * width);
-    for (int p = 0; p < pairs; ++p) {
-      const float* a = A + static_cast<size_t>(2 * p) * m + row0;
-      const bool has_second = 2 * p + 1 < k;
-      InterleaveToBf16(a, has_second ? a + m : nullptr, rows, width,
-                       packed.data() + static_cast<size_t>(p) * 2 * width);
-    }
-    if (bias) {
-      packed_bias.assign(width, 0.0f);
-      std::copy_n(bias + row0, rows, packed_bias.data());
-    }
-    DispatchTiles(rows, [&](auto q) {
-      ApplyPanelBf16<decltype(q)::value>(packed.data(), bias ? packed_bias.data() : nullptr, rows, pairs,
-                                         x_pairs, n, epilogue, post, m, row0, y);
-    });
-  }
-}
-
-// The weight gradient's tile in bf16: d_y_pairs holds, per sample pair t, the out16 rows of d_y
-// interleaved with the two samples; x_pairs, per sample pair, the `in` inputs as pairs.
-template <int Q, int C>
-inline void ParamGradTileBf16(const uint16_t* d_y_pairs, int out16, int out, int rows, int row0,
-                              const uint32_t* x_pairs, int in, int c0, size_t sample_pairs, float* grad_W) {
-  __m512 acc[C][Q];
-  for (int j = 0; j < C; ++j) {
-    for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_setzero_ps();
-  }
-  for (size_t t = 0; t < sample_pairs; ++t) {
-    __m512bh g[Q];
-    for (int q = 0; q < Q; ++q) {
-      g[q] = (__m512bh)_mm512_loadu_si512(d_y_pairs + (t * out16 + row0 + 16 * q) * 2);
-    }
-    for (int j = 0; j < C; ++j) {
-      const __m512bh v = (__m512bh)_mm512_set1_epi32(static_cast<int>(x_pairs[t * in + c0 + j]));
-      for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_dpbf16_ps(acc[j][q], g[q], v);
-    }
-  }
-  AddParamGradTile<Q, C>(acc, out, rows, row0, c0, grad_W);
-}
-
-void DenseAccumulateParamGradBf16(const float* d_y, int out, const float* x, int in, size_t n,
-                                  float* grad_W) {
-  const size_t sample_pairs = (n + 1) / 2;
-  const int out16 = 16 * ((out + 15) / 16);
-  thread_local std::vector<uint16_t> d_y_bf16, x_bf16;
-  d_y_bf16.resize(sample_pairs * out16 * 2);
-  x_bf16.resize(sample_pairs * in * 2);
-  for (size_t t = 0; t < sample_pairs; ++t) {
-    const bool has_second = 2 * t + 1 < n;
-    InterleaveToBf16(d_y + 2 * t * out, has_second ? d_y + (2 * t + 1) * out : nullptr, out, out16,
-                     d_y_bf16.data() + t * out16 * 2);
-  }
-  for (size_t t = 0; t < sample_pairs; ++t) {
-    const bool has_second = 2 * t + 1 < n;
-    InterleaveToBf16(x + 2 * t * in, has_second ? x + (2 * t + 1) * in : nullptr, in, in,
-                     x_bf16.data() + t * in * 2);
-  }
-  const uint32_t* x_pairs = reinterpret_cast<const uint32_t*>(x_bf16.data());
-  for (int row0 = 0; row0 < out; row0 += 64) {
-    const int rows = std::min(64, out - row0);
-    DispatchTiles(rows, [&](auto q) {
-      constexpr int Q = decltype(q)::value;
-      constexpr int C = TileWidth(Q);
-      int c = 0;
-      for (; c + C <= in; c += C) {
-        ParamGradTileBf16<Q, C>(d_y_bf16.data(), out16, out, rows, row0, x_pairs, in, c, sample_pairs, grad_W);
-      }
-      for (; c < in; ++c) {
-        ParamGradTileBf16<Q, 1>(d_y_bf16.data(), out16, out, rows, row0, x_pairs, in, c, sample_pairs, grad_W);
-      }
-    });
-  }
-}
-
-#endif  // __AVX512BF16__
 
 #endif  // __AVX512F__
 
@@ -358,7 +162,7 @@ void DenseApply(const float* A, const float* bias, int m, int k, const float* x,
       return;
     }
 #ifdef __AVX512BF16__
-    DenseApplyBf16(A, bias, m, k, x, n, epilogue, post, y);
+    avx512bf16::DenseApply(A, bias, m, k, x, n, epilogue, post, y);
 #else
     DenseApplyFp32(RoundedCopy(A, static_cast<size_t>(m) * k, 0), bias, m, k,
                    RoundedCopy(x, static_cast<size_t>(k) * n, 1), n, epilogue, post, y);
@@ -452,7 +256,7 @@ void DenseAccumulateParamGrad(const float* d_y, int out, const float* x, int in,
       return;
     }
 #ifdef __AVX512BF16__
-    DenseAccumulateParamGradBf16(d_y, out, x, in, n, grad_W);
+    avx512bf16::AccumulateWeightGrad(d_y, out, x, in, n, grad_W);
     return;
 #else
     d_y = RoundedCopy(d_y, static_cast<size_t>(out) * n, 0);
