@@ -31,7 +31,7 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
 
 void CameraRefinementOptions::Check() const {
   CheckOptionValues(*this);
-  CheckInput(good_poses_check_step == 0 || good_poses_resume_step >= good_poses_check_step,
+  CheckInput(good_poses_check_step == 0 || good_poses_resume_step == 0 || good_poses_resume_step >= good_poses_check_step,
              "fast.cameras.good_poses_resume_step", "must not come before good_poses_check_step (",
              good_poses_check_step, "), not ", good_poses_resume_step);
 }

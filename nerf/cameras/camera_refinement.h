@@ -135,16 +135,18 @@ struct CameraRefinementOptions {
   double restart_before = 0.5;
   // Good poses are told from poor ones by how far refinement has moved them at good_poses_check_step:
   // a mean rotation correction under good_poses_deg there is taken for good poses, and their
-  // corrections are zeroed and held at zero (with a new optimiser) until good_poses_resume_step.
+  // corrections are zeroed and held at zero (with a new optimiser) for the rest of the run, or until
+  // good_poses_resume_step if that is not 0.
   // Refined from the start, good cameras drift along a deformation that the young field follows
-  // and then keeps (lego's exact cameras cost it 0.4 dB; refined from step 1500 on, 0.04); poor
-  // ones must move from the start (perturbed fern's travel 1 deg by step 900). At the check,
-  // lego's exact cameras had moved 0.011-0.023 deg; fern's and bonsai's COLMAP poses end their runs
-  // 0.01-0.05 deg from where they started (docs/EVIDENCE.md). A check step of 0, or one not after
-  // start_step, turns it off; so does a field restart before it.
+  // and then keeps (lego's exact cameras cost it 0.4 dB; refined from step 1500 on, 0.04-0.2 and
+  // a tenth of the steps); poor ones must move from the start (perturbed fern's travel 1 deg by step
+  // 900). At the check, lego's exact cameras had moved 0.011-0.023 deg; fern's and bonsai's COLMAP
+  // poses end their runs 0.01-0.05 deg from where they started, and refining them gained nothing
+  // on held-out views (docs/EVIDENCE.md). A check step of 0, or one not after start_step, turns it
+  // off; so does a field restart before it.
   int good_poses_check_step = 1000;
   double good_poses_deg = 0.1;
-  int good_poses_resume_step = 1500;
+  int good_poses_resume_step = 0;
   void Check() const;  // throws InputError naming the option
 };
 
@@ -172,7 +174,7 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
   v.Number("good_poses_deg", &c->good_poses_deg, 0, 180,
            "a mean rotation correction under this at the check is taken for good poses");
   v.Number("good_poses_resume_step", &c->good_poses_resume_step, 0, 1e9,
-           "good poses' corrections are refined again from this training step");
+           "good poses' corrections are refined again from this training step (0: never)");
 }
 
 // The corrections of a set of cameras and their optimiser; the parameters live in one flat

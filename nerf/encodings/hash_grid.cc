@@ -1,6 +1,7 @@
 #include "nerf/encodings/hash_grid.h"
 
 #include <algorithm>
+#include <cstring>
 #include <random>
 
 #ifdef __SSE2__
@@ -45,6 +46,40 @@ void HashGrid::Initialize(uint64_t seed, float* params) const {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> dist(-1e-4f, 1e-4f);
   for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
+}
+
+void HashGrid::ToHalf(const float* params, Eigen::half* tables) const {
+  constexpr float kHalfMax = 65504.0f;
+  const auto from = Eigen::Map<const Eigen::ArrayXf>(params, static_cast<Eigen::Index>(n_params()));
+  Eigen::Map<Eigen::Array<Eigen::half, Eigen::Dynamic, 1>>(tables, from.size()) =
+      from.max(-kHalfMax).min(kHalfMax).cast<Eigen::half>();
+}
+
+void HashGrid::GatherPairs(const Eigen::half* tables, const uint32_t* index, const float* weight, size_t count,
+                           float* out, int out_stride) {
+  for (size_t s = 0; s < count; ++s) {
+#if defined(__F16C__) && defined(__FMA__)
+    // Both features of an entry in one 32-bit load, widened to fp32 together.
+    __m128 sum = _mm_setzero_ps();
+    for (int c = 0; c < 8; ++c) {
+      uint32_t pair;
+      std::memcpy(&pair, tables + index[c * kBlock + s], sizeof(pair));
+      const __m128 entry = _mm_cvtph_ps(_mm_cvtsi32_si128(static_cast<int>(pair)));
+      sum = _mm_fmadd_ps(_mm_set1_ps(weight[c * kBlock + s]), entry, sum);
+    }
+    _mm_storel_pi(reinterpret_cast<__m64*>(out + s * out_stride), sum);
+#else
+    float sum0 = 0.0f, sum1 = 0.0f;
+    for (int c = 0; c < 8; ++c) {
+      const float w = weight[c * kBlock + s];
+      const Eigen::half* entry = tables + index[c * kBlock + s];
+      sum0 += w * static_cast<float>(entry[0]);
+      sum1 += w * static_cast<float>(entry[1]);
+    }
+    out[s * out_stride] = sum0;
+    out[s * out_stride + 1] = sum1;
+#endif
+  }
 }
 
 void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,

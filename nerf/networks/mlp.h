@@ -55,7 +55,8 @@ class Mlp {
  public:
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
   struct Context {
-    std::vector<Matrix> activations;  // [0] input, [l] input of layer l (post-ReLU)
+    const Matrix* input = nullptr;    // Forward's input, not copied: it must stay until Backward
+    std::vector<Matrix> activations;  // [l] for l >= 1: input of layer l (post-ReLU); [0] unused
     Matrix d_a, d_b;
   };
 
@@ -64,14 +65,14 @@ class Mlp {
       : layout_(layout), precision_(precision) {}
   const MlpLayout& layout() const { return layout_; }
 
-  // input: widths[0] x B; output: widths.back() x B.
+  // input: widths[0] x B, kept by reference in ctx for Backward; output: widths.back() x B.
   void Forward(const T* params, const Matrix& input, Context* ctx, Matrix* output) const {
     const int n = layout_.n_layers();
     ctx->activations.resize(n);
-    ctx->activations[0] = input;
+    ctx->input = &input;
     for (int l = 0; l < n; ++l) {
       Matrix& y = l + 1 < n ? ctx->activations[l + 1] : *output;
-      const Matrix& x = ctx->activations[l];
+      const Matrix& x = LayerInput(*ctx, l);
       const DenseLayerShape s = layout_.shape(l);
       if constexpr (std::is_same_v<T, float>) {
         y.resize(s.out, x.cols());
@@ -92,7 +93,7 @@ class Mlp {
     const int n = layout_.n_layers();
     const Matrix* d_y = &d_output;
     for (int l = n - 1; l >= 0; --l) {
-      const Matrix& x = ctx->activations[l];
+      const Matrix& x = LayerInput(*ctx, l);
       const DenseLayerShape s = layout_.shape(l);
       if (grads == nullptr) {
       } else if constexpr (std::is_same_v<T, float>) {
@@ -117,6 +118,7 @@ class Mlp {
 
  private:
   using Layer = DenseLayer<T>;
+  static const Matrix& LayerInput(const Context& ctx, int l) { return l == 0 ? *ctx.input : ctx.activations[l]; }
   MlpLayout layout_;
   DensePrecision precision_;
 };

@@ -168,7 +168,8 @@ TEST(CameraRefinementTraining, LeavesTheExactCamerasOfTheEmbeddedLegoInPlace) {
 }
 
 // Exact cameras at the good-poses check (its schedule shortened with the run): their corrections
-// are zeroed there and held until the resume step, also across a checkpoint, then refined again.
+// are zeroed there and held until the resume step, also across a checkpoint, then refined again;
+// with no resume step (the default), held to the end.
 TEST(CameraRefinementTraining, HoldsTheExactCamerasOfTheEmbeddedLegoAfterTheGoodPosesCheck) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
   FastModelConfig config = EmbeddedSceneConfig("on", 3);
@@ -205,6 +206,14 @@ TEST(CameraRefinementTraining, HoldsTheExactCamerasOfTheEmbeddedLegoAfterTheGood
     }
     while (m->step() < config.cameras.good_poses_resume_step + 20) ASSERT_TRUE(m->Step().non_finite.empty());
     EXPECT_FALSE(all_zero(m->cameras()->params())) << "refined again from the resume step";
+  }
+  FastModelConfig never_config = config;
+  never_config.cameras.good_poses_resume_step = 0;
+  FastModel held(never_config, &scene);
+  held.LoadState(checkpoint);
+  while (held.step() < config.cameras.good_poses_resume_step + 20) {
+    ASSERT_TRUE(held.Step().event.empty());
+    ASSERT_TRUE(all_zero(held.cameras()->params())) << "held to the end, step " << held.step();
   }
 }
 

@@ -136,6 +136,17 @@ class FastField {
     ForwardFromFeatures(params, directions, n, ctx, raw);
   }
 
+  // As Forward, with the grid read from half-precision tables (HashGrid::ToHalf of params' grid
+  // part) instead of params: rendering's field.
+  void ForwardWithHalfGrid(const T* params, const Eigen::half* grid_tables, const float* positions,
+                           const float* directions, size_t n, Context* ctx, T* raw) const {
+    const int dims = layout_.grid().config().output_dims();
+    ctx->features.resize(dims, n);
+    layout_.grid().Forward(grid_tables, positions, n, ctx->features.data());
+    WeighLevels(ctx->features.data(), n);
+    ForwardFromFeatures(params, directions, n, ctx, raw);
+  }
+
   // As Forward, with the grid features already in ctx->features (the caller encoded a larger batch
   // at once, which keeps each level's table in cache longer).
   void ForwardFromFeatures(const T* params, const float* directions, size_t n, Context* ctx,

@@ -432,8 +432,11 @@ StepStats FastModel::Step() {
     cameras_->Reset();
     good_poses_reset_ = true;
     stats.event = StrCat("the cameras moved only ", stats.camera_correction_deg, " deg on average by step ",
-                         adam_.step(), ": taken for good poses, their corrections are zeroed and held until step ",
-                         config_.cameras.good_poses_resume_step, " (fast.cameras.good_poses_deg)");
+                         adam_.step(), ": taken for good poses, their corrections are zeroed and held ",
+                         config_.cameras.good_poses_resume_step == 0
+                             ? std::string("for the rest of the run")
+                             : StrCat("until step ", config_.cameras.good_poses_resume_step),
+                         " (fast.cameras.good_poses_deg)");
     stats.camera_correction_deg = 0;
   }
   return stats;

@@ -136,7 +136,8 @@ bool FastModel::GoodPosesResetDue(double correction_deg) const {
 }
 
 bool FastModel::CamerasHeldForGoodPoses() const {
-  return good_poses_reset_ && steps_before_restart_ == 0 && adam_.step() < config_.cameras.good_poses_resume_step;
+  const int resume = config_.cameras.good_poses_resume_step;
+  return good_poses_reset_ && steps_before_restart_ == 0 && (resume == 0 || adam_.step() < resume);
 }
 
 void FastModel::RestartField(double correction_deg) {
