@@ -47,7 +47,7 @@ std::vector<float> Dilated(const std::vector<float>& grid, int k) {
 // skipped colour weight per ray, RENDER_FACTOR and RENDER_POINTS the rendering grid's refinement, OUTER the
 // contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
 // (nerf/networks/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
-// threshold, HALF_TABLES=0/1 the hash tables rendering reads (fast.render_half_tables).
+// threshold.
 void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("MIN_T")) config->fast.min_transmittance = std::stod(v);
   if (const char* v = std::getenv("MIN_W")) config->fast.max_skipped_colour_weight = std::stod(v);
@@ -57,7 +57,6 @@ void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("NDC_STEPS")) config->fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config->fast.occupancy.opacity_threshold = std::stod(v);
   if (const char* v = std::getenv("OUTER")) config->fast.outer_lattice_scale = std::stod(v);
-  if (const char* v = std::getenv("HALF_TABLES")) config->fast.render_half_tables = std::stoi(v) != 0;
 }
 
 // Experiments on the checkpoint's occupancy densities: PRUNE_ALPHA empties the cells whose density

@@ -48,37 +48,53 @@ void HashGrid::Initialize(uint64_t seed, float* params) const {
   for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
 }
 
-void HashGrid::ToHalf(const float* params, Eigen::half* tables) const {
-  constexpr float kHalfMax = 65504.0f;
-  const auto from = Eigen::Map<const Eigen::ArrayXf>(params, static_cast<Eigen::Index>(n_params()));
-  Eigen::Map<Eigen::Array<Eigen::half, Eigen::Dynamic, 1>>(tables, from.size()) =
-      from.max(-kHalfMax).min(kHalfMax).cast<Eigen::half>();
+#ifdef __AVX512F__
+namespace {
+
+// Lanes 2 j and 2 j + 1 of the result are lane j of w: sample j's weight for both its features.
+inline __m512 WeightPerPair(const float* w) {
+  const __m512i pair_lanes = _mm512_set_epi32(7, 7, 6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0);
+  return _mm512_permutexvar_ps(pair_lanes, _mm512_castps256_ps512(_mm256_load_ps(w)));
 }
 
-void HashGrid::GatherPairs(const Eigen::half* tables, const uint32_t* index, const float* weight, size_t count,
-                           float* out, int out_stride) {
-  for (size_t s = 0; s < count; ++s) {
-#if defined(__F16C__) && defined(__FMA__)
-    // Both features of an entry in one 32-bit load, widened to fp32 together.
-    __m128 sum = _mm_setzero_ps();
+// The 8 samples' feature pairs (64-bit lane j: sample j) to out[(s + j) * out_stride + {0, 1}].
+inline void StorePairs(__m512 sum, float* out, size_t s, int out_stride) {
+  alignas(64) double pairs[8];
+  _mm512_store_pd(pairs, _mm512_castps_pd(sum));
+  for (int j = 0; j < 8; ++j) std::memcpy(out + (s + j) * out_stride, &pairs[j], sizeof(double));
+}
+
+}  // namespace
+#endif
+
+// 8 samples at a time, one gather per corner of the 8 entries (a feature pair each), the weights
+// repeated per pair; per feature the same multiply-adds in the same order as the scalar loop for the
+// samples left over (so the features do not depend on where a block ends).
+void HashGrid::GatherPairs(const float* params, const uint32_t* index, const float* weight, size_t count, float* out,
+                           int out_stride) {
+  size_t s = 0;
+#ifdef __AVX512F__
+  for (; s + 8 <= count; s += 8) {
+    __m512 sum = _mm512_setzero_ps();
     for (int c = 0; c < 8; ++c) {
-      uint32_t pair;
-      std::memcpy(&pair, tables + index[c * kBlock + s], sizeof(pair));
-      const __m128 entry = _mm_cvtph_ps(_mm_cvtsi32_si128(static_cast<int>(pair)));
-      sum = _mm_fmadd_ps(_mm_set1_ps(weight[c * kBlock + s]), entry, sum);
+      const __m256i at32 = _mm256_load_si256(reinterpret_cast<const __m256i*>(index + c * kBlock + s));
+      const __m512i at = _mm512_cvtepu32_epi64(at32);
+      const __m512 entries = _mm512_castpd_ps(_mm512_i64gather_pd(at, params, sizeof(float)));
+      sum = _mm512_fmadd_ps(WeightPerPair(weight + c * kBlock + s), entries, sum);
     }
-    _mm_storel_pi(reinterpret_cast<__m64*>(out + s * out_stride), sum);
-#else
+    StorePairs(sum, out, s, out_stride);
+  }
+#endif
+  for (; s < count; ++s) {
     float sum0 = 0.0f, sum1 = 0.0f;
     for (int c = 0; c < 8; ++c) {
       const float w = weight[c * kBlock + s];
-      const Eigen::half* entry = tables + index[c * kBlock + s];
-      sum0 += w * static_cast<float>(entry[0]);
-      sum1 += w * static_cast<float>(entry[1]);
+      const float* entry = params + index[c * kBlock + s];
+      sum0 += w * entry[0];
+      sum1 += w * entry[1];
     }
     out[s * out_stride] = sum0;
     out[s * out_stride + 1] = sum1;
-#endif
   }
 }
 

@@ -19,8 +19,6 @@
 #include <type_traits>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "nerf/core/options.h"
 
 namespace nerf {
@@ -81,15 +79,13 @@ class HashGrid {
   void BlockCorners(const float* positions, size_t count, int level, uint32_t* index, float* weight,
                     float* frac = nullptr) const;
 
-  // positions: 3 x n (sample-major), features: (L * F) x n column-major. params: the tables in T,
-  // or (T = float) in half precision (ToHalf).
+  // positions: 3 x n (sample-major), features: (L * F) x n column-major.
   // Level by level, so that one level's table stays in cache while the n samples read it, and in
   // blocks whose corner indices are computed first: the gathers that follow are independent loads
   // the core can overlap, instead of a chain of cache misses. Callers pass a few thousand samples
   // at a time, so that the features written at each level stay in cache too (FastModel).
-  template <typename T, typename Table>
-  void Forward(const Table* params, const float* positions, size_t n, T* features) const {
-    static_assert(std::is_same_v<Table, T> || (std::is_same_v<Table, Eigen::half> && std::is_same_v<T, float>));
+  template <typename T>
+  void Forward(const T* params, const float* positions, size_t n, T* features) const {
     const int F = config_.features;
     const int dims = config_.output_dims();
     alignas(64) uint32_t index[kBlock * 8];
@@ -109,19 +105,13 @@ class HashGrid {
         for (size_t s = 0; s < count; ++s) {
           for (int f = 0; f < F; ++f) {
             T sum = T(0);
-            for (int c = 0; c < 8; ++c) sum += T(weight[c * kBlock + s]) * EntryValue(params[index[c * kBlock + s] + f]);
+            for (int c = 0; c < 8; ++c) sum += T(weight[c * kBlock + s]) * params[index[c * kBlock + s] + f];
             out[s * dims + f] = sum;
           }
         }
       }
     }
   }
-  // The tables of params (n_params() values) in half precision, for rendering: fp16's 11-bit
-  // significand is finer than the bf16 the MLPs round their inputs to, and half the bytes per entry
-  // lets more of each level's table stay in the core's cache while a batch reads it. Values beyond
-  // fp16's range (+-65504) are clamped to it.
-  void ToHalf(const float* params, Eigen::half* tables) const;
-
   // grads += (d features / d params)^T d_features, for the levels l = level_first, level_first +
   // level_stride, ... (callers give each thread its own levels).
   template <typename T>
@@ -207,8 +197,8 @@ class HashGrid {
   // overlaps only the misses of the few samples its reorder window holds. Fern (96 depth steps):
   // the field's thread time per frame fell 27-30 % (build/bench/render_profile); lego training,
   // 150 steps of build/bench/fast_profile: 1.20-1.29 against 1.00-1.13 M samples per second.
-  template <int kForWrite, typename Table>
-  static void PrefetchEntries(const Table* table, const uint32_t* index, size_t count) {
+  template <int kForWrite>
+  static void PrefetchEntries(const float* table, const uint32_t* index, size_t count) {
     for (size_t s = 0; s < count; ++s) {  // in the order the samples are then read
       for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * kBlock + s], kForWrite);
     }
@@ -238,29 +228,10 @@ class HashGrid {
       }
     }
   }
-  template <typename V>
-  static const V& EntryValue(const V& v) {
-    return v;
-  }
-  static float EntryValue(Eigen::half h) { return static_cast<float>(h); }
   // out[s * out_stride + {0, 1}] = sum over the 8 corners of weight * entry[{0, 1}], for one block
-  // (F = 2, float features; the entries in float or half precision).
+  // (F = 2, float).
   static void GatherPairs(const float* params, const uint32_t* index, const float* weight, size_t count, float* out,
-                          int out_stride) {
-    for (size_t s = 0; s < count; ++s) {
-      float sum0 = 0.0f, sum1 = 0.0f;
-      for (int c = 0; c < 8; ++c) {
-        const float w = weight[c * kBlock + s];
-        const float* entry = params + index[c * kBlock + s];
-        sum0 += w * entry[0];
-        sum1 += w * entry[1];
-      }
-      out[s * out_stride] = sum0;
-      out[s * out_stride + 1] = sum1;
-    }
-  }
-  static void GatherPairs(const Eigen::half* tables, const uint32_t* index, const float* weight, size_t count,
-                          float* out, int out_stride);
+                          int out_stride);
   // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).
   static void ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
                            int d_stride, float* grads);

@@ -110,35 +110,6 @@ TEST(HashGrid, FloatForwardMatchesTheDefinition) {
   EXPECT_EQ(dense_levels, 1);
 }
 
-// ToHalf rounds each table value to fp16 (clamped to its range), and the forward from those
-// tables gives the features of the rounded values: the float forward on tables holding them.
-TEST(HashGrid, HalfTablesGiveTheFeaturesOfTheirRoundedValues) {
-  const HashGrid grid(SmallGrid());
-  const int n = 300, dims = grid.config().output_dims();
-  std::mt19937 rng(4);
-  std::uniform_real_distribution<float> uniform(0, 1);
-  std::vector<float> positions(3 * n), params(grid.n_params());
-  for (float& p : positions) p = uniform(rng);
-  for (float& v : params) v = 4.0f * (uniform(rng) - 0.5f);
-  params[0] = 1e6f, params[1] = -1e6f, params[2] = 1e-6f;  // beyond the range; a subnormal
-  std::vector<Eigen::half> tables(grid.n_params());
-  grid.ToHalf(params.data(), tables.data());
-  EXPECT_EQ(static_cast<float>(tables[0]), 65504.0f);
-  EXPECT_EQ(static_cast<float>(tables[1]), -65504.0f);
-  EXPECT_NEAR(static_cast<float>(tables[2]), 1e-6f, 3e-8f);
-  std::vector<float> rounded(grid.n_params());
-  for (size_t k = 0; k < rounded.size(); ++k) {
-    rounded[k] = static_cast<float>(tables[k]);
-    if (k > 2) ASSERT_NEAR(rounded[k], params[k], std::abs(params[k]) * 0x1p-11f) << k;
-  }
-  std::vector<float> features(dims * n), expected(dims * n);
-  grid.Forward(tables.data(), positions.data(), n, features.data());
-  grid.Forward(rounded.data(), positions.data(), n, expected.data());
-  for (int i = 0; i < dims * n; ++i) {
-    ASSERT_NEAR(features[i], expected[i], 1e-6f * (1.0f + std::abs(expected[i]))) << "feature " << i;
-  }
-}
-
 // Positions outside [0, 1] read the cube's face and NaN reads 0, both in the 16-sample blocks and
 // in the samples left over after them: 35 samples, each bad one beside its clamped twin.
 TEST(HashGrid, ClampsPositionsOutsideTheUnitCubeAndNaNToIt) {

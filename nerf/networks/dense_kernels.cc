@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <cstring>
+#include <stdexcept>
 #include <vector>
 
 #ifdef __AVX512F__
@@ -208,6 +209,36 @@ void DenseApplyFp32(const float* A, const float* bias, int m, int k, const float
 }
 
 }  // namespace
+
+void DenseChainApply(const DenseChainLayer* layers, int n_layers, const float* x, size_t n, float* y,
+                     DensePrecision precision) {
+  if (n_layers < 1) throw std::invalid_argument("DenseChainApply: no layers");
+  bool fused = precision == DensePrecision::kBf16 && UseAmx(n) && layers[0].in <= 256;
+  for (int l = 0; l < n_layers; ++l) {
+    if (l + 1 < n_layers && layers[l + 1].in != layers[l].out) {
+      throw std::invalid_argument("DenseChainApply: a layer's inputs are not the previous layer's outputs");
+    }
+    fused = fused && layers[l].out <= 64 && layers[l].in >= kAmxMinInputs;
+  }
+  if (fused) {
+    amx::DenseChainApplyAmx(layers, n_layers, x, n, y);
+    return;
+  }
+  thread_local std::vector<float> hidden[2];
+  const float* in = x;
+  for (int l = 0; l < n_layers; ++l) {
+    const DenseChainLayer& layer = layers[l];
+    const bool last = l + 1 == n_layers;
+    float* out = y;
+    if (!last) {
+      hidden[l % 2].resize(static_cast<size_t>(layer.out) * n);
+      out = hidden[l % 2].data();
+    }
+    DenseApply(layer.weight, layer.bias, layer.out, layer.in, in, n, last ? DenseEpilogue::kNone : DenseEpilogue::kRelu,
+               nullptr, out, precision);
+    in = out;
+  }
+}
 
 void DenseInputGrad(const float* W, int out, int in, const float* d_y, size_t n, const float* post,
                     float* d_x, DensePrecision precision) {

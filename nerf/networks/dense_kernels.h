@@ -54,6 +54,20 @@ void DenseApply(const float* A, const float* bias, int m, int k, const float* x,
                 DenseEpilogue epilogue, const float* post, float* y,
                 DensePrecision precision = DensePrecision::kFp32);
 
+// One layer of a chain for DenseChainApply: weight (out x in, column-major) and bias (out; may be null).
+struct DenseChainLayer {
+  const float* weight;
+  const float* bias;
+  int in, out;
+};
+// y = the chain's output for x (layers[0].in x n) into y (layers.back().out x n): each layer
+// DenseApply's, with a ReLU after every layer but the last. Forward only (the hidden activations
+// are not kept): the same numbers as DenseApply layer by layer. With kBf16 on AMX and every width
+// at most 64, 16 samples at a time run through all layers with their activations in the core's
+// first-level cache, in bf16 (what the next layer rounds them to anyway).
+void DenseChainApply(const DenseChainLayer* layers, int n_layers, const float* x, size_t n, float* y,
+                     DensePrecision precision = DensePrecision::kFp32);
+
 // The layer input gradient d_x = W^T d_y (W is out x in), times [post > 0] if post is not null
 // (post: in x n, the ReLU output that was this layer's input).
 void DenseInputGrad(const float* W, int out, int in, const float* d_y, size_t n, const float* post,

@@ -125,6 +125,72 @@ void ApplyBlock(const ApplyOperands& op, size_t st, int t, size_t s_first, size_
   }
 }
 
+// B tile (c, t), row p: outputs 16 t.. of inputs 32 c + 2 p and the next, interleaved in pairs
+// (zero beyond k and m). wb: chunks x tiles tiles of 512 bf16.
+void PackWeightTiles(const float* A, int m, int k, int chunks, int tiles, uint16_t* wb) {
+  std::fill_n(wb, static_cast<size_t>(chunks) * tiles * 512, 0);
+  for (int c = 0; c < chunks; ++c) {
+    for (int t = 0; t < tiles; ++t) {
+      uint16_t* b = wb + 512 * (static_cast<size_t>(c) * tiles + t);
+      for (int p = 0; p < 16 && 32 * c + 2 * p < k; ++p) {
+        const int i = 32 * c + 2 * p;
+        const float* first = A + static_cast<size_t>(i) * m + 16 * t;
+        bf16::InterleaveToBf16(first, i + 1 < k ? first + m : nullptr, std::min(16, m - 16 * t), 16, b + 32 * p);
+      }
+    }
+  }
+}
+
+// Per output tile, 16 rows of its bias (zero beyond m): the C tiles' starting values.
+void PackBiasTiles(const float* bias, int m, int tiles, float* bb) {
+  std::fill_n(bb, static_cast<size_t>(tiles) * 256, 0.0f);
+  for (int t = 0; t < tiles; ++t) {
+    for (int r = 0; r < 16; ++r) std::copy_n(bias + 16 * t, std::min(16, m - 16 * t), bb + 256 * t + 16 * r);
+  }
+}
+
+// ---- DenseChainApply: 16 samples through every layer, C tiles 0..kTiles-1 one layer's outputs ----
+
+// The C tiles of one layer for 16 samples (a: their inputs, 16 rows of kc bf16), over all input
+// chunks, stored to c (kTiles x 256 floats): DenseApplyAmx's products for one sample tile.
+template <int kTiles>
+void ChainLayerTiles(const uint16_t* a, int kc, const uint16_t* wb, const float* bb, float* c) {
+  static_assert(kTiles >= 1 && kTiles <= 4);
+  if (bb) {
+    _tile_loadd(0, bb, 64);
+    if constexpr (kTiles > 1) _tile_loadd(1, bb + 256, 64);
+    if constexpr (kTiles > 2) _tile_loadd(2, bb + 512, 64);
+    if constexpr (kTiles > 3) _tile_loadd(3, bb + 768, 64);
+  } else {
+    _tile_zero(0);
+    if constexpr (kTiles > 1) _tile_zero(1);
+    if constexpr (kTiles > 2) _tile_zero(2);
+    if constexpr (kTiles > 3) _tile_zero(3);
+  }
+  for (int chunk = 0; chunk < kc / 32; ++chunk) {
+    _tile_loadd(4, a + 32 * chunk, 2 * kc);
+    const uint16_t* b = wb + 512 * static_cast<size_t>(chunk) * kTiles;
+    _tile_loadd(5, b, 64);
+    _tile_dpbf16ps(0, 4, 5);
+    if constexpr (kTiles > 1) {
+      _tile_loadd(6, b + 512, 64);
+      _tile_dpbf16ps(1, 4, 6);
+    }
+    if constexpr (kTiles > 2) {
+      _tile_loadd(7, b + 1024, 64);
+      _tile_dpbf16ps(2, 4, 7);
+    }
+    if constexpr (kTiles > 3) {
+      _tile_loadd(5, b + 1536, 64);
+      _tile_dpbf16ps(3, 4, 5);
+    }
+  }
+  _tile_stored(0, c, 64);
+  if constexpr (kTiles > 1) _tile_stored(1, c + 256, 64);
+  if constexpr (kTiles > 2) _tile_stored(2, c + 512, 64);
+  if constexpr (kTiles > 3) _tile_stored(3, c + 768, 64);
+}
+
 // ---- Weight gradient: G (in x out, = grad_W's column-major layout) += x^T d_y ----
 
 // The 16 x 16 block of x^T at inputs i0.., samples s0.. (rows beyond n or columns beyond `in` read
@@ -239,23 +305,11 @@ void DenseApplyAmx(const float* A, const float* bias, int m, int k, const float*
   const int kc = static_cast<int>(RoundUp(k, 32)), chunks = kc / 32, tiles = (m + 15) / 16;
   thread_local std::vector<uint16_t> xb, wb;
   thread_local std::vector<float> bb;
-  // B tile (c, t), row p: outputs 16 t.. of inputs 32 c + 2 p and the next, interleaved in pairs.
-  wb.assign(static_cast<size_t>(chunks) * tiles * 512, 0);
-  for (int c = 0; c < chunks; ++c) {
-    for (int t = 0; t < tiles; ++t) {
-      uint16_t* b = wb.data() + 512 * (static_cast<size_t>(c) * tiles + t);
-      for (int p = 0; p < 16 && 32 * c + 2 * p < k; ++p) {
-        const int i = 32 * c + 2 * p;
-        const float* first = A + static_cast<size_t>(i) * m + 16 * t;
-        bf16::InterleaveToBf16(first, i + 1 < k ? first + m : nullptr, std::min(16, m - 16 * t), 16, b + 32 * p);
-      }
-    }
-  }
+  wb.resize(static_cast<size_t>(chunks) * tiles * 512);
+  PackWeightTiles(A, m, k, chunks, tiles, wb.data());
   if (bias) {
-    bb.assign(static_cast<size_t>(tiles) * 256, 0.0f);
-    for (int t = 0; t < tiles; ++t) {
-      for (int r = 0; r < 16; ++r) std::copy_n(bias + 16 * t, std::min(16, m - 16 * t), bb.data() + 256 * t + 16 * r);
-    }
+    bb.resize(static_cast<size_t>(tiles) * 256);
+    PackBiasTiles(bias, m, tiles, bb.data());
   }
   xb.resize(kChunkSamples * kc);
   ConfigureTiles();
@@ -278,6 +332,90 @@ void DenseApplyAmx(const float* A, const float* bias, int m, int k, const float*
           ApplyBlock<decltype(two_samples)::value, decltype(two_outputs)::value>(op, st, t, first, n, m, epilogue,
                                                                                  post, y);
         });
+      }
+    }
+  }
+  _tile_release();
+}
+
+void DenseChainApplyAmx(const DenseChainLayer* layers, int n_layers, const float* x, size_t n, float* y) {
+  // Per layer: its tiles' offsets in the packed weights and biases, and its inputs' width in bf16
+  // (kc, a multiple of 32).
+  struct Packed {
+    int kc, tiles;
+    size_t wb, bb;
+    bool bias;
+  };
+  thread_local std::vector<Packed> packed;
+  thread_local std::vector<uint16_t> wb;
+  thread_local std::vector<float> bb;
+  packed.resize(n_layers);
+  size_t wb_size = 0, bb_size = 0;
+  int max_kc = 0;
+  for (int l = 0; l < n_layers; ++l) {
+    const DenseChainLayer& layer = layers[l];
+    Packed& p = packed[l];
+    p.kc = static_cast<int>(RoundUp(layer.in, 32));
+    p.tiles = (layer.out + 15) / 16;
+    p.wb = wb_size;
+    p.bb = bb_size;
+    p.bias = layer.bias != nullptr;
+    wb_size += static_cast<size_t>(p.kc / 32) * p.tiles * 512;
+    bb_size += static_cast<size_t>(p.tiles) * 256;
+    max_kc = std::max(max_kc, p.kc);
+  }
+  wb.resize(wb_size);
+  bb.resize(bb_size);
+  for (int l = 0; l < n_layers; ++l) {
+    const DenseChainLayer& layer = layers[l];
+    const Packed& p = packed[l];
+    PackWeightTiles(layer.weight, layer.out, layer.in, p.kc / 32, p.tiles, wb.data() + p.wb);
+    if (p.bias) PackBiasTiles(layer.bias, layer.out, p.tiles, bb.data() + p.bb);
+  }
+  // Two 16-row activation buffers (a layer's input, then the next's) and the C tiles' outputs.
+  alignas(64) uint16_t a[2][16 * 256];
+  alignas(64) float c[4 * 256];
+  const int in0 = layers[0].in, out_last = layers[n_layers - 1].out;
+  ConfigureTiles();
+  for (size_t s0 = 0; s0 < n; s0 += 16) {
+    const int rows = static_cast<int>(std::min<size_t>(16, n - s0));
+    for (int r = 0; r < 16; ++r) {
+      uint16_t* row = a[0] + r * packed[0].kc;
+      if (r < rows) {
+        bf16::ConvertToBf16(x + (s0 + r) * in0, in0, packed[0].kc / 2, row);
+      } else {
+        std::fill_n(row, packed[0].kc, 0);
+      }
+    }
+    for (int l = 0; l < n_layers; ++l) {
+      const Packed& p = packed[l];
+      const uint16_t* in = a[l % 2];
+      const float* bias = p.bias ? bb.data() + p.bb : nullptr;
+      switch (p.tiles) {
+        case 1: ChainLayerTiles<1>(in, p.kc, wb.data() + p.wb, bias, c); break;
+        case 2: ChainLayerTiles<2>(in, p.kc, wb.data() + p.wb, bias, c); break;
+        case 3: ChainLayerTiles<3>(in, p.kc, wb.data() + p.wb, bias, c); break;
+        default: ChainLayerTiles<4>(in, p.kc, wb.data() + p.wb, bias, c); break;
+      }
+      if (l + 1 == n_layers) {  // the outputs, as DenseApplyAmx's kNone epilogue stores them
+        for (int t = 0; t < p.tiles; ++t) {
+          const __mmask16 mask = FirstLanes(out_last - 16 * t);
+          for (int r = 0; r < rows; ++r) {
+            _mm512_mask_storeu_ps(y + (s0 + r) * out_last + 16 * t, mask, _mm512_load_ps(c + 256 * t + 16 * r));
+          }
+        }
+        break;
+      }
+      // ReLU, rounded to bf16 as the next layer's input (its columns beyond this layer's tiles zero).
+      const int next_kc = packed[l + 1].kc;
+      uint16_t* next = a[(l + 1) % 2];
+      for (int r = 0; r < 16; ++r) {
+        uint16_t* row = next + r * next_kc;
+        for (int t = 0; t < p.tiles; ++t) {
+          const __m512 v = _mm512_max_ps(_mm512_load_ps(c + 256 * t + 16 * r), _mm512_setzero_ps());
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + 16 * t), (__m256i)_mm512_cvtneps_pbh(v));
+        }
+        std::fill(row + 16 * p.tiles, row + next_kc, 0);
       }
     }
   }
@@ -323,6 +461,10 @@ bool AmxReady() { return false; }
 
 void DenseApplyAmx(const float*, const float*, int, int, const float*, size_t, DenseEpilogue, const float*, float*) {
   throw std::logic_error("DenseApplyAmx: this build has no AMX (check AmxReady() first)");
+}
+
+void DenseChainApplyAmx(const DenseChainLayer*, int, const float*, size_t, float*) {
+  throw std::logic_error("DenseChainApplyAmx: this build has no AMX (check AmxReady() first)");
 }
 
 void DenseAccumulateWeightGradAmx(const float*, int, const float*, int, size_t, float*) {

@@ -22,6 +22,9 @@ bool AmxReady();
 void DenseApplyAmx(const float* A, const float* bias, int m, int k, const float* x, size_t n,
                    DenseEpilogue epilogue, const float* post, float* y);
 
+// DenseChainApply with DensePrecision::kBf16, for n >= 1 and every layer's out <= 64. Call only when
+// AmxReady(). The same tile products, in the same order, as DenseApplyAmx layer by layer.
+void DenseChainApplyAmx(const DenseChainLayer* layers, int n_layers, const float* x, size_t n, float* y);
 // grad_W += d_y x^T with bf16 factors (the weights only; the caller adds the bias gradient).
 void DenseAccumulateWeightGradAmx(const float* d_y, int out, const float* x, int in, size_t n, float* grad_W);
 

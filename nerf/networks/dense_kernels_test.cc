@@ -184,5 +184,67 @@ TEST(DenseKernels, Bf16ProductsWithoutAmxMatchTheLayerDefinitionOnRoundedFactors
   AllowDenseAmx(true);
 }
 
+// DenseChainApply on the fast field's two MLPs (and a chain the fused AMX path does not take: an
+// output over 64): against the double definition, each layer's input rounded to bf16 as DenseApply
+// rounds it, and exactly equal to DenseApply layer by layer, which the training forward runs (the
+// renders and the training step must see one field). Sample counts: the AMX batch minimum, partial
+// 16-sample tiles, and one below the minimum.
+TEST(DenseKernels, ChainApplyMatchesTheDefinitionAndEqualsItsLayersOneByOne) {
+  const std::vector<std::vector<int>> chains = {{32, 64, 16}, {32, 64, 64, 3}, {20, 80, 5}};
+  for (DensePrecision precision : {DensePrecision::kBf16, DensePrecision::kFp32}) {
+    for (const std::vector<int>& widths : chains) {
+      for (size_t n : {size_t{2111}, size_t{32}, size_t{31}, size_t{7}}) {
+        SCOPED_TRACE(testing::Message() << (precision == DensePrecision::kBf16 ? "bf16" : "fp32") << ", "
+                                        << widths.size() - 1 << " layers from " << widths[0] << ", n = " << n);
+        std::mt19937 rng(9);
+        std::uniform_real_distribution<float> uniform(-1, 1);
+        const int n_layers = static_cast<int>(widths.size()) - 1;
+        std::vector<std::vector<float>> params(n_layers);
+        std::vector<DenseChainLayer> layers(n_layers);
+        for (int l = 0; l < n_layers; ++l) {
+          params[l].resize(static_cast<size_t>(widths[l + 1]) * (widths[l] + 1));
+          for (float& v : params[l]) v = uniform(rng);
+          layers[l] = {params[l].data(), params[l].data() + static_cast<size_t>(widths[l + 1]) * widths[l], widths[l],
+                       widths[l + 1]};
+        }
+        std::vector<float> x(widths[0] * n);
+        for (float& v : x) v = uniform(rng);
+        std::vector<float> y(widths.back() * n, -7.0f);
+        DenseChainApply(layers.data(), n_layers, x.data(), n, y.data(), precision);
+
+        std::vector<float> layer_in = x, layer_out;
+        MatrixD want = AsMatrix(x, widths[0]);
+        for (int l = 0; l < n_layers; ++l) {
+          const bool last = l + 1 == n_layers;
+          layer_out.assign(widths[l + 1] * n, -7.0f);
+          DenseApply(layers[l].weight, layers[l].bias, widths[l + 1], widths[l], layer_in.data(), n,
+                     last ? DenseEpilogue::kNone : DenseEpilogue::kRelu, nullptr, layer_out.data(), precision);
+          layer_in = layer_out;
+          // The definition: DenseApply's rounding of each factor (kBf16), products summed exactly.
+          std::vector<float> weights(params[l].begin(), params[l].begin() + layers[l].out * layers[l].in);
+          MatrixD input = want;
+          if (precision == DensePrecision::kBf16) {
+            weights = RoundedToBf16(weights);
+            for (Eigen::Index k = 0; k < input.size(); ++k) input(k) = RoundToBf16(static_cast<float>(input(k)));
+          }
+          MatrixD next = AsMatrix(weights, widths[l + 1]) * input;
+          const std::vector<float> bias(params[l].end() - widths[l + 1], params[l].end());
+          next.colwise() += AsMatrix(bias, widths[l + 1]).col(0);
+          if (!last) next = next.cwiseMax(0.0);
+          want = next;
+        }
+        for (size_t k = 0; k < y.size(); ++k) ASSERT_EQ(y[k], layer_in[k]) << "output " << k;
+        // Rounding the float hidden activations to bf16 can flip a rounding against the double
+        // reference's: a bf16 step (2^-8 relative) on one input of the next layer.
+        for (Eigen::Index j = 0; j < want.cols(); ++j) {
+          for (Eigen::Index i = 0; i < want.rows(); ++i) {
+            ASSERT_NEAR(y[j * want.rows() + i], want(i, j), 2e-2 * (1.0 + std::abs(want(i, j)))) << i << ", " << j;
+          }
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace nerf

@@ -86,6 +86,25 @@ class Mlp {
     }
   }
 
+  // output = Forward's output, forward only: nothing is kept for Backward. For float the layers run as
+  // one DenseChainApply (the same numbers as Forward, without the hidden activations in memory);
+  // other scalars go through Forward with scratch as its context.
+  void Infer(const T* params, const Matrix& input, Context* scratch, Matrix* output) const {
+    if constexpr (std::is_same_v<T, float>) {
+      const int n = layout_.n_layers();
+      thread_local std::vector<DenseChainLayer> layers;
+      layers.resize(n);
+      for (int l = 0; l < n; ++l) {
+        const DenseLayerShape s = layout_.shape(l);
+        layers[l] = {params + s.offset, params + s.offset + static_cast<size_t>(s.in) * s.out, s.in, s.out};
+      }
+      output->resize(layout_.widths().back(), input.cols());
+      DenseChainApply(layers.data(), n, input.data(), input.cols(), output->data(), precision_);
+    } else {
+      Forward(params, input, scratch, output);
+    }
+  }
+
   // Accumulates d loss / d params into grads (null: not wanted); d_input (optional) receives d loss /
   // d input.
   void Backward(const T* params, Context* ctx, const Matrix& d_output, T* grads,

@@ -90,6 +90,11 @@ inline DensePrecision MlpPrecision(const FastFieldConfig& config) {
   return config.bf16_mlp ? DensePrecision::kBf16 : DensePrecision::kFp32;
 }
 
+// What a FastField forward is for. kTraining keeps in the context what Backward needs; kInference
+// (rendering, the occupancy grids, the dropping of occluded samples) keeps only the density MLP's
+// outputs (for ForwardColourOf) and runs each MLP in one pass (Mlp::Infer): the same numbers.
+enum class FieldPass { kTraining, kInference };
+
 template <typename T>
 class FastField {
  public:
@@ -128,32 +133,20 @@ class FastField {
   // positions: 3n in [0, 1]^3 (grid space); directions: 3n unit vectors (or nullptr for density
   // only). raw: 4n (sample-major): rgb logits, density.
   void Forward(const T* params, const float* positions, const float* directions, size_t n,
-               Context* ctx, T* raw) const {
+               Context* ctx, T* raw, FieldPass pass = FieldPass::kTraining) const {
     const int dims = layout_.grid().config().output_dims();
     ctx->features.resize(dims, n);
     layout_.grid().Forward(params, positions, n, ctx->features.data());
     WeighLevels(ctx->features.data(), n);
-    ForwardFromFeatures(params, directions, n, ctx, raw);
-  }
-
-  // As Forward, with the grid read from half-precision tables (HashGrid::ToHalf of params' grid
-  // part) instead of params: rendering's field.
-  void ForwardWithHalfGrid(const T* params, const Eigen::half* grid_tables, const float* positions,
-                           const float* directions, size_t n, Context* ctx, T* raw) const {
-    const int dims = layout_.grid().config().output_dims();
-    ctx->features.resize(dims, n);
-    layout_.grid().Forward(grid_tables, positions, n, ctx->features.data());
-    WeighLevels(ctx->features.data(), n);
-    ForwardFromFeatures(params, directions, n, ctx, raw);
+    ForwardFromFeatures(params, directions, n, ctx, raw, pass);
   }
 
   // As Forward, with the grid features already in ctx->features (the caller encoded a larger batch
   // at once, which keeps each level's table in cache longer).
   void ForwardFromFeatures(const T* params, const float* directions, size_t n, Context* ctx,
-                           T* raw) const {
+                           T* raw, FieldPass pass = FieldPass::kTraining) const {
     ctx->n = n;
-    density_mlp_.Forward(params + layout_.density_offset(), ctx->features, &ctx->density_ctx,
-                         &ctx->density_out);
+    RunMlp(density_mlp_, params + layout_.density_offset(), ctx->features, &ctx->density_ctx, &ctx->density_out, pass);
     for (size_t s = 0; s < n; ++s) TruncatedExp()(&ctx->density_out(0, s), &raw[4 * s + 3]);
     if (directions == nullptr) return;
     const int geo = layout_.config().density_outputs;
@@ -163,8 +156,7 @@ class FastField {
       const T d[3] = {T(directions[3 * s]), T(directions[3 * s + 1]), T(directions[3 * s + 2])};
       SphericalHarmonics4()(d, &ctx->colour_in(geo, s));
     }
-    colour_mlp_.Forward(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx,
-                        &ctx->colour_out);
+    RunMlp(colour_mlp_, params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx, &ctx->colour_out, pass);
     for (size_t s = 0; s < n; ++s) {
       for (int c = 0; c < 3; ++c) raw[4 * s + c] = ctx->colour_out(c, s);
     }
@@ -173,8 +165,8 @@ class FastField {
   // After a density-only Forward (directions nullptr) of n samples into ctx and raw: the rgb
   // logits of the m samples samples[0..m) (indices into that batch), into their slots of raw;
   // directions: 3m, one per listed sample. Rendering uses it to run the colour MLP (two thirds of
-  // the MLP work) only on samples whose compositing weight is not negligible. Forward only: the
-  // colour context is left holding the subset.
+  // the MLP work) only on samples whose compositing weight is not negligible. Forward only
+  // (FieldPass::kInference).
   void ForwardColourOf(const T* params, const float* directions, const int* samples, size_t m,
                        Context* ctx, T* raw) const {
     const int geo = layout_.config().density_outputs;
@@ -184,8 +176,7 @@ class FastField {
       const T d[3] = {T(directions[3 * j]), T(directions[3 * j + 1]), T(directions[3 * j + 2])};
       SphericalHarmonics4()(d, &ctx->colour_in(geo, j));
     }
-    colour_mlp_.Forward(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx,
-                        &ctx->colour_out);
+    colour_mlp_.Infer(params + layout_.colour_offset(), ctx->colour_in, &ctx->colour_ctx, &ctx->colour_out);
     for (size_t j = 0; j < m; ++j) {
       for (int c = 0; c < 3; ++c) raw[4 * samples[j] + c] = ctx->colour_out(c, j);
     }
@@ -212,6 +203,14 @@ class FastField {
   }
 
  private:
+  static void RunMlp(const Mlp<T>& mlp, const T* params, const Matrix& input, typename Mlp<T>::Context* ctx,
+                     Matrix* output, FieldPass pass) {
+    if (pass == FieldPass::kInference) {
+      mlp.Infer(params, input, ctx, output);
+    } else {
+      mlp.Forward(params, input, ctx, output);
+    }
+  }
   const FastFieldLayout& layout_;
   Mlp<T> density_mlp_, colour_mlp_;
   std::vector<float> level_weights_;

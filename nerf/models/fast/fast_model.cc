@@ -145,7 +145,7 @@ size_t FastModel::DropOccludedSamples() {
       const size_t s0 = c * chunk, count = std::min(chunk, total - s0);
       state.raw.resize(4 * count);
       state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
-      field_.ForwardFromFeatures(params_.data(), nullptr, count, &state.ctx, state.raw.data());
+      field_.ForwardFromFeatures(params_.data(), nullptr, count, &state.ctx, state.raw.data(), FieldPass::kInference);
       for (size_t k = 0; k < count; ++k) densities_[s0 + k] = state.raw[4 * k + 3];
     }
   }

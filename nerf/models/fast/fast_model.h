@@ -69,10 +69,6 @@ struct FastModelConfig {
   int render_occupancy_factor = 2;
   int render_occupancy_points = 2;
   double render_occupancy_max_points = 3.2e7;
-  // Rendering (not training) reads the hash tables from a half-precision copy (HashGrid::ToHalf):
-  // half the bytes per gather, and finer than the bf16 the MLPs round the features to
-  // (docs/EVIDENCE.md).
-  bool render_half_tables = false;
   // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
@@ -141,7 +137,6 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "rendering: points per axis of each fine cell at which the bake evaluates the density");
   v.Number("render_occupancy_max_points", &c->render_occupancy_max_points, 0, 1e12,
            "rendering: no bake where it would evaluate more points than this");
-  v.Flag("render_half_tables", &c->render_half_tables, "rendering: read the hash tables from a half-precision copy");
   v.Flag("random_background", &c->random_background, "RGBA scenes: train on a random background colour per ray");
   v.Flag("random_background_opaque", &c->random_background_opaque,
          "opaque photos (not 360): train on a random background colour per ray");
@@ -268,18 +263,14 @@ class FastModel : public TrainableModel {
   void DensitiesAt(const float* unit, size_t n, FastField<float>::Context* ctx, std::vector<float>* raw,
                    float* density) const {
     raw->resize(4 * n);
-    field_.Forward(params_.data(), unit, nullptr, n, ctx, raw->data());
+    field_.Forward(params_.data(), unit, nullptr, n, ctx, raw->data(), FieldPass::kInference);
     for (size_t k = 0; k < n; ++k) density[k] = (*raw)[4 * k + 3];
   }
-  // The field or the training grid changed: the baked rendering grid and tables no longer hold.
+  // The field or the training grid changed: the baked rendering grid no longer holds.
   void DropRenderOccupancy() {
     std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
     render_occupancy_.reset();
-    render_tables_.reset();
   }
-  // The hash tables rendering reads (render_half_tables), made from params_ on first use after a
-  // change; null when off.
-  std::shared_ptr<const std::vector<Eigen::half>> RenderTables() const;
   // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
   // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
   // batch_samples are left out); returns the rays kept. EncodeSamples: the samples' hash features.
@@ -316,7 +307,6 @@ class FastModel : public TrainableModel {
   // PrepareForRendering's grid (null: none since the last change).
   mutable std::mutex render_occupancy_mutex_;
   mutable std::unique_ptr<OccupancyGrid> render_occupancy_;
-  mutable std::shared_ptr<const std::vector<Eigen::half>> render_tables_;  // RenderTables()
   FloatBuffer params_, grads_;
   Adam adam_;
   std::unique_ptr<RayBatchSampler> sampler_;

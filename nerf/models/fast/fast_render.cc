@@ -61,7 +61,6 @@ class TileQueue {
 struct RenderInputs {
   const FastField<float>& field;
   const float* params;
-  const Eigen::half* grid_tables;  // half-precision hash tables, or null: params' own
   const SamplingBox& box;
   const OccupancyGrid& occupancy;
   const RaySpace& space;
@@ -102,11 +101,8 @@ class RayPool {
     clock_ = Now();
     const size_t n_samples = March();
     Lap(&stats_.march_seconds);
-    if (n_samples > 0 && in_.grid_tables) {
-      in_.field.ForwardWithHalfGrid(in_.params, in_.grid_tables, positions_.data(), nullptr, n_samples, &ctx_,
-                                    raw_.data());
-    } else if (n_samples > 0) {
-      in_.field.Forward(in_.params, positions_.data(), nullptr, n_samples, &ctx_, raw_.data());
+    if (n_samples > 0) {
+      in_.field.Forward(in_.params, positions_.data(), nullptr, n_samples, &ctx_, raw_.data(), FieldPass::kInference);
     }
     stats_.samples += n_samples;
     Lap(&stats_.field_seconds);
@@ -300,17 +296,6 @@ void FastModel::PrepareForRendering() const {
       config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
 }
 
-std::shared_ptr<const std::vector<Eigen::half>> FastModel::RenderTables() const {
-  if (!config_.render_half_tables) return nullptr;
-  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
-  if (!render_tables_) {
-    auto tables = std::make_shared<std::vector<Eigen::half>>(layout_.grid().n_params());
-    layout_.grid().ToHalf(params_.data(), tables->data());
-    render_tables_ = std::move(tables);
-  }
-  return render_tables_;
-}
-
 const OccupancyGrid& FastModel::RenderOccupancy() const {
   std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
   return render_occupancy_ ? *render_occupancy_ : occupancy_;
@@ -321,9 +306,7 @@ RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix
   RenderedImage out(camera.width, camera.height);
   // With camera refinement, every camera has the focal scale the training views learned.
   const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->focal_log_scale()) : camera;
-  const std::shared_ptr<const std::vector<Eigen::half>> tables = RenderTables();
   const RenderInputs inputs{field_,          params_.data(),
-                            tables ? tables->data() : nullptr,
                             box_,            RenderOccupancy(),
                             scene_->space,   static_cast<float>(config_.min_transmittance),
                             static_cast<float>(config_.max_skipped_colour_weight),
