@@ -191,6 +191,54 @@ void ChainLayerTiles(const uint16_t* a, int kc, const uint16_t* wb, const float*
   if constexpr (kTiles > 3) _tile_stored(3, c + 768, 64);
 }
 
+// A chain's layers packed for the tiles: per layer its inputs' width in bf16 (kc, a multiple of 32),
+// its output tiles, and where its B tiles and bias rows start in wb and bb.
+struct PackedChain {
+  struct Layer {
+    int kc, tiles;
+    size_t wb, bb;
+    bool bias;
+  };
+  std::vector<Layer> layers;
+  std::vector<uint16_t> wb;
+  std::vector<float> bb;
+};
+
+void PackChain(const DenseChainLayer* layers, int n_layers, PackedChain* chain) {
+  chain->layers.resize(n_layers);
+  size_t wb_size = 0, bb_size = 0;
+  for (int l = 0; l < n_layers; ++l) {
+    PackedChain::Layer& p = chain->layers[l];
+    p.kc = static_cast<int>(RoundUp(layers[l].in, 32));
+    p.tiles = (layers[l].out + 15) / 16;
+    p.wb = wb_size;
+    p.bb = bb_size;
+    p.bias = layers[l].bias != nullptr;
+    wb_size += static_cast<size_t>(p.kc / 32) * p.tiles * 512;
+    bb_size += static_cast<size_t>(p.tiles) * 256;
+  }
+  chain->wb.resize(wb_size);
+  chain->bb.resize(bb_size);
+  for (int l = 0; l < n_layers; ++l) {
+    const PackedChain::Layer& p = chain->layers[l];
+    PackWeightTiles(layers[l].weight, layers[l].out, layers[l].in, p.kc / 32, p.tiles, chain->wb.data() + p.wb);
+    if (p.bias) PackBiasTiles(layers[l].bias, layers[l].out, p.tiles, chain->bb.data() + p.bb);
+  }
+}
+
+// A hidden layer's 16 rows of outputs (c: `tiles` C tiles) through ReLU, rounded to bf16 as the next
+// layer's input rows (next_kc wide; columns beyond this layer's tiles zero).
+void ReluToNextInput(const float* c, int tiles, int next_kc, uint16_t* next) {
+  for (int r = 0; r < 16; ++r) {
+    uint16_t* row = next + r * next_kc;
+    for (int t = 0; t < tiles; ++t) {
+      const __m512 v = _mm512_max_ps(_mm512_load_ps(c + 256 * t + 16 * r), _mm512_setzero_ps());
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + 16 * t), (__m256i)_mm512_cvtneps_pbh(v));
+    }
+    std::fill(row + 16 * tiles, row + next_kc, 0);
+  }
+}
+
 // ---- Weight gradient: G (in x out, = grad_W's column-major layout) += x^T d_y ----
 
 // The 16 x 16 block of x^T at inputs i0.., samples s0.. (rows beyond n or columns beyond `in` read
@@ -339,83 +387,43 @@ void DenseApplyAmx(const float* A, const float* bias, int m, int k, const float*
 }
 
 void DenseChainApplyAmx(const DenseChainLayer* layers, int n_layers, const float* x, size_t n, float* y) {
-  // Per layer: its tiles' offsets in the packed weights and biases, and its inputs' width in bf16
-  // (kc, a multiple of 32).
-  struct Packed {
-    int kc, tiles;
-    size_t wb, bb;
-    bool bias;
-  };
-  thread_local std::vector<Packed> packed;
-  thread_local std::vector<uint16_t> wb;
-  thread_local std::vector<float> bb;
-  packed.resize(n_layers);
-  size_t wb_size = 0, bb_size = 0;
-  int max_kc = 0;
-  for (int l = 0; l < n_layers; ++l) {
-    const DenseChainLayer& layer = layers[l];
-    Packed& p = packed[l];
-    p.kc = static_cast<int>(RoundUp(layer.in, 32));
-    p.tiles = (layer.out + 15) / 16;
-    p.wb = wb_size;
-    p.bb = bb_size;
-    p.bias = layer.bias != nullptr;
-    wb_size += static_cast<size_t>(p.kc / 32) * p.tiles * 512;
-    bb_size += static_cast<size_t>(p.tiles) * 256;
-    max_kc = std::max(max_kc, p.kc);
-  }
-  wb.resize(wb_size);
-  bb.resize(bb_size);
-  for (int l = 0; l < n_layers; ++l) {
-    const DenseChainLayer& layer = layers[l];
-    const Packed& p = packed[l];
-    PackWeightTiles(layer.weight, layer.out, layer.in, p.kc / 32, p.tiles, wb.data() + p.wb);
-    if (p.bias) PackBiasTiles(layer.bias, layer.out, p.tiles, bb.data() + p.bb);
-  }
+  thread_local PackedChain chain;
+  PackChain(layers, n_layers, &chain);
   // Two 16-row activation buffers (a layer's input, then the next's) and the C tiles' outputs.
   alignas(64) uint16_t a[2][16 * 256];
   alignas(64) float c[4 * 256];
-  const int in0 = layers[0].in, out_last = layers[n_layers - 1].out;
+  const int in0 = layers[0].in, kc0 = chain.layers[0].kc, out_last = layers[n_layers - 1].out;
   ConfigureTiles();
   for (size_t s0 = 0; s0 < n; s0 += 16) {
     const int rows = static_cast<int>(std::min<size_t>(16, n - s0));
     for (int r = 0; r < 16; ++r) {
-      uint16_t* row = a[0] + r * packed[0].kc;
+      uint16_t* row = a[0] + r * kc0;
       if (r < rows) {
-        bf16::ConvertToBf16(x + (s0 + r) * in0, in0, packed[0].kc / 2, row);
+        bf16::ConvertToBf16(x + (s0 + r) * in0, in0, kc0 / 2, row);
       } else {
-        std::fill_n(row, packed[0].kc, 0);
+        std::fill_n(row, kc0, 0);
       }
     }
     for (int l = 0; l < n_layers; ++l) {
-      const Packed& p = packed[l];
+      const PackedChain::Layer& p = chain.layers[l];
       const uint16_t* in = a[l % 2];
-      const float* bias = p.bias ? bb.data() + p.bb : nullptr;
+      const uint16_t* wb = chain.wb.data() + p.wb;
+      const float* bias = p.bias ? chain.bb.data() + p.bb : nullptr;
       switch (p.tiles) {
-        case 1: ChainLayerTiles<1>(in, p.kc, wb.data() + p.wb, bias, c); break;
-        case 2: ChainLayerTiles<2>(in, p.kc, wb.data() + p.wb, bias, c); break;
-        case 3: ChainLayerTiles<3>(in, p.kc, wb.data() + p.wb, bias, c); break;
-        default: ChainLayerTiles<4>(in, p.kc, wb.data() + p.wb, bias, c); break;
+        case 1: ChainLayerTiles<1>(in, p.kc, wb, bias, c); break;
+        case 2: ChainLayerTiles<2>(in, p.kc, wb, bias, c); break;
+        case 3: ChainLayerTiles<3>(in, p.kc, wb, bias, c); break;
+        default: ChainLayerTiles<4>(in, p.kc, wb, bias, c); break;
       }
-      if (l + 1 == n_layers) {  // the outputs, as DenseApplyAmx's kNone epilogue stores them
-        for (int t = 0; t < p.tiles; ++t) {
-          const __mmask16 mask = FirstLanes(out_last - 16 * t);
-          for (int r = 0; r < rows; ++r) {
-            _mm512_mask_storeu_ps(y + (s0 + r) * out_last + 16 * t, mask, _mm512_load_ps(c + 256 * t + 16 * r));
-          }
-        }
-        break;
+      if (l + 1 < n_layers) {
+        ReluToNextInput(c, p.tiles, chain.layers[l + 1].kc, a[(l + 1) % 2]);
+        continue;
       }
-      // ReLU, rounded to bf16 as the next layer's input (its columns beyond this layer's tiles zero).
-      const int next_kc = packed[l + 1].kc;
-      uint16_t* next = a[(l + 1) % 2];
-      for (int r = 0; r < 16; ++r) {
-        uint16_t* row = next + r * next_kc;
-        for (int t = 0; t < p.tiles; ++t) {
-          const __m512 v = _mm512_max_ps(_mm512_load_ps(c + 256 * t + 16 * r), _mm512_setzero_ps());
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + 16 * t), (__m256i)_mm512_cvtneps_pbh(v));
+      for (int t = 0; t < p.tiles; ++t) {  // the outputs, as DenseApplyAmx's kNone epilogue stores them
+        const __mmask16 mask = FirstLanes(out_last - 16 * t);
+        for (int r = 0; r < rows; ++r) {
+          _mm512_mask_storeu_ps(y + (s0 + r) * out_last + 16 * t, mask, _mm512_load_ps(c + 256 * t + 16 * r));
         }
-        std::fill(row + 16 * p.tiles, row + next_kc, 0);
       }
     }
   }
