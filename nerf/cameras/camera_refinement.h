@@ -140,11 +140,13 @@ struct CameraRefinementOptions {
   // Refined from the start, good cameras drift along a deformation that the young field follows
   // and then keeps (lego's exact cameras cost it 0.4 dB; refined from step 1500 on, 0.04-0.2 and
   // a tenth of the steps); poor ones must move from the start (perturbed fern's travel 1 deg by step
-  // 900). At the check, lego's exact cameras had moved 0.011-0.023 deg; fern's and bonsai's COLMAP
-  // poses end their runs 0.01-0.05 deg from where they started, and refining them gained nothing
-  // on held-out views (docs/EVIDENCE.md). A check step of 0, or one not after start_step, turns it
-  // off; so does a field restart before it.
-  int good_poses_check_step = 1000;
+  // 900, 0.5 deg by step 500). By step 500 lego's exact cameras had moved 0.016-0.017 deg and
+  // bonsai's COLMAP poses 0.015; fern's and bonsai's end their runs 0.01-0.05 deg from where they
+  // started, and refining them gained nothing on held-out views. The earlier the check, the fewer
+  // steps good poses spend refined (a step with camera gradients is ~10 % slower): at step 1000
+  // lego lost 0.15 dB to refinement, at step 500 nothing (docs/EVIDENCE.md). A check step of 0,
+  // or one not after start_step, turns it off; so does a field restart before it.
+  int good_poses_check_step = 500;
   double good_poses_deg = 0.1;
   int good_poses_resume_step = 0;
   void Check() const;  // throws InputError naming the option

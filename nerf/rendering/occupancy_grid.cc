@@ -28,7 +28,12 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridConfig& config, const Eigen::Vec
     block_levels_.push_back({blocks, offset});
     if (k >= kFirstFlagLevel) offset += static_cast<size_t>(blocks) * blocks * blocks;
   }
-  block_occupied_.resize(offset);
+  // 3 bytes of padding: LookupTables' 32-bit gathers may load the last flag.
+  block_occupied_.resize(offset + 3);
+  for (const BlockLevel& level : block_levels_) {
+    level_blocks_.push_back(level.blocks);
+    level_offsets_.push_back(static_cast<int>(level.offset));
+  }
   bricks_per_side_ = (config.resolution + 3) / 4;
   occupied_bricks_.resize(static_cast<size_t>(bricks_per_side_) * bricks_per_side_ * bricks_per_side_);
   RefreshOccupancy();

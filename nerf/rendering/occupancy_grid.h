@@ -77,6 +77,24 @@ class OccupancyGrid {
     }
     return 1 << (std::min(k, levels) - 1);
   }
+  // The tables behind EmptyBlockSize, for the vectorised marcher (ray_marching_batch.cc), which
+  // answers the same question 16 cells at a time. block_occupied has 3 readable bytes past its end, so
+  // a 32-bit gather may load the last flag.
+  struct LookupTables {
+    int resolution;
+    const uint64_t* bricks;
+    int bricks_per_side;
+    const uint8_t* block_occupied;
+    int levels;            // block levels; flags for k in [first_flag_level, levels)
+    int first_flag_level;
+    const int* level_blocks;      // blocks per side of level k
+    const int* level_offsets;     // where level k's flags start in block_occupied
+  };
+  LookupTables lookup_tables() const {
+    return {config_.resolution,        occupied_bricks_.data(),    bricks_per_side_,
+            block_occupied_.data(),    static_cast<int>(block_levels_.size()), kFirstFlagLevel,
+            level_blocks_.data(),      level_offsets_.data()};
+  }
   // Where samples stand for different lengths in different cells (a contracted space: far cells'
   // samples stand for long stretches of world), the length of a sample in each cell, given at the
   // cell's centre in [0, 1]^3 box coordinates; the occupancy threshold of a cell is then the density
@@ -123,6 +141,7 @@ class OccupancyGrid {
     return level.offset + (static_cast<size_t>(z >> k) * level.blocks + (y >> k)) * level.blocks + (x >> k);
   }
   std::vector<uint8_t> block_occupied_;
+  std::vector<int> level_blocks_, level_offsets_;  // block_levels_ as 32-bit arrays (LookupTables)
   // The occupied cells again, one bit each, in bricks of 4^3 cells: bit (z % 4) 16 + (y % 4) 4 +
   // x % 4 of word BrickIndex (cells beyond the resolution: 0). A brick is a level-2 block and its
   // eight 2^3 blocks are level 1's, so one word answers levels 0-2 (EmptyBlockSize).

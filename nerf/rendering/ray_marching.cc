@@ -25,6 +25,12 @@ bool RayBoxRange(const Ray<float>& ray, const SamplingBox& box, float* t0, float
   return lo < hi;
 }
 
+// The point at t on the ray, with explicit fused multiply-adds: the straight part of MarchSegment
+// is written so that no compiler contraction can change it, as MarchSegments computes the same.
+void MarchPoint(const Ray<float>& ray, float t, float* x) {
+  for (int k = 0; k < 3; ++k) x[k] = std::fma(t, ray.direction[k], ray.origin[k]);
+}
+
 // Cell of a grid point given in the box's coordinates; false outside the grid.
 bool CellOf(const float* point, const SamplingBox& box, int res, int* cell) {
   bool inside = true;
@@ -115,7 +121,7 @@ int MarchSegment(const Ray<float>& ray, const RayLattice& lattice, int* index, c
     }
     const float t = lattice.contracted ? param * lattice.inv_norm : param;
     float x[3];
-    PointOnRay(ray, t, x);
+    MarchPoint(ray, t, x);
     // Rounding can put the first or last lattice point just outside the box: step over it.
     const int size = CellOf(x, box, res, cell) ? grid.EmptyBlockSize(cell[0], cell[1], cell[2]) : -1;
     if (size == 0) {
@@ -138,7 +144,7 @@ int MarchSegment(const Ray<float>& ray, const RayLattice& lattice, int* index, c
       const float plane = static_cast<float>(inv_direction_cells[k] > 0 ? first + size : first);
       t_exit = std::min(t_exit, (plane - origin_cells[k]) * inv_direction_cells[k]);
     }
-    i += std::max(1, static_cast<int>(std::ceil((t_exit * param_per_t - param) * inv_step - 1e-3f)));
+    i += std::max(1, static_cast<int>(std::ceil(std::fma(std::fma(t_exit, param_per_t, -param), inv_step, -1e-3f))));
   }
   *index = i;
   return n;

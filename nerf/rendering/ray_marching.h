@@ -46,7 +46,8 @@ struct RayLattice {
   bool contracted = false;
   float box_step = 0;  // box: the ray-space length each point stands for
 
-  float Parameter(int index) const { return first + static_cast<float>(index) * step; }
+  // One fused multiply-add in every translation unit (the vectorised marcher computes the same).
+  float Parameter(int index) const { return std::fma(static_cast<float>(index), step, first); }
   // The ray parameter t of lattice parameter p.
   float T(float p) const {
     if (!contracted) return p;
@@ -76,6 +77,17 @@ bool MakeRayLattice(const Ray<float>& ray, const SamplingBox& box, float jitter,
 // null) and advancing *index. Returns the count.
 int MarchSegment(const Ray<float>& ray, const RayLattice& lattice, int* index, const SamplingBox& box,
                  const OccupancyGrid& grid, int max_samples, float* params_out);
+
+// MarchSegment on many rays at once: for each a in [0, n), with k = slots[a], exactly
+//   counts[a] = MarchSegment(rays[k], lattices[k], &indices[k], box, grid, max_samples,
+//                            params_out + a * max_samples)
+// (params_out null: only the counts and indices).
+// With AVX-512, 16 rays march side by side, a finished ray's lane taking the next ray, so the
+// jumps' lookups and arithmetic, a long chain of dependent steps for one ray, overlap across rays
+// (ray_marching_batch.cc). Points beyond the unit cube of a contracted space are left to MarchSegment.
+void MarchSegments(const Ray<float>* rays, const RayLattice* lattices, const int* slots, int n, int* indices,
+                   const SamplingBox& box, const OccupancyGrid& grid, int max_samples, float* params_out,
+                   int* counts);
 
 // The samples of one whole ray (MakeRayLattice then MarchSegment from index 0): their ray
 // parameters t (and, if not null, the lengths they stand for). Returns the count.

@@ -220,9 +220,20 @@ int FastModel::DrawRays() {
 int FastModel::MarchSamples(int n_rays) {
   FastSamples& s = samples_;
   s.counts.resize(n_rays);
-#pragma omp parallel for schedule(dynamic, 64)
-  for (int r = 0; r < n_rays; ++r) {
-    s.counts[r] = MarchRay(batch_.rays[r], jitter_[r], box_, occupancy_, config_.max_samples_per_ray, nullptr);
+  // The counts: MarchRay's, in chunks of rays marched side by side (MarchSegments).
+  lattices_.resize(n_rays);
+  march_indices_.assign(n_rays, 0);
+  march_slots_.resize(n_rays);
+  constexpr int kChunk = 256;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int begin = 0; begin < n_rays; begin += kChunk) {
+    const int end = std::min(n_rays, begin + kChunk);
+    for (int r = begin; r < end; ++r) {
+      if (!MakeRayLattice(batch_.rays[r], box_, jitter_[r], &lattices_[r])) lattices_[r] = RayLattice();  // no points
+      march_slots_[r] = r;
+    }
+    MarchSegments(batch_.rays.data(), lattices_.data(), &march_slots_[begin], end - begin, march_indices_.data(), box_,
+                  occupancy_, config_.max_samples_per_ray, nullptr, &s.counts[begin]);
   }
   // At most about twice batch_samples per step: the first steps, while the grid is still fully
   // occupied, would otherwise march ten times that through the initial ray count.

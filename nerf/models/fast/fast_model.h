@@ -332,6 +332,10 @@ class FastModel : public TrainableModel {
   // Per-step buffers: the samples, their features and densities, and spares to gather into.
   FastSamples samples_;
   std::vector<float> jitter_;  // per ray
+  // Per ray, for counting its samples with MarchSegments: its lattice (empty where the ray misses
+  // the box), the lattice index reached, its slot (the ray's own index).
+  std::vector<RayLattice> lattices_;
+  std::vector<int> march_indices_, march_slots_;
   std::vector<float> features_, d_features_, densities_;
   std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
   // Camera refinement: the corrections of the training views (null when off), each view's slot in

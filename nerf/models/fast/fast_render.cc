@@ -163,13 +163,10 @@ class RayPool {
     const int per_ray = std::clamp(kWaveSamples / static_cast<int>(alive_.size()), 2, 64);
     sample_param_.resize(alive_.size() * per_ray);
     sample_count_.resize(alive_.size());
+    MarchSegments(rays_.data(), lattices_.data(), alive_.data(), static_cast<int>(alive_.size()), next_index_.data(),
+                  in_.box, in_.occupancy, per_ray, sample_param_.data(), sample_count_.data());
     size_t n_samples = 0;
-    for (size_t a = 0; a < alive_.size(); ++a) {
-      const int k = alive_[a];
-      sample_count_[a] = MarchSegment(rays_[k], lattices_[k], &next_index_[k], in_.box, in_.occupancy, per_ray,
-                                      &sample_param_[n_samples]);
-      n_samples += sample_count_[a];
-    }
+    for (size_t a = 0; a < alive_.size(); ++a) n_samples += sample_count_[a];
     sample_t_.resize(n_samples);
     sample_delta_.resize(n_samples);
     positions_.resize(3 * n_samples);
@@ -179,10 +176,11 @@ class RayPool {
     for (size_t a = 0; a < alive_.size(); ++a) {
       const Ray<float>& ray = rays_[alive_[a]];
       const RayLattice& lattice = lattices_[alive_[a]];
+      const float* params = &sample_param_[a * per_ray];  // ray a's row
       for (int s = 0; s < sample_count_[a]; ++s, ++i) {
-        sample_t_[i] = lattice.T(sample_param_[i]);
-        if (lattice.contracted && sample_param_[i] > lattice.inner) ++stats_.outer_samples;
-        sample_delta_[i] = lattice.Delta(sample_param_[i]);
+        sample_t_[i] = lattice.T(params[s]);
+        if (lattice.contracted && params[s] > lattice.inner) ++stats_.outer_samples;
+        sample_delta_[i] = lattice.Delta(params[s]);
         SamplePosition(ray, sample_t_[i], in_.box, &positions_[3 * i]);
       }
     }
