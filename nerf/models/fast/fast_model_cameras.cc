@@ -28,10 +28,10 @@ bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, s
     say("synthetic scene: its cameras are exact");
     return false;
   }
-  // Refinement costs steps and lets good cameras wander by their gradients' noise, and it pays on
-  // poor poses (docs/EVIDENCE.md); without a way to tell good poses from doubtful ones, auto keeps
-  // them.
-  say("off unless asked (fast.refine_cameras on): it costs held-out PSNR on good poses and pays on poor ones");
+  // Refinement pays on poor poses; on good ones, held from the good-poses check on, it gained
+  // nothing and cost up to 0.1 dB (docs/EVIDENCE.md). No benchmark has shown the pipeline's own
+  // COLMAP poses to need it, so auto keeps the poses.
+  say("off unless asked (fast.refine_cameras on): it gains nothing on good poses and pays on poor ones");
   return false;
 }
 
