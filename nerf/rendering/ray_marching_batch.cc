@@ -136,6 +136,46 @@ __m512i EmptyBlockSizes(const OccupancyGrid::LookupTables& t, __m512i x, __m512i
   return size;
 }
 
+// The cells of the lattice points at `param` of the lanes' rays, as MarchSegment's CellOf; returns
+// the lanes of `lanes` whose point is inside the grid.
+__mmask16 LatticePointCells(const __m512* f, __m512 param, const SamplingBox& box, int res, __mmask16 lanes,
+                            __m512i* cell) {
+  const __m512 t = _mm512_mul_ps(param, f[LaneInputs::kTOfParam]);
+  const __m512 res_f = _mm512_set1_ps(static_cast<float>(res));
+  __mmask16 inside = lanes;
+  for (int k = 0; k < 3; ++k) {
+    const __m512 x = _mm512_fmadd_ps(t, f[LaneInputs::kDirX + k], f[LaneInputs::kOriginX + k]);
+    const __m512 unit =
+        _mm512_div_ps(_mm512_sub_ps(x, _mm512_set1_ps(box.min[k])), _mm512_set1_ps(box.max[k] - box.min[k]));
+    cell[k] = _mm512_cvttps_epi32(_mm512_mul_ps(unit, res_f));
+    inside &= _mm512_cmpge_epi32_mask(cell[k], _mm512_setzero_si512()) &
+              _mm512_cmplt_epi32_mask(cell[k], _mm512_set1_epi32(res));
+  }
+  return inside;
+}
+
+// Lattice points from `param` to the first one past the exit of each lane's empty block (`size`
+// cells per side around `cell`), at least 1, as MarchSegment.
+__m512i PointsToBlockExit(const __m512* f, const __m512i* cell, __m512i size, __m512 param) {
+  __m512 t_exit = f[LaneInputs::kStraightEndT];
+  const __m512i block_mask = _mm512_sub_epi32(_mm512_setzero_si512(), size);  // ~(size - 1)
+  for (int k = 0; k < 3; ++k) {
+    const __m512 dir = f[LaneInputs::kDirX + k];
+    const __mmask16 moves = _mm512_cmp_ps_mask(_mm512_abs_ps(dir), _mm512_set1_ps(1e-12f), _CMP_GE_OQ);
+    const __m512 inv = f[LaneInputs::kInvCellDirX + k];
+    const __m512i first = _mm512_and_si512(cell[k], block_mask);
+    const __mmask16 forward = _mm512_cmp_ps_mask(inv, _mm512_setzero_ps(), _CMP_GT_OQ);
+    const __m512 plane = _mm512_cvtepi32_ps(_mm512_mask_add_epi32(first, forward, first, size));
+    const __m512 candidate = _mm512_mul_ps(_mm512_sub_ps(plane, f[LaneInputs::kCellOriginX + k]), inv);
+    // std::min(t_exit, candidate): candidate only where it is smaller.
+    t_exit = _mm512_mask_mov_ps(t_exit, moves & _mm512_cmp_ps_mask(candidate, t_exit, _CMP_LT_OQ), candidate);
+  }
+  const __m512 points = _mm512_fmadd_ps(_mm512_fmsub_ps(t_exit, f[LaneInputs::kParamPerT], param),
+                                        f[LaneInputs::kInvStep], _mm512_set1_ps(-1e-3f));
+  return _mm512_max_epi32(_mm512_set1_epi32(1),
+                          _mm512_cvttps_epi32(_mm512_roundscale_ps(points, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC)));
+}
+
 // The lowest `count` set bits of mask.
 __mmask16 LowestBits(__mmask16 mask, int count) {
   __mmask16 kept = 0;
@@ -188,13 +228,6 @@ void MarchSegments(const Ray<float>* rays, const RayLattice* lattices, const int
   take_rays(0xffff);
 
   const __m512i max_count = _mm512_set1_epi32(max_samples), one = _mm512_set1_epi32(1);
-  const __m512i res_v = _mm512_set1_epi32(res);
-  const __m512 res_f = _mm512_set1_ps(static_cast<float>(res));
-  const __m512 box_min[3] = {_mm512_set1_ps(box.min[0]), _mm512_set1_ps(box.min[1]), _mm512_set1_ps(box.min[2])};
-  const __m512 extent[3] = {_mm512_set1_ps(box.max[0] - box.min[0]), _mm512_set1_ps(box.max[1] - box.min[1]),
-                            _mm512_set1_ps(box.max[2] - box.min[2])};
-  const __m512 zero = _mm512_setzero_ps(), tiny = _mm512_set1_ps(1e-12f), slack = _mm512_set1_ps(-1e-3f);
-  const __m512i abs_mask = _mm512_set1_epi32(0x7fffffff);
   while (active) {
     const __m512 param = _mm512_fmadd_ps(_mm512_cvtepi32_ps(index), f[LaneInputs::kStep], f[LaneInputs::kFirst]);
     // Done: full, past the lattice's end, or past the straight part (left to MarchSegment).
@@ -214,16 +247,8 @@ void MarchSegments(const Ray<float>* rays, const RayLattice* lattices, const int
       take_rays(done);
       continue;
     }
-    // The lattice point's cell, as MarchSegment's CellOf.
-    const __m512 t = _mm512_mul_ps(param, f[LaneInputs::kTOfParam]);
     __m512i cell[3];
-    __mmask16 inside = active;
-    for (int k = 0; k < 3; ++k) {
-      const __m512 x = _mm512_fmadd_ps(t, f[LaneInputs::kDirX + k], f[LaneInputs::kOriginX + k]);
-      const __m512 unit = _mm512_div_ps(_mm512_sub_ps(x, box_min[k]), extent[k]);
-      cell[k] = _mm512_cvttps_epi32(_mm512_mul_ps(unit, res_f));
-      inside &= _mm512_cmpge_epi32_mask(cell[k], _mm512_setzero_si512()) & _mm512_cmplt_epi32_mask(cell[k], res_v);
-    }
+    const __mmask16 inside = LatticePointCells(f, param, box, res, active, cell);
     const __m512i size = EmptyBlockSizes(tables, cell[0], cell[1], cell[2], inside);
     const __mmask16 occupied = _mm512_mask_cmpeq_epi32_mask(inside, size, _mm512_setzero_si512());
     const __mmask16 empty = inside & ~occupied;
@@ -235,25 +260,8 @@ void MarchSegments(const Ray<float>* rays, const RayLattice* lattices, const int
     count = _mm512_mask_add_epi32(count, occupied, count, one);
     index = _mm512_mask_add_epi32(index, active & ~empty, index, one);
     if (!empty) continue;
-    // Empty: to the first lattice point past the block's exit, as MarchSegment.
-    __m512 t_exit = f[LaneInputs::kStraightEndT];
-    const __m512i block_mask = _mm512_sub_epi32(_mm512_setzero_si512(), size);  // ~(size - 1)
-    for (int k = 0; k < 3; ++k) {
-      const __m512 dir = f[LaneInputs::kDirX + k];
-      const __m512 abs_dir = _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(dir), abs_mask));
-      const __mmask16 moves = _mm512_cmp_ps_mask(abs_dir, tiny, _CMP_GE_OQ);
-      const __m512 inv = f[LaneInputs::kInvCellDirX + k];
-      const __m512i first = _mm512_and_si512(cell[k], block_mask);
-      const __mmask16 forward = _mm512_cmp_ps_mask(inv, zero, _CMP_GT_OQ);
-      const __m512 plane = _mm512_cvtepi32_ps(_mm512_mask_add_epi32(first, forward, first, size));
-      const __m512 candidate = _mm512_mul_ps(_mm512_sub_ps(plane, f[LaneInputs::kCellOriginX + k]), inv);
-      // std::min(t_exit, candidate): candidate only where it is smaller.
-      t_exit = _mm512_mask_mov_ps(t_exit, moves & _mm512_cmp_ps_mask(candidate, t_exit, _CMP_LT_OQ), candidate);
-    }
-    const __m512 points = _mm512_fmadd_ps(_mm512_fmsub_ps(t_exit, f[LaneInputs::kParamPerT], param),
-                                          f[LaneInputs::kInvStep], slack);
-    const __m512i jump = _mm512_max_epi32(
-        one, _mm512_cvttps_epi32(_mm512_roundscale_ps(points, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC)));
+    // Empty: to the first lattice point past the block's exit.
+    const __m512i jump = PointsToBlockExit(f, cell, size, param);
     index = _mm512_mask_add_epi32(index, empty, index, jump);
   }
   // Contracted spaces: the points beyond the unit cube, one ray at a time.
