@@ -34,7 +34,8 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   const auto density = nerf::LayerShapes(layout.density().widths()), colour = nerf::LayerShapes(layout.colour().widths());
   auto both = density;
   both.insert(both.end(), colour.begin(), colour.end());
-  const double marched = t.samples, kept = t.samples - t.occluded, levels = layout.grid().config().levels;
+  const double marched = t.samples, evaluated = t.evaluated, kept = t.samples - t.occluded;
+  const double levels = layout.grid().config().levels;
   const size_t table_bytes = layout.grid().n_params() * sizeof(float);
   const bool bf16 = layout.config().bf16_mlp;
   const nerf::DenseLimit limit_density = nerf::DenseProductLimit(density, bf16),
@@ -50,15 +51,17 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   const double updated = static_cast<double>(std::count_if(grads.begin(), grads.end(), [](float g) { return g != 0.0f; }));
   const double adam_bytes = steps * (4.0 * grads.size() + 24.0 * updated);
   const double stream = nerf::StreamProbeBytesPerSecond(16 * grads.size());
-  const double visibility_flops = marched * nerf::DenseForwardFlops(density);
+  const double visibility_flops = evaluated * nerf::DenseForwardFlops(density);
   const double field_flops = 3 * kept * nerf::DenseForwardFlops(both);
   std::vector<nerf::RooflineRow> rows;
   rows.push_back({"draw rays", t.sample, "-", 0, 0, "", ""});
   rows.push_back({"march", t.march, nerf::StrCat(std::round(marched / 1e6), " M samples"), marched / t.march / 1e6, 0,
                   "M samples/s", ""});
-  rows.push_back({"hash encoding", t.encode, Giga(marched * levels * 8, "lookups"), marched * levels * 8 / t.encode / 1e9,
+  rows.push_back({"hash encoding", t.encode, Giga(evaluated * levels * 8, "lookups"),
+                  evaluated * levels * 8 / t.encode / 1e9,
                   gather / 1e9, "G lookups/s", "random gather, cache-resident 1 MiB table"});
-  rows.push_back({"density MLP, all samples", t.visibility, Giga(visibility_flops, "FLOP"), visibility_flops / t.visibility / 1e9,
+  rows.push_back({"density MLP, evaluated samples", t.visibility, Giga(visibility_flops, "FLOP"),
+                  visibility_flops / t.visibility / 1e9,
                   limit_density.gflops, "GFLOP/s", limit_density.name});
   rows.push_back({"loss + MLPs fwd/bwd, kept samples", t.field, Giga(field_flops, "FLOP"), field_flops / t.field / 1e9,
                   limit_both.gflops, "GFLOP/s", limit_both.name});
@@ -117,7 +120,9 @@ int main(int argc, char** argv) {
               "cameras %.2f adam %.2f occupancy %.2f\n",
               load_seconds, train_seconds, t.sample, t.march, t.encode, t.visibility, t.field, t.hash_backward, t.cameras,
               t.adam, t.occupancy);
-  std::printf("%.2f M samples/s (training, all stages)\n", t.samples / train_seconds / 1e6);
+  std::printf("%.2f M samples/s (training, all stages); %.1f %% of the marched samples evaluated, %.1f %% kept\n",
+              t.samples / train_seconds / 1e6, 100 * t.evaluated / t.samples,
+              100 * (t.samples - t.occluded) / t.samples);
   std::printf("\nRoofline of the training steps (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
               nerf::RooflineTable(TrainingRoofline(model, steps)).c_str());
   const int n_test = argc > 4 ? std::stoi(argv[4]) : 3;

@@ -129,45 +129,59 @@ void FastModel::UpdateOccupancy() {
   ++occupancy_updates_;
 }
 
-size_t FastModel::DropOccludedSamples() {
-  FastSamples& s = samples_;
-  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
-  // Densities of every marched sample (density MLP only), in chunks of samples.
-  const size_t total = s.n_samples();
-  densities_.resize(total);
+void FastModel::EvaluateWave(const uint32_t* wave, size_t n, float* features, float* densities,
+                             double* encode_seconds) {
+  const double start = Now();
+  const int dims = layout_.grid().config().output_dims();
+  wave_positions_.resize(3 * n);
+  // The hash features: each thread's half, level by level within each chunk.
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)
+    for (size_t k = 0; k < n; ++k) std::copy_n(&samples_.positions[3 * wave[k]], 3, &wave_positions_[3 * k]);
+    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
+    const size_t first = n * thread / n_threads, last = n * (thread + 1) / n_threads;
+    for (size_t c0 = first; c0 < last; c0 += kGridChunkSamples) {
+      const size_t count = std::min(kGridChunkSamples, last - c0);
+      layout_.grid().Forward(params_.data(), &wave_positions_[3 * c0], count, features + dims * c0);
+      field_.WeighLevels(features + dims * c0, count);
+    }
+  }
+  *encode_seconds += Now() - start;
+  // The densities: the density MLP only, in chunks of samples.
   const size_t chunk = 4096;
-  const int n_chunks = static_cast<int>((total + chunk - 1) / chunk);
+  const int n_chunks = static_cast<int>((n + chunk - 1) / chunk);
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
 #pragma omp for schedule(dynamic)
     for (int c = 0; c < n_chunks; ++c) {
-      const size_t s0 = c * chunk, count = std::min(chunk, total - s0);
+      const size_t s0 = c * chunk, count = std::min(chunk, n - s0);
       state.raw.resize(4 * count);
-      state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(&features_[dims * s0], dims, count);
+      state.ctx.features = Eigen::Map<const FastField<float>::Matrix>(features + dims * s0, dims, count);
       field_.ForwardFromFeatures(params_.data(), nullptr, count, &state.ctx, state.raw.data(), FieldPass::kInference);
-      for (size_t k = 0; k < count; ++k) densities_[s0 + k] = state.raw[4 * k + 3];
+      for (size_t k = 0; k < count; ++k) densities[s0 + k] = state.raw[4 * k + 3];
     }
   }
-  // Per ray, the samples up to the one after which less than min_transmittance of the light is left:
-  // exactly the samples rendering composites.
-  std::vector<int> visible(n_rays);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (int r = 0; r < n_rays; ++r) {
-    float transmittance = 1.0f;
-    int n = 0;
-    while (n < s.counts[r] && transmittance >= config_.min_transmittance) {
-      const size_t i = s.offsets[r] + n;
-      transmittance = CompositeSample(transmittance, densities_[i], s.deltas[i]).transmittance;
-      ++n;
-    }
-    visible[r] = n;
-  }
+}
+
+size_t FastModel::EncodeVisibleSamples(double* encode_seconds) {
+  FastSamples& s = samples_;
+  const int n_rays = s.n_rays(), dims = layout_.grid().config().output_dims();
+  features_.resize(static_cast<size_t>(dims) * s.n_samples());  // in the order evaluated
+  size_t evaluated = 0;
+  auto wave_densities = [&](const uint32_t* wave, size_t n, float* densities) {
+    EvaluateWave(wave, n, &features_[dims * evaluated], densities, encode_seconds);
+    evaluated += n;
+  };
+  const OccludedSampleCut cut = CutOccludedSamples(s.counts, s.offsets, s.deltas.data(),
+                                                   static_cast<float>(config_.min_transmittance),
+                                                   kFirstWaveSamples, wave_densities);
+  last_evaluated_ = cut.evaluated;
   std::vector<size_t> visible_offsets(n_rays + 1, 0);
-  for (int r = 0; r < n_rays; ++r) visible_offsets[r + 1] = visible_offsets[r] + visible[r];
+  for (int r = 0; r < n_rays; ++r) visible_offsets[r + 1] = visible_offsets[r] + cut.visible[r];
   const size_t kept = visible_offsets[n_rays];
-  if (kept == total) return kept;
-  // Gather the visible samples into the spare buffers, then swap them in.
+  // Gather the visible samples, ray by ray, into the spare buffers, then swap them in.
   spare_t_.resize(kept);
   spare_deltas_.resize(kept);
   spare_positions_.resize(3 * kept);
@@ -175,19 +189,24 @@ size_t FastModel::DropOccludedSamples() {
   spare_features_.resize(static_cast<size_t>(dims) * kept);
 #pragma omp parallel for schedule(dynamic, 256)
   for (int r = 0; r < n_rays; ++r) {
-    const size_t from = s.offsets[r], to = visible_offsets[r], n = visible[r];
+    const size_t from = s.offsets[r], to = visible_offsets[r], n = cut.visible[r];
     std::copy_n(&s.t[from], n, &spare_t_[to]);
     std::copy_n(&s.deltas[from], n, &spare_deltas_[to]);
     std::copy_n(&s.positions[3 * from], 3 * n, &spare_positions_[3 * to]);
     std::copy_n(&s.directions[3 * from], 3 * n, &spare_directions_[3 * to]);
-    std::copy_n(&features_[dims * from], dims * n, &spare_features_[dims * to]);
+    // A ray's samples have consecutive slots within each wave: copied a wave's run at a time.
+    for (size_t k = 0, run; k < n; k += run) {
+      const size_t slot = cut.slot[from + k];
+      for (run = 1; k + run < n && cut.slot[from + k + run] == slot + run;) ++run;
+      std::copy_n(&features_[dims * slot], dims * run, &spare_features_[dims * (to + k)]);
+    }
   }
   s.t.swap(spare_t_);
   s.deltas.swap(spare_deltas_);
   s.positions.swap(spare_positions_);
   s.directions.swap(spare_directions_);
   features_.swap(spare_features_);
-  s.counts.assign(visible.begin(), visible.end());
+  s.counts.assign(cut.visible.begin(), cut.visible.end());
   s.offsets.assign(visible_offsets.begin(), visible_offsets.end());
   return kept;
 }
@@ -266,23 +285,6 @@ int FastModel::MarchSamples(int n_rays) {
     }
   }
   return n_rays;
-}
-
-void FastModel::EncodeSamples() {
-  const int dims = layout_.grid().config().output_dims();
-  const size_t total = samples_.n_samples();
-  features_.resize(static_cast<size_t>(dims) * total);
-  // Each thread's half, level by level within each chunk.
-#pragma omp parallel
-  {
-    const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
-    const size_t first = total * thread / n_threads, last = total * (thread + 1) / n_threads;
-    for (size_t c0 = first; c0 < last; c0 += kGridChunkSamples) {
-      const size_t count = std::min(kGridChunkSamples, last - c0);
-      layout_.grid().Forward(params_.data(), &samples_.positions[3 * c0], count, &features_[dims * c0]);
-      field_.WeighLevels(&features_[dims * c0], count);
-    }
-  }
 }
 
 void FastModel::SetDistortionTerm(bool on) {
@@ -392,13 +394,15 @@ StepStats FastModel::Step() {
   lap(&timings_.sample);
   const int n_rays = MarchSamples(drawn_rays);
   lap(&timings_.march);
-  EncodeSamples();
-  lap(&timings_.encode);
   const size_t marched = samples_.n_samples();
-  const size_t total = DropOccludedSamples();  // from here on, the visible samples
+  double encode_seconds = 0;
+  const size_t total = EncodeVisibleSamples(&encode_seconds);  // from here on, the visible samples
   SetDistortionTerm(distortion_weight_ > 0 && adam_.step() >= config_.distortion_start_step);
   lap(&timings_.visibility);
+  timings_.visibility -= encode_seconds;
+  timings_.encode += encode_seconds;
   timings_.samples += marched;
+  timings_.evaluated += last_evaluated_;
   timings_.occluded += marched - total;
   last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
   const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
@@ -426,9 +430,9 @@ StepStats FastModel::Step() {
   if (cameras_) stats.camera_correction_deg = MeanRotationCorrectionDeg(*cameras_);
   lap(&timings_.adam);
 
-  // Rays per step follow the cost of each ray: its visible samples, and half of its occluded ones
-  // (those are marched, encoded and take the density MLP, but none of the rest).
-  const double cost_per_ray = std::max(1.0, (total + 0.5 * (marched - total)) / n_rays);
+  // Rays per step follow the cost of each ray: its visible samples, and half of the occluded ones
+  // whose density was evaluated (those are encoded and take the density MLP, but none of the rest).
+  const double cost_per_ray = std::max(1.0, (total + 0.5 * (last_evaluated_ - total)) / n_rays);
   mean_samples_per_ray_ = static_cast<double>(marched) / n_rays;
   batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / cost_per_ray), 256, config_.max_batch_rays);
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();

@@ -2,12 +2,13 @@
 // same rays, compositing kernels, loss and Adam as the seed model.
 //
 // Training step (Step, in stages): draw rays -> march each through occupied cells of the sampling
-// box with a fixed step (jittered per ray) -> hash encoding of all samples -> drop the samples
-// behind opaque ones -> loss and MLP reverse pass in chunks of rays on both cores (nerf/models/fast/fast_loss.h,
-// per-thread gradient buffers) -> hash-table scatter split by level across threads -> Adam (sparse
-// on the tables). The number of rays per step adapts so that a step holds about `batch_samples`
-// samples. Rendering (nerf/models/fast/fast_render.cc) marches a pool of live rays, topped up tile by tile, in
-// waves of a few samples per ray, with early ray termination.
+// box with a fixed step (jittered per ray) -> hash encoding and densities in waves along the rays,
+// each ray cut behind its opaque point (occluded_samples.h) -> loss and MLP reverse pass in chunks
+// of rays on both cores (nerf/models/fast/fast_loss.h, per-thread gradient buffers) -> hash-table
+// scatter split by level across threads -> Adam (sparse on the tables). The number of rays per step
+// adapts so that a step costs about `batch_samples` samples (its visible ones and half the occluded
+// ones evaluated). Rendering (nerf/models/fast/fast_render.cc) marches a pool of live rays, topped
+// up tile by tile, in waves of a few samples per ray, with early ray termination.
 #ifndef NERF_MODELS_FAST_FAST_MODEL_H_
 #define NERF_MODELS_FAST_FAST_MODEL_H_
 
@@ -22,6 +23,7 @@
 #include "nerf/models/fast/camera_gradient.h"
 #include "nerf/models/fast/fast_field.h"
 #include "nerf/models/fast/fast_loss.h"
+#include "nerf/models/fast/occluded_samples.h"
 #include "nerf/models/model.h"
 #include "nerf/optim/adam.h"
 #include "nerf/rendering/occupancy_grid.h"
@@ -41,7 +43,10 @@ struct FastModelConfig {
   // times coarser than inside it (the background is seen at a fraction of the subject's detail).
   double outer_lattice_scale = 4;
   int max_samples_per_ray = 1024;
-  int batch_samples = 1 << 18;     // target samples per training step
+  // Target cost of a training step, in samples (the rays per step adapt: a ray costs its visible
+  // samples and half of its occluded ones that were evaluated). Lego, 10 minutes: 2^17 scored above
+  // both 2^18 (fewer, larger steps) and 2^16 (docs/EVIDENCE.md).
+  int batch_samples = 1 << 17;
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
   double learning_rate = 1e-2;
@@ -118,7 +123,8 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("outer_lattice_scale", &c->outer_lattice_scale, 1, 64,
            "360 scenes: how much coarser the lattice is beyond the unit cube");
   v.Number("max_samples_per_ray", &c->max_samples_per_ray, 1, 1 << 16, "samples per ray at most");
-  v.Number("batch_samples", &c->batch_samples, 1024, 1 << 24, "samples per training step (the rays per step adapt)");
+  v.Number("batch_samples", &c->batch_samples, 1024, 1 << 24,
+           "a training step's cost in samples: visible ones, half the occluded ones evaluated (rays adapt)");
   v.Number("initial_batch_rays", &c->initial_batch_rays, 1, 1 << 20, "rays of the first step");
   v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
@@ -170,13 +176,14 @@ SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& c
 // Wall-clock seconds per stage of the training steps so far (both cores), for profiling.
 struct FastStepTimings {
   double sample = 0, march = 0, adam = 0, occupancy = 0;
-  double encode = 0;         // the hash encoding of every marched sample
-  double visibility = 0;     // the density MLP on every marched sample, and the cut behind opaque ones
+  double encode = 0;         // the hash encoding of the evaluated samples
+  double visibility = 0;     // the density MLP on the evaluated samples, and the cut behind opaque ones
   double field = 0;          // loss and the MLPs' forward and reverse passes on the kept samples, summed
   double hash_backward = 0;  // the tables' scatter
   double cameras = 0;  // camera refinement: corrected rays and the cameras' reverse pass
-  double samples = 0;  // samples processed
-  double occluded = 0;  // of those, samples behind transmittance min_transmittance (rendering skips them)
+  double samples = 0;  // samples marched
+  double evaluated = 0;  // of those, samples encoded and given a density (CutOccludedSamples)
+  double occluded = 0;  // of the marched, samples behind transmittance min_transmittance (rendering skips them)
 };
 
 // What one rendered image cost (summed over both cores' threads for the seconds).
@@ -273,13 +280,18 @@ class FastModel : public TrainableModel {
   }
   // The stages of Step, in order. DrawRays: the step's rays, their jitter, backgrounds and targets;
   // returns the count. MarchSamples: their samples in occupied cells (the rays past about twice
-  // batch_samples are left out); returns the rays kept. EncodeSamples: the samples' hash features.
+  // batch_samples are left out); returns the rays kept.
   int DrawRays();
   int MarchSamples(int n_rays);
-  void EncodeSamples();
   // Drops, per ray, the samples behind the point where less than min_transmittance of its light is
-  // left (as rendering stops there), before the MLPs and the reverse pass. Returns the samples kept.
-  size_t DropOccludedSamples();
+  // left (as rendering stops there), before the colour MLP and the reverse pass, and gives the rest
+  // their hash features. The densities that decide it are evaluated in waves along the rays
+  // (CutOccludedSamples), so most samples behind a surface are never encoded. Returns the samples
+  // kept; adds the seconds spent in the hash encoding to *encode_seconds.
+  size_t EncodeVisibleSamples(double* encode_seconds);
+  // One wave of it: the hash features of the n samples wave[0..n) into features (dims each, in
+  // that order) and their densities.
+  void EvaluateWave(const uint32_t* wave, size_t n, float* features, float* densities, double* encode_seconds);
   // The distortion loss's per-sample distances for this step, or none when it is off.
   void SetDistortionTerm(bool on);
   // The loss terms (nerf/models/fast/fast_loss.h) in chunks of rays on both cores; MLP gradients into grads_,
@@ -336,7 +348,10 @@ class FastModel : public TrainableModel {
   // the box), the lattice index reached, its slot (the ray's own index).
   std::vector<RayLattice> lattices_;
   std::vector<int> march_indices_, march_slots_;
-  std::vector<float> features_, d_features_, densities_;
+  // The first wave of CutOccludedSamples: lego's lit rays keep a few samples each.
+  static constexpr int kFirstWaveSamples = 8;
+  std::vector<float> features_, d_features_, wave_positions_;
+  size_t last_evaluated_ = 0;  // last step: samples whose density was evaluated
   std::vector<float> spare_t_, spare_deltas_, spare_positions_, spare_directions_, spare_features_;
   // Camera refinement: the corrections of the training views (null when off), each view's slot in
   // them (-1: not refined), and per step d L / d SH(view direction) per ray and d L / d positions.

@@ -183,8 +183,8 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
     DrawRays();
     CorrectRays(fitted);
     MarchSamples(batch_rays_);
-    EncodeSamples();
-    DropOccludedSamples();
+    double encode_seconds = 0;
+    EncodeVisibleSamples(&encode_seconds);
     SetDistortionTerm(false);
     LossAndMlpBackward(/*with_view_gradient=*/true, /*with_param_gradient=*/false);
     if (!CameraBackward(&fitted)) break;
