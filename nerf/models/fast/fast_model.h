@@ -261,6 +261,9 @@ class FastModel : public TrainableModel {
   // CameraRefinementOptions::good_poses_check_step: after a camera step, whether the corrections
   // are zeroed and held for good poses now; and whether they are held at this step.
   bool GoodPosesResetDue(double correction_deg) const;
+  // After a step that refined the cameras: starts the field over, or zeroes and holds the
+  // corrections for good poses, when due; says which in stats->event.
+  void SettleCameras(StepStats* stats);
   bool CamerasHeldForGoodPoses() const;
   // The field's learning-rate progress: the run's, or after a restart the fraction of what was
   // left at the restart, so that the restarted field gets the whole schedule in that time.

@@ -198,4 +198,23 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
   return CorrectedPose(scene_->views[view].world_from_cam, p);
 }
 
+void FastModel::SettleCameras(StepStats* stats) {
+  if (FieldRestartDue(stats->camera_correction_deg)) {
+    RestartField(stats->camera_correction_deg);
+    stats->event = StrCat("the cameras moved ", stats->camera_correction_deg,
+                          " deg on average and settled: the field starts over on the corrected poses "
+                          "(fast.cameras.restart_field_deg)");
+  } else if (GoodPosesResetDue(stats->camera_correction_deg)) {
+    cameras_->Reset();
+    good_poses_reset_ = true;
+    stats->event = StrCat("the cameras moved only ", stats->camera_correction_deg, " deg on average by step ",
+                          adam_.step(), ": taken for good poses, their corrections are zeroed and held ",
+                          config_.cameras.good_poses_resume_step == 0
+                              ? std::string("for the rest of the run")
+                              : StrCat("until step ", config_.cameras.good_poses_resume_step),
+                          " (fast.cameras.good_poses_deg)");
+    stats->camera_correction_deg = 0;
+  }
+}
+
 }  // namespace nerf
