@@ -37,13 +37,16 @@ class RayBatchSampler {
   void Sample(int n_rays, int64_t step, RayBatch* batch);
 
  private:
-  uint64_t NextShuffledRay();
+  // The next n rays of the shuffled epochs, as (view << 32) | pixel codes.
+  void NextShuffledRays(int n, std::vector<uint64_t>* codes);
   const PreparedScene* scene_;
   RayBatchOptions options_;
   std::vector<int> train_views_;
   RandomStream rng_;
   std::vector<uint64_t> all_rays_;  // (view << 32) | pixel
   size_t next_ray_ = 0;
+  std::vector<size_t> picks_;    // NextShuffledRays' scratch
+  std::vector<uint64_t> codes_;  // Sample's scratch
   std::vector<uint32_t> pixel_pool_;
   uint64_t next_id_ = 0;
 };

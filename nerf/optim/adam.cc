@@ -1,10 +1,9 @@
 #include "nerf/optim/adam.h"
 
-#include <algorithm>
-
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace nerf {
@@ -29,6 +28,22 @@ void Adam::Reset() {
   std::fill(v_.begin(), v_.end(), 0.0f);
   step_ = 0;
 }
+
+namespace {
+
+// Whether the n values are all +0 or -0, as integer arithmetic that the compiler vectorises: Eigen's
+// (g == 0).all() compiles to one compare and branch per value, a fifth of Adam's time on lego.
+bool AllZero(const float* values, size_t n) {
+  uint32_t bits_set = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t bits;
+    std::memcpy(&bits, values + i, sizeof(bits));
+    bits_set |= bits & 0x7FFFFFFFu;  // the sign bit left out: -0 == 0
+  }
+  return bits_set == 0;
+}
+
+}  // namespace
 
 void Adam::Step(double learning_rate, const float* grads, float* params) {
   ++step_;
@@ -62,8 +77,8 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
       }
       continue;
     }
+    if (sparse && AllZero(grads + begin, kBlock)) continue;
     const Eigen::Map<const Block> g(grads + begin);
-    if (sparse && (g == 0.0f).all()) continue;
     Eigen::Map<Block> m(m_.data() + begin), v(v_.data() + begin), p(params + begin);
     const Block m_new = b1 * m + one_minus_b1 * g;
     const Block v_new = b2 * v + (one_minus_b2 * g) * g;

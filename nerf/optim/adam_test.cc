@@ -62,6 +62,7 @@ TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
     for (size_t i = 0; i < n; ++i) {
       if ((i * 7 + step) % 5 != 0 && !(i >= 256 && i < 320)) grads[i] = 0.1f * std::sin(0.37f * i + step);
     }
+    grads[260] = -0.0f;  // a zero gradient too
     adam.Step(1e-2, grads.data(), params.data());
     const double c1 = 1 - std::pow(0.9, step), c2 = 1 - std::pow(0.99, step);
     for (size_t i = 0; i < n; ++i) {
@@ -77,6 +78,7 @@ TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
   }
   // A whole block (256..319) of zero gradients inside the range, and zeros outside it.
   EXPECT_EQ(params[300], initial[300]);
+  EXPECT_EQ(params[260], initial[260]);
   EXPECT_EQ(adam.first_moment()[300], 0.0f);
   EXPECT_NE(adam.first_moment()[0], 0.0f);
 }

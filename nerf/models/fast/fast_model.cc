@@ -224,6 +224,7 @@ int FastModel::DrawRays() {
   jitter_.resize(n_rays);
   samples_.backgrounds.assign(composite_on_background ? 3 * n_rays : 0, 1.0f);
   samples_.targets.assign(batch_.targets.begin(), batch_.targets.end());
+#pragma omp parallel for schedule(static)
   for (int r = 0; r < n_rays; ++r) {
     RandomStream random(config_.seed, batch_.ray_ids[r]);
     jitter_[r] = random.Uniform();
