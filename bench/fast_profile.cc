@@ -37,7 +37,7 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   const double marched = t.samples, evaluated = t.evaluated, kept = t.samples - t.occluded;
   const double levels = layout.grid().config().levels;
   const size_t table_bytes = layout.grid().n_params() * sizeof(float);
-  const bool bf16 = layout.config().bf16_mlp;
+  const bool bf16 = nerf::MlpPrecision(layout.config()) == nerf::DensePrecision::kBf16;
   const nerf::DenseLimit limit_density = nerf::DenseProductLimit(density, bf16),
                          limit_both = nerf::DenseProductLimit(both, bf16);
   const double gemm_peak = nerf::GemmProbeGflops({{1024, 1024}}, 1024);
@@ -72,7 +72,8 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
                   "streaming copy"});
   rows.push_back({"occupancy updates", t.occupancy, "-", 0, 0, "", ""});
   if (t.cameras > 0) rows.push_back({"cameras", t.cameras, "-", 0, 0, "", ""});
-  std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; bf16 products (fast.bf16_mlp) run on %s\n", gemm_peak,
+  std::printf("fp32 GEMM peak (Eigen, 1024^3): %.0f GFLOP/s; MLP products in %s (bf16 runs on %s here)\n", gemm_peak,
+              nerf::MlpPrecision(model.layout().config()) == nerf::DensePrecision::kBf16 ? "bf16" : "fp32",
               nerf::DenseBf16BackendName(nerf::ActiveDenseBf16Backend()));
   std::printf("random gather / read-modify-write over the whole %zu MiB table (the floor): %.3f / %.3f G per s\n",
               table_bytes >> 20, nerf::GatherProbeRate(table_bytes) / 1e9, nerf::ScatterProbeRate(table_bytes) / 1e9);
@@ -102,7 +103,7 @@ int main(int argc, char** argv) {
   if (const char* d = std::getenv("DISTORTION")) {
     config.distortion_weight = config.distortion_weight_ndc = std::stod(d);
   }
-  if (const char* b = std::getenv("BF16")) config.field.bf16_mlp = std::stoi(b) != 0;
+  if (const char* b = std::getenv("BF16")) config.field.mlp_precision = std::stoi(b) != 0 ? "bf16" : "fp32";
   if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);

@@ -53,7 +53,7 @@ void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("MIN_W")) config->fast.max_skipped_colour_weight = std::stod(v);
   if (const char* v = std::getenv("RENDER_FACTOR")) config->fast.render_occupancy_factor = std::stoi(v);
   if (const char* v = std::getenv("RENDER_POINTS")) config->fast.render_occupancy_points = std::stoi(v);
-  if (const char* v = std::getenv("BF16")) config->fast.field.bf16_mlp = std::stoi(v) != 0;
+  if (const char* v = std::getenv("BF16")) config->fast.field.mlp_precision = std::stoi(v) != 0 ? "bf16" : "fp32";
   if (const char* v = std::getenv("NDC_STEPS")) config->fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config->fast.occupancy.opacity_threshold = std::stod(v);
   if (const char* v = std::getenv("OUTER")) config->fast.outer_lattice_scale = std::stod(v);
@@ -113,7 +113,7 @@ std::vector<nerf::RooflineRow> RenderRoofline(const nerf::FastModel& fast, const
   // is the rate over the threads.
   // Lookups at the rate of a cache-resident table: the grid's coarse levels are small and a cell's
   // corners share cache lines, so a uniform probe over the whole table would bound it from below.
-  const bool bf16 = layout.config().bf16_mlp;
+  const bool bf16 = nerf::MlpPrecision(layout.config()) == nerf::DensePrecision::kBf16;
   const nerf::DenseLimit density_limit = nerf::DenseProductLimit(density, bf16),
                          colour_limit = nerf::DenseProductLimit(colour, bf16);
   const double bound = threads * (lookups / nerf::GatherProbeRate(1 << 20) +

@@ -10,5 +10,6 @@ add_executable(nerf main.cc)
 target_link_libraries(nerf PRIVATE nerf_pipeline CLI11::CLI11)
 set_target_properties(nerf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
-nerf_add_test(pipeline_test SOURCES config_test.cc image_metrics_test.cc heldout_eval_test.cc camera_export_test.cc
+nerf_add_test(pipeline_test SOURCES config_test.cc session_test.cc image_metrics_test.cc heldout_eval_test.cc
+                                     camera_export_test.cc
               LIBS nerf_pipeline)

@@ -100,7 +100,8 @@ TEST(OptionRegistry, CommandLineTextSetsNestedKeysAndNamesTheFlagInErrors) {
                      "--set fast.grid.levels=100: fast.grid.levels: 100 is out of range [1, 32]");
   EXPECT_INPUT_ERROR(ApplyOptionText("steps", "2.5", "--steps 2.5", &config), "steps: expected an integer");
   EXPECT_INPUT_ERROR(ApplyOptionText("bf16", "yes", "--set", &config), "unknown option 'bf16'");
-  EXPECT_INPUT_ERROR(ApplyOptionText("fast.bf16_mlp", "yes", "--set", &config), "expected true or false");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.random_background", "yes", "--set", &config), "expected true or false");
+  EXPECT_INPUT_ERROR(ApplyOptionText("fast.mlp_precision", "fp16", "--set", &config), "expected auto, bf16 or fp32");
 }
 
 TEST(ScenePresets, SeedModelGetsNerfPytorchSettingsPerFormatRecordedWithTheirReason) {

@@ -87,6 +87,21 @@ void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string
                           differences, ". Give --allow-other-scene to use it anyway."));
 }
 
+namespace {
+
+// Options that checkpoints of earlier versions hold under another key or type, in today's form.
+void UpgradeCheckpointConfig(json* config) {
+  if (!config->is_object() || !config->contains("fast")) return;
+  json& fast = (*config)["fast"];
+  // fast.bf16_mlp (true or false) became fast.mlp_precision (auto, bf16 or fp32).
+  if (fast.is_object() && fast.contains("bf16_mlp") && fast["bf16_mlp"].is_boolean()) {
+    fast["mlp_precision"] = fast["bf16_mlp"].get<bool>() ? "bf16" : "fp32";
+    fast.erase("bf16_mlp");
+  }
+}
+
+}  // namespace
+
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
   json meta;
   try {
@@ -96,6 +111,7 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
   }
   CheckInput(meta.is_object() && meta.contains("config") && meta.contains("data"), path,
              "checkpoint configuration lacks 'config' or 'data'");
+  UpgradeCheckpointConfig(&meta["config"]);
   CheckpointInfo info;
   ApplyConfigJson(meta["config"], StrCat(path, " config"), &info.config);
   info.data_dir = meta["data"].get<std::string>();
@@ -129,9 +145,22 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
                                              : "opaque photos: any transparency left on a ray costs loss, so rays become opaque")
                               : (p.space.contracted ? "the contracted space holds the photos' real background out to infinity"
                                                     : "set by option")});
+    std::string precision_reason;
+    const bool bf16 = ResolveMlpPrecision(config.fast.field, &precision_reason) == DensePrecision::kBf16;
+    choices.push_back({"mlp_precision", bf16 ? "bf16 products, fp32 sums" : "fp32", precision_reason});
     std::string camera_reason;
     const bool refine = RefinesCameras(config.fast, p, &camera_reason);
     choices.push_back({"camera_refinement", refine ? "on" : "off", camera_reason});
+    const double decay_ksteps = config.fast.lrate_decay_for(p.space);
+    const std::string anneal = StrCat(config.fast.learning_rate, ", x", config.fast.budget_decay, " over the budget");
+    choices.push_back(
+        decay_ksteps > 0
+            ? SetupChoice{"learning_rate", "step decay + anneal",
+                          StrCat(anneal, " and 10x down per ", decay_ksteps, "k steps (fast.lrate_decay",
+                                 p.space.contracted ? "_360)" : ")")}
+            : SetupChoice{"learning_rate", "anneal only",
+                          StrCat(anneal, "; 360 scenes have no step decay (fast.lrate_decay_360 0): their PSNR "
+                                         "still climbs at the budget's end")});
     const double distortion = config.fast.distortion_weight_for(p.space);
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),

@@ -2,6 +2,6 @@ add_library(nerf_fast fast_field.cc fast_model.cc fast_model_state.cc fast_model
 target_link_libraries(nerf_fast PUBLIC nerf_model nerf_rendering nerf_networks)
 
 nerf_add_test(nerf_fast_test
-  SOURCES fast_field_test.cc fast_render_test.cc camera_gradient_test.cc fast_training_test.cc
+  SOURCES fast_field_test.cc fast_model_test.cc fast_render_test.cc camera_gradient_test.cc fast_training_test.cc
           fast_training_360_test.cc camera_training_test.cc occluded_samples_test.cc
   LIBS nerf_fast)

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <string>
 #include <vector>
 
 #include "nerf/core/jet_eval.h"
@@ -38,9 +39,12 @@ struct FastFieldConfig {
   int density_outputs = 16;    // density logit + 15 geometry features
   int colour_hidden = 64;      // hidden width of the colour MLP
   int colour_hidden_layers = 2;
-  // Both MLPs' products in bfloat16 with fp32 sums (nerf/networks/dense_kernels.h), forward and backward,
-  // as instant-ngp trains them in fp16: more steps in a budget, no loss of PSNR (docs/EVIDENCE.md).
-  bool bf16_mlp = true;
+  // Precision of both MLPs' products, forward and backward (nerf/networks/dense_kernels.h). bf16:
+  // factors rounded to bfloat16, products summed in fp32, as instant-ngp trains in fp16: more steps
+  // in a budget and no loss of PSNR where the CPU multiplies bf16 (AVX512-BF16, AMX). Without those
+  // instructions the rounding is emulated and bf16 trains slower than fp32 (docs/EVIDENCE.md), so
+  // auto takes bf16 only where they exist (ResolveMlpPrecision).
+  std::string mlp_precision = "auto";
   void Check() const;  // throws InputError naming the option
 };
 
@@ -53,7 +57,8 @@ void VisitOptions(V& v, FastFieldConfig* c) {
            "density MLP outputs: the density logit and geometry features for the colour MLP");
   v.Number("colour_hidden", &c->colour_hidden, 1, 1024, "hidden width of the colour MLP");
   v.Number("colour_hidden_layers", &c->colour_hidden_layers, 0, 16, "hidden layers of the colour MLP");
-  v.Flag("bf16_mlp", &c->bf16_mlp, "both MLPs' products in bfloat16 with fp32 sums, forward and backward");
+  v.Choice("mlp_precision", &c->mlp_precision, {"auto", "bf16", "fp32"},
+           "both MLPs' products: bf16 (fp32 sums) or fp32; auto: bf16 where the CPU has bf16 instructions");
 }
 
 class FastFieldLayout {
@@ -86,9 +91,10 @@ class FastFieldLayout {
 
 void InitializeFastField(const FastFieldLayout& layout, uint64_t seed, float* params);
 
-inline DensePrecision MlpPrecision(const FastFieldConfig& config) {
-  return config.bf16_mlp ? DensePrecision::kBf16 : DensePrecision::kFp32;
-}
+// What config.mlp_precision comes to on this machine, and why (for the setup report): auto is
+// bf16 where its products run on bf16 instructions (ActiveDenseBf16Backend), fp32 elsewhere.
+DensePrecision ResolveMlpPrecision(const FastFieldConfig& config, std::string* reason = nullptr);
+inline DensePrecision MlpPrecision(const FastFieldConfig& config) { return ResolveMlpPrecision(config); }
 
 // What a FastField forward is for. kTraining keeps in the context what Backward needs; kInference
 // (rendering, the occupancy grids, the dropping of occluded samples) keeps only the density MLP's

@@ -155,8 +155,8 @@ TEST(FastField, BackwardMatchesJetsAndFiniteDifferences) {
 }
 
 // The float path that training and rendering run (nerf/networks/dense_kernels.h) against the checked
-// double one: to float precision with fp32 products; with bf16 products (the default, whose
-// kernels are checked against their rounding definition in dense_kernels_test.cc) to the few
+// double one: to float precision with fp32 products; with bf16 products (the default where the CPU
+// multiplies bf16; the kernels are checked against their rounding definition in dense_kernels_test.cc) to the few
 // 2^-8 relative roundings that a term of this tiny field's sums goes through.
 TEST(FastField, FloatPathMatchesTheDoubleOne) {
   const TinyFieldProblem problem;
@@ -164,7 +164,7 @@ TEST(FastField, FloatPathMatchesTheDoubleOne) {
   for (const bool bf16 : {false, true}) {
     SCOPED_TRACE(bf16 ? "bf16 products" : "fp32 products");
     FastFieldConfig config_f = TinyField();
-    config_f.bf16_mlp = bf16;
+    config_f.mlp_precision = bf16 ? "bf16" : "fp32";
     const FastFieldLayout layout_f(config_f);
     const double output_tolerance = bf16 ? 3e-2 : 1e-5, grad_tolerance = bf16 ? 5e-2 : 1e-4;
     const double floor = bf16 ? 3e-2 : 1e-3;

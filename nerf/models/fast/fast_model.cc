@@ -115,6 +115,13 @@ bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScen
   return config.random_background_opaque && !scene.space.contracted;
 }
 
+double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress) {
+  const double decay_ksteps = config.lrate_decay_for(space);
+  const double stepped =
+      decay_ksteps > 0 ? DecayedLearningRate(config.learning_rate, decay_ksteps, step) : config.learning_rate;
+  return stepped * std::pow(config.budget_decay, progress);
+}
+
 bool FastModel::TrainsOnRandomBackgrounds() const { return nerf::TrainsOnRandomBackgrounds(config_, *scene_); }
 
 void FastModel::UpdateOccupancy() {
@@ -213,7 +220,9 @@ size_t FastModel::EncodeVisibleSamples(double* encode_seconds) {
 
 int FastModel::DrawRays() {
   if (!sampler_) {
-    sampler_ = std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed});
+    RayBatchOptions options;
+    options.seed = config_.seed;
+    sampler_ = std::make_unique<RayBatchSampler>(scene_, options);
   }
   const int n_rays = batch_rays_;
   sampler_->Sample(n_rays, step(), &batch_);
@@ -417,8 +426,7 @@ StepStats FastModel::Step() {
   stats.loss = terms.squared_error / (3.0 * n_rays);
   mean_distortion_ = terms.distortion / n_rays;
   stats.psnr = Psnr(stats.loss);
-  stats.learning_rate = DecayedLearningRate(config_.learning_rate, config_.lrate_decay, adam_.step()) *
-                        std::pow(config_.budget_decay, FieldProgress());
+  stats.learning_rate = FastLearningRate(config_, scene_->space, adam_.step(), FieldProgress());
   // The tables' gradients are finite exactly when d loss / d features is (the scatter multiplies
   // it by trilinear weights in [0, 1]), and that is the smaller buffer to check.
   const size_t mlp_begin = layout_.density_offset();

@@ -50,7 +50,11 @@ struct FastModelConfig {
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
   double learning_rate = 1e-2;
-  double lrate_decay = 20;         // thousands of steps for a 10x decay
+  // Thousands of steps over which the learning rate falls 10x, on top of the budget's anneal.
+  double lrate_decay = 20;
+  // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
+  // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
+  double lrate_decay_360 = 0;
   // The learning rate also falls exponentially over the run's budget, to this fraction of its start
   // at the end (1: off). Annealing the step size to the budget is what lets a run of minutes settle.
   double budget_decay = 0.1;
@@ -97,6 +101,7 @@ struct FastModelConfig {
   // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera,
   // and the field never recovers; 256 is the end of the occupancy grid's warm-up.
   int distortion_start_step = 256;
+  double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
   double distortion_weight_for(const RaySpace& space) const {
     return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
   }
@@ -129,6 +134,8 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
   v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9, "thousands of steps over which the learning rate falls 10x");
+  v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
+           "360 scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
            "the learning rate also falls over the budget to this fraction at its end (1: off)");
   v.Number("adam_beta1", &c->adam_beta1, 0, 0.99999, "Adam's first-moment decay");
@@ -156,6 +163,11 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("pose_fit_steps", &c->pose_fit_steps, 1, 1e6, "nerf eval --refine-test-poses: steps per held-out camera");
   v.Number("pose_fit_rays", &c->pose_fit_rays, 1, 1 << 20, "nerf eval --refine-test-poses: rays per step");
 }
+
+// Adam's learning rate at `step` of a field that has run `progress` (0-1) of its budget:
+// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_360 in
+// contracted spaces (0: no step decay).
+double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
 
 // Whether the fast model refines `scene`'s cameras, and why (for the setup report).
 bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);

@@ -19,7 +19,7 @@ inline FastModelConfig TinyFastModelConfig() {
   config.field.density_outputs = 8;
   config.field.colour_hidden = 16;
   config.field.colour_hidden_layers = 1;
-  config.field.bf16_mlp = false;
+  config.field.mlp_precision = "fp32";
   config.batch_samples = 1 << 12;
   config.initial_batch_rays = 256;
   return config;

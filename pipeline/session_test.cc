@@ -1,0 +1,57 @@
+#include "pipeline/session.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "util/test_util.h"
+
+namespace nerf {
+namespace {
+
+Checkpoint WithConfig(const nlohmann::json& config) {
+  Checkpoint checkpoint;
+  checkpoint.config_json = nlohmann::json{{"config", config}, {"data", "scene"}}.dump();
+  return checkpoint;
+}
+
+TEST(ParseCheckpointMetadata, ReadsTheConfigAndDataFolderItWasWrittenWith) {
+  PipelineConfig config;
+  config.fast.field.mlp_precision = "fp32";
+  config.fast.learning_rate = 0.005;
+  const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(ConfigToJson(config)), "model.ckpt");
+  EXPECT_EQ(info.data_dir, "scene");
+  EXPECT_EQ(info.config.fast.field.mlp_precision, "fp32");
+  EXPECT_EQ(info.config.fast.learning_rate, 0.005);
+}
+
+// Checkpoints written before fast.mlp_precision held fast.bf16_mlp: they load with the precision
+// they were trained in.
+TEST(ParseCheckpointMetadata, ReadsTheEarlierBf16FlagAsTheMlpPrecision) {
+  for (const bool bf16 : {true, false}) {
+    nlohmann::json config = ConfigToJson(PipelineConfig{});
+    config["fast"].erase("mlp_precision");
+    config["fast"]["bf16_mlp"] = bf16;
+    const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(config), "old.ckpt");
+    EXPECT_EQ(info.config.fast.field.mlp_precision, bf16 ? "bf16" : "fp32");
+  }
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  config["fast"]["bf16_mlp"] = "yes";
+  EXPECT_INPUT_ERROR(ParseCheckpointMetadata(WithConfig(config), "odd.ckpt"), "unknown option 'bf16_mlp'");
+}
+
+TEST(ResolveMlpPrecision, AutoTakesBf16OnlyWhereTheCpuMultipliesIt) {
+  FastFieldConfig config;
+  std::string reason;
+  const bool native_bf16 = ActiveDenseBf16Backend() != DenseBf16Backend::kEmulated;
+  EXPECT_EQ(ResolveMlpPrecision(config, &reason), native_bf16 ? DensePrecision::kBf16 : DensePrecision::kFp32);
+  EXPECT_NE(reason.find("default"), std::string::npos) << reason;
+  config.mlp_precision = "bf16";
+  EXPECT_EQ(ResolveMlpPrecision(config, &reason), DensePrecision::kBf16);
+  EXPECT_NE(reason.find("set by option"), std::string::npos) << reason;
+  config.mlp_precision = "fp32";
+  EXPECT_EQ(ResolveMlpPrecision(config), DensePrecision::kFp32);
+}
+
+}  // namespace
+}  // namespace nerf
