@@ -8,6 +8,7 @@
 #include "nerf/core/random.h"
 #include "nerf/models/seed/render_image.h"
 #include "pipeline/image_metrics.h"
+#include "pipeline/session.h"
 
 namespace nerf {
 namespace {
@@ -72,6 +73,8 @@ HeldOutMetrics EvaluateFull(const TrainableModel& model, const PreparedScene& sc
   metrics.render_seconds += Seconds(start);
   double mse_sum = 0;
   for (size_t k = 0; k < views.size(); ++k) {
+    // A view of a barely trained (foggy) field can take many seconds to render.
+    if (StopRequested()) throw EvaluationStopped();
     const PreparedView& view = scene.views[views[k]];
     const auto render_start = std::chrono::steady_clock::now();
     RenderedImage image = model.Render(view.camera, poses ? (*poses)[k] : view.world_from_cam);

@@ -14,6 +14,7 @@
 #ifndef PIPELINE_HELDOUT_EVAL_H_
 #define PIPELINE_HELDOUT_EVAL_H_
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,11 @@
 #include "nerf/models/model.h"
 
 namespace nerf {
+
+// Thrown by EvaluateFull between views once StopRequested() (SIGINT / SIGTERM) is set.
+struct EvaluationStopped : std::runtime_error {
+  EvaluationStopped() : std::runtime_error("stopped during the held-out evaluation") {}
+};
 
 struct HeldOutMetrics {
   double psnr = 0;  // mean over views of each view's PSNR

@@ -425,7 +425,13 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
   RefuseOutputInsideInput(args.out_dir, args.data_dir);
   TrainingRun run(args, process_start);
   if (!run.Train()) return 130;  // stopped by a signal: --resume continues
-  run.EvaluateAndReport();
+  try {
+    run.EvaluateAndReport();
+  } catch (const EvaluationStopped&) {
+    std::printf("Stopped during the final evaluation; the trained model is saved: %s (nerf eval gives its figures)\n",
+                (fs::path(args.out_dir) / "final.ckpt").string().c_str());
+    return 130;
+  }
   return 0;
 }
 

@@ -3,6 +3,7 @@
 #define TESTS_CLI_HELPERS_H_
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -25,6 +26,17 @@ inline CommandResult RunCommand(const std::string& command) {
   const int status = pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+// Starts `sh -c command` without waiting for it (the caller signals and waits on the pid); -1 if
+// fork failed.
+inline pid_t StartInBackground(const std::string& command) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
 }
 
 inline std::string NerfBinary() { return std::string(NERF_BINARY_DIR) + "/nerf"; }

@@ -151,12 +151,8 @@ TEST(CliReliability, ResumeIsExplicitAndAKilledResumeLeavesAConsistentFolder) {
   // kill -9 a resume before it writes a checkpoint: config.json still describes last.ckpt's run.
   const std::string command = "exec " + NerfBinary() + " train --data " + lego + " -o " + out.string() +
                               " --resume --minutes 5 > " + (dir / "log").string() + " 2>&1";
-  const pid_t pid = fork();
+  const pid_t pid = StartInBackground(command);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(2);
   auto log_text = [&] { return fs::exists(dir / "log") ? ReadFileToString((dir / "log").string()) : std::string(); };
   while (log_text().find("Model:") == std::string::npos &&

@@ -96,17 +96,40 @@ TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
 
 // Ctrl-C (SIGINT) during training saves OUT/last.ckpt and exits with 130 and no final.ckpt; --resume
 // continues from the saved step to the requested total.
+// After two steps the field is still fog, whose held-out views take seconds each to render: a stop
+// then must not wait for the whole evaluation. The model is already saved when it starts.
+TEST(CliFern, StopDuringTheFinalEvaluationExitsAndKeepsTheModel) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path out = dir / "train", log = dir / "train.log";
+  const std::string command = "exec " + NerfBinary() + " train --data " + std::string(NERF_DATASETS_DIR) +
+                              "/fern -o " + out.string() + " --steps 2 > " + log.string() + " 2>&1";
+  const pid_t pid = StartInBackground(command);
+  ASSERT_GE(pid, 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(out / "final.ckpt") && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(fs::exists(out / "final.ckpt")) << ReadFileToString(log.string());
+  const auto stopped_at = std::chrono::steady_clock::now();
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - stopped_at).count();
+  const std::string output = ReadFileToString(log.string());
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 130) << output;
+  EXPECT_NE(output.find("Stopped during the final evaluation"), std::string::npos) << output;
+  EXPECT_LT(seconds, 60) << output;
+  EXPECT_TRUE(fs::exists(out / "final.ckpt")) << output;
+}
+
 TEST(CliLego, CtrlCSavesACheckpointAndResumeContinues) {
   const fs::path dir = MakeTestTempDir();
   const fs::path out = dir / "train", log = dir / "train.log";
   const std::string command = "exec " + NerfBinary() + " train --data " + kLego + " -o " + out.string() +
                               " --minutes 10 --seed 1 > " + log.string() + " 2>&1";
-  const pid_t pid = fork();
+  const pid_t pid = StartInBackground(command);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
   // The first metrics row is written ~10 s into training, after the stop handler is installed.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
   while (!fs::exists(out / "report" / "metrics.csv") && std::chrono::steady_clock::now() < deadline) {
