@@ -75,7 +75,8 @@ void AddPoseOptions(CLI::App* cmd, nerf::PosesArgs* target) {
 }
 
 CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {
-  auto* cmd = app->add_subcommand("run", "poses -> scene setup -> training -> spiral video, end to end");
+  auto* cmd = app->add_subcommand(
+      "run", "poses -> scene setup -> training -> novel-view video (nerf render --path auto), end to end");
   cmd->add_option("images", run->images_dir, "folder of photos, or a video file")->required()->check(CLI::ExistingPath);
   cmd->add_option("-o,--out", run->out_dir, "output folder")->required();
   cmd->add_option("--frames", run->frames, "video frames (default 120)")->check(CLI::Range(1, 10000));

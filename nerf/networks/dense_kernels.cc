@@ -59,20 +59,20 @@ void ApplyPanel(const float* A_panel, const float* bias_panel, int rows, int k, 
   for (; s < n; ++s) ApplyTile<Q, 1>(A_panel, bias_panel, rows, k, x, s, epilogue, post, m, row0, y);
 }
 
+// grad_W's columns c0.. c0 + C of one panel of rows, over n samples: d_y_panel holds each sample's
+// 16 Q rows (zero-padded past the panel's real rows) at a stride of d_y_stride floats. The loads are
+// unmasked: once the loop holds a masked load, GCC 12 keeps the accumulators in memory and stores
+// every one of them at each sample, which ran at a third of the rate (docs/EVIDENCE.md).
 template <int Q, int C>
-inline void ParamGradTile(const float* d_y, int out, int rows, int row0, const float* x, int in, int c0,
-                          size_t n, float* grad_W) {
+inline void ParamGradTile(const float* d_y_panel, size_t d_y_stride, int out, int rows, int row0, const float* x,
+                          int in, int c0, size_t n, float* grad_W) {
   __m512 acc[C][Q];
   for (int j = 0; j < C; ++j) {
     for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_setzero_ps();
   }
-  const __mmask16 last = LastTileMask<Q>(rows);
   for (size_t s = 0; s < n; ++s) {
     __m512 g[Q];
-    for (int q = 0; q < Q; ++q) {
-      const __mmask16 mask = q + 1 < Q ? static_cast<__mmask16>(0xFFFF) : last;
-      g[q] = _mm512_maskz_loadu_ps(mask, d_y + s * out + row0 + 16 * q);
-    }
+    for (int q = 0; q < Q; ++q) g[q] = _mm512_loadu_ps(d_y_panel + s * d_y_stride + 16 * q);
     for (int j = 0; j < C; ++j) {
       const __m512 v = _mm512_set1_ps(x[s * in + c0 + j]);
       for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_fmadd_ps(g[q], v, acc[j][q]);
@@ -81,14 +81,44 @@ inline void ParamGradTile(const float* d_y, int out, int rows, int row0, const f
   AddParamGradTile<Q, C>(acc, out, rows, row0, c0, grad_W);
 }
 
+// The last `rest` (< C) columns of a panel in one tile of that width: one more pass over the samples
+// instead of one per column.
+template <int Q, int R>
+inline void ParamGradLastColumns(int rest, const float* d_y_panel, size_t d_y_stride, int out, int rows, int row0,
+                                 const float* x, int in, int c0, size_t n, float* grad_W) {
+  if constexpr (R > 0) {
+    if (rest == R) {
+      ParamGradTile<Q, R>(d_y_panel, d_y_stride, out, rows, row0, x, in, c0, n, grad_W);
+    } else {
+      ParamGradLastColumns<Q, R - 1>(rest, d_y_panel, d_y_stride, out, rows, row0, x, in, c0, n, grad_W);
+    }
+  }
+}
+
+// One panel of at most 64 rows (row0..): d_y's rows read in place where they fill the panel's 16 Q
+// lanes, else copied zero-padded.
 template <int Q>
 void ParamGradPanel(const float* d_y, int out, int rows, int row0, const float* x, int in, size_t n,
                     float* grad_W) {
+  const float* d_y_panel = d_y + row0;
+  size_t d_y_stride = out;
+  if (rows != 16 * Q) {
+    thread_local std::vector<float> padded;
+    padded.assign(n * 16 * Q, 0.0f);
+    for (size_t s = 0; s < n; ++s) std::copy_n(d_y + s * out + row0, rows, padded.data() + s * 16 * Q);
+    d_y_panel = padded.data();
+    d_y_stride = 16 * Q;
+  }
   constexpr int C = TileWidth(Q);
   int c = 0;
-  for (; c + C <= in; c += C) ParamGradTile<Q, C>(d_y, out, rows, row0, x, in, c, n, grad_W);
-  for (; c < in; ++c) ParamGradTile<Q, 1>(d_y, out, rows, row0, x, in, c, n, grad_W);
+  for (; c + C <= in; c += C) ParamGradTile<Q, C>(d_y_panel, d_y_stride, out, rows, row0, x, in, c, n, grad_W);
+  ParamGradLastColumns<Q, C - 1>(in - c, d_y_panel, d_y_stride, out, rows, row0, x, in, c, n, grad_W);
 }
+
+// Samples per pass of the weight gradient. Every column tile streams all of the pass's d_y and x;
+// a pass of 256 samples (at most 128 KiB of both) stays in L2 for all the tiles, where whole
+// batches came from L3 once per tile (docs/EVIDENCE.md).
+constexpr size_t kParamGradSamples = 256;
 
 #endif  // __AVX512F__
 
@@ -295,10 +325,16 @@ void DenseAccumulateParamGrad(const float* d_y, int out, const float* x, int in,
 #endif
   }
 #ifdef __AVX512F__
-  for (int row0 = 0; row0 < out; row0 += 64) {
-    const int rows = std::min(64, out - row0);
-    DispatchTiles(
-        rows, [&](auto q) { ParamGradPanel<decltype(q)::value>(d_y, out, rows, row0, x, in, n, grad_W); });
+  for (size_t s0 = 0; s0 < n; s0 += kParamGradSamples) {
+    const size_t count = std::min(kParamGradSamples, n - s0);
+    const float* d_y_pass = d_y + s0 * out;
+    const float* x_pass = x + s0 * in;
+    for (int row0 = 0; row0 < out; row0 += 64) {
+      const int rows = std::min(64, out - row0);
+      DispatchTiles(rows, [&](auto q) {
+        ParamGradPanel<decltype(q)::value>(d_y_pass, out, rows, row0, x_pass, in, count, grad_W);
+      });
+    }
   }
 #else
   MatrixMap(grad_W, out, in).noalias() += ConstMatrixMap(d_y, out, n) * ConstMatrixMap(x, in, n).transpose();

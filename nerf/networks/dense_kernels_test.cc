@@ -91,18 +91,31 @@ TEST(DenseKernels, InputGradMatchesTheLayerDefinition) {
   }
 }
 
+// The fp32 weight and bias gradients of shape s against the definition's, from nonzero gradients
+// (the kernels accumulate).
+void ExpectParamGradOfTheLayerDefinition(const Shape& s, uint32_t seed) {
+  SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+  const Data d = RandomData(s, seed);
+  const DenseLayerShape shape{s.in, s.out, 0};
+  MatrixD want = d.params_d;
+  DenseLayer<double>::AccumulateParamGrad(shape, d.x_d, d.d_y_d, want.data());
+  std::vector<float> grads = d.params;
+  DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(),
+                           grads.data() + static_cast<size_t>(s.out) * s.in);
+  ExpectClose(grads.data(), want, static_cast<int>(s.n));
+}
+
 TEST(DenseKernels, ParamGradAccumulatesTheLayerDefinition) {
-  for (const Shape& s : kShapes) {
-    SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
-    const Data d = RandomData(s, 3);
-    const DenseLayerShape shape{s.in, s.out, 0};
-    // Start from nonzero gradients: the kernels accumulate.
-    MatrixD want = d.params_d;
-    DenseLayer<double>::AccumulateParamGrad(shape, d.x_d, d.d_y_d, want.data());
-    std::vector<float> grads = d.params;
-    DenseAccumulateParamGrad(d.d_y.data(), s.out, d.x.data(), s.in, s.n, grads.data(),
-                             grads.data() + static_cast<size_t>(s.out) * s.in);
-    ExpectClose(grads.data(), want, static_cast<int>(s.n));
+  for (const Shape& s : kShapes) ExpectParamGradOfTheLayerDefinition(s, 3);
+}
+
+// The fp32 weight gradient works in passes of 256 samples and, per panel of rows, in tiles of
+// columns (16 for one 16-row tile, 10, 7 and 5 for two, three and four), the columns left over in
+// one narrower tile, and panels whose rows do not fill their tiles from a zero-padded copy: every
+// leftover count for every tile height, in batches that end inside a pass.
+TEST(DenseKernels, ParamGradCoversEveryTileHeightAndLeftoverColumnCount) {
+  for (int out : {16, 20, 32, 40, 48, 64, 75}) {
+    for (int in = 1; in <= 17; ++in) ExpectParamGradOfTheLayerDefinition({out, in, 300}, 4);
   }
 }
 
