@@ -1,4 +1,4 @@
-add_library(nerf_fast fast_field.cc fast_model.cc fast_model_state.cc fast_model_cameras.cc fast_render.cc occluded_samples.cc)
+add_library(nerf_fast fast_field.cc fast_model.cc fast_model_setup.cc fast_model_state.cc fast_model_cameras.cc fast_render.cc occluded_samples.cc)
 target_link_libraries(nerf_fast PUBLIC nerf_model nerf_rendering nerf_networks)
 
 nerf_add_test(nerf_fast_test

@@ -18,45 +18,6 @@
 
 namespace nerf {
 
-void FastModelConfig::Check() const {
-  CheckOptionValues(*this);
-  field.Check();
-  if (max_batch_rays < initial_batch_rays) throw InputError("need initial_batch_rays <= max_batch_rays");
-  if (occupancy.resolution * render_occupancy_factor > 512) {
-    throw InputError(StrCat("occupancy.resolution x render_occupancy_factor is ",
-                            occupancy.resolution * render_occupancy_factor,
-                            "; the rendering grid may have at most 512 cells per side"));
-  }
-}
-
-SamplingBox MakeSamplingBox(const PreparedScene& scene, const FastModelConfig& config) {
-  SamplingBox box;
-  if (scene.space.ndc) {
-    box.min = Eigen::Vector3f(-1.5f, -1.5f, -1.0f);
-    box.max = Eigen::Vector3f(1.5f, 1.5f, 1.0f);
-    box.step = 2.0f / config.ndc_depth_steps;
-  } else if (scene.space.contracted) {
-    box.contracted = true;
-    box.min = Eigen::Vector3f::Constant(-2.0f);
-    box.max = Eigen::Vector3f::Constant(2.0f);
-    box.step = (box.max - box.min).norm() / config.marching_steps;
-    box.outer_range = static_cast<float>(1.0 / config.outer_lattice_scale);
-  } else {
-    const Eigen::Vector3d focus = FocusPoint(scene);
-    double distance = 0;
-    for (const PreparedView& view : scene.views) {
-      distance += (view.world_from_cam.block<3, 1>(0, 3) - focus).norm();
-    }
-    distance /= scene.views.size();
-    const PinholeCamera& camera = scene.views.front().camera;
-    const double half = distance * 0.5 * camera.width / camera.fx;
-    box.min = (focus.array() - half).cast<float>();
-    box.max = (focus.array() + half).cast<float>();
-    box.step = (box.max - box.min).norm() / config.marching_steps;
-  }
-  return box;
-}
-
 namespace {
 
 // The hash grid's forward and scatter run level by level over chunks of this many samples, so a
@@ -108,18 +69,6 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
     for (size_t k = 0; k < train.size(); ++k) camera_of_view_[train[k]] = static_cast<int>(k);
     cameras_ = std::make_unique<CameraCorrections>(static_cast<int>(train.size()), config_.cameras);
   }
-}
-
-bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScene& scene) {
-  if (scene.has_alpha) return scene.white_background && config.random_background;
-  return config.random_background_opaque && !scene.space.contracted;
-}
-
-double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress) {
-  const double decay_ksteps = config.lrate_decay_for(space);
-  const double stepped =
-      decay_ksteps > 0 ? DecayedLearningRate(config.learning_rate, decay_ksteps, step) : config.learning_rate;
-  return stepped * std::pow(config.budget_decay, progress);
 }
 
 bool FastModel::TrainsOnRandomBackgrounds() const { return nerf::TrainsOnRandomBackgrounds(config_, *scene_); }
