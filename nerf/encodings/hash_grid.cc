@@ -48,13 +48,35 @@ void HashGrid::Initialize(uint64_t seed, float* params) const {
   for (size_t k = 0; k < n_params(); ++k) params[k] = dist(rng);
 }
 
-#ifdef __AVX512F__
 namespace {
 
+// Prefetches the table entries of samples [*done, to) of a block's 8 corners, in the order they are
+// then read, and moves *done to there. Into the second-level cache (locality 2): a block's entries
+// are read one block later, and a block touches more lines than the first-level cache holds.
+template <int kForWrite>
+inline void PrefetchCorners(const float* table, const uint32_t* index, size_t to, size_t* done) {
+  for (size_t s = *done; s < to; ++s) {
+    for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * HashGrid::kBlock + s], kForWrite, 2);
+  }
+  *done = std::max(*done, to);
+}
+
+#ifdef __AVX512F__
 // Lanes 2 j and 2 j + 1 of the result are lane j of w: sample j's weight for both its features.
 inline __m512 WeightPerPair(const float* w) {
   const __m512i pair_lanes = _mm512_set_epi32(7, 7, 6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0);
   return _mm512_permutexvar_ps(pair_lanes, _mm512_castps256_ps512(_mm256_load_ps(w)));
+}
+
+// The feature pairs of 8 entries (64-bit lane j: table + at[j]). Eight 64-bit loads put together:
+// on CPUs with the gather-data-sampling fix (Intel up to Ice Lake), a gather of 8 lanes takes about
+// 25 cycles, these about 8.
+inline __m512 LoadPairs(const float* table, const uint32_t* at) {
+  auto pair = [table, at](int j) { return reinterpret_cast<const double*>(table + at[j]); };
+  const __m128d p01 = _mm_loadh_pd(_mm_load_sd(pair(0)), pair(1)), p23 = _mm_loadh_pd(_mm_load_sd(pair(2)), pair(3));
+  const __m128d p45 = _mm_loadh_pd(_mm_load_sd(pair(4)), pair(5)), p67 = _mm_loadh_pd(_mm_load_sd(pair(6)), pair(7));
+  const __m256d p03 = _mm256_set_m128d(p23, p01), p47 = _mm256_set_m128d(p67, p45);
+  return _mm512_castpd_ps(_mm512_mask_broadcast_f64x4(_mm512_maskz_broadcast_f64x4(0x0F, p03), 0xF0, p47));
 }
 
 // The 8 samples' feature pairs (64-bit lane j: sample j) to out[(s + j) * out_stride + {0, 1}].
@@ -63,29 +85,65 @@ inline void StorePairs(__m512 sum, float* out, size_t s, int out_stride) {
   _mm512_store_pd(pairs, _mm512_castps_pd(sum));
   for (int j = 0; j < 8; ++j) std::memcpy(out + (s + j) * out_stride, &pairs[j], sizeof(double));
 }
-
-}  // namespace
 #endif
 
-// 8 samples at a time, one gather per corner of the 8 entries (a feature pair each), the weights
+}  // namespace
+
+template <int kForWrite, typename Read>
+void HashGrid::ForEachBlockAhead(const float* table, const float* positions, size_t n, int level, Read&& read) const {
+  alignas(64) uint32_t index[2][kBlock * 8];
+  alignas(64) float weight[2][kBlock * 8];
+  size_t count = std::min(kBlock, n), prefetched = 0;
+  if (count == 0) return;
+  BlockCorners(positions, count, level, index[0], weight[0]);
+  PrefetchCorners<kForWrite>(table, index[0], count, &prefetched);
+  for (size_t first = 0, cur = 0; first < n; cur = 1 - cur) {
+    const size_t next = first + count, next_count = next < n ? std::min(kBlock, n - next) : 0;
+    if (next_count > 0) BlockCorners(positions + 3 * next, next_count, level, index[1 - cur], weight[1 - cur]);
+    read(first, count, index[cur], weight[cur], index[1 - cur], next_count);
+    first = next;
+    count = next_count;
+  }
+}
+
+void HashGrid::ForwardPairs(const float* params, const float* positions, size_t n, int level, float* out,
+                            int out_stride) const {
+  ForEachBlockAhead</*kForWrite=*/0>(params, positions, n, level,
+                                     [&](size_t first, size_t count, const uint32_t* index, const float* weight,
+                                         const uint32_t* next_index, size_t next_count) {
+                                       GatherPairs(params, index, weight, count, out + first * out_stride, out_stride,
+                                                   next_index, next_count);
+                                     });
+}
+
+void HashGrid::BackwardPairs(const float* positions, size_t n, int level, const float* d, int d_stride,
+                             float* grads) const {
+  ForEachBlockAhead</*kForWrite=*/1>(grads, positions, n, level,
+                                     [&](size_t first, size_t count, const uint32_t* index, const float* weight,
+                                         const uint32_t* next_index, size_t next_count) {
+                                       ScatterPairs(index, weight, count, d + first * d_stride, d_stride, grads,
+                                                    next_index, next_count);
+                                     });
+}
+
+// 8 samples at a time, one vector of the 8 entries (a feature pair each) per corner, the weights
 // repeated per pair; per feature the same multiply-adds in the same order as the scalar loop for the
 // samples left over (so the features do not depend on where a block ends).
 void HashGrid::GatherPairs(const float* params, const uint32_t* index, const float* weight, size_t count, float* out,
-                           int out_stride) {
-  size_t s = 0;
+                           int out_stride, const uint32_t* next_index, size_t next_count) {
+  size_t s = 0, prefetched = 0;
 #ifdef __AVX512F__
   for (; s + 8 <= count; s += 8) {
+    PrefetchCorners</*kForWrite=*/0>(params, next_index, std::min(s + 8, next_count), &prefetched);
     __m512 sum = _mm512_setzero_ps();
     for (int c = 0; c < 8; ++c) {
-      const __m256i at32 = _mm256_load_si256(reinterpret_cast<const __m256i*>(index + c * kBlock + s));
-      const __m512i at = _mm512_cvtepu32_epi64(at32);
-      const __m512 entries = _mm512_castpd_ps(_mm512_i64gather_pd(at, params, sizeof(float)));
-      sum = _mm512_fmadd_ps(WeightPerPair(weight + c * kBlock + s), entries, sum);
+      sum = _mm512_fmadd_ps(WeightPerPair(weight + c * kBlock + s), LoadPairs(params, index + c * kBlock + s), sum);
     }
     StorePairs(sum, out, s, out_stride);
   }
 #endif
   for (; s < count; ++s) {
+    PrefetchCorners</*kForWrite=*/0>(params, next_index, std::min(s + 1, next_count), &prefetched);
     float sum0 = 0.0f, sum1 = 0.0f;
     for (int c = 0; c < 8; ++c) {
       const float w = weight[c * kBlock + s];
@@ -96,11 +154,14 @@ void HashGrid::GatherPairs(const float* params, const uint32_t* index, const flo
     out[s * out_stride] = sum0;
     out[s * out_stride + 1] = sum1;
   }
+  PrefetchCorners</*kForWrite=*/0>(params, next_index, next_count, &prefetched);
 }
 
-void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
-                            int d_stride, float* grads) {
+void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d, int d_stride,
+                            float* grads, const uint32_t* next_index, size_t next_count) {
+  size_t prefetched = 0;
   for (size_t s = 0; s < count; ++s) {
+    PrefetchCorners</*kForWrite=*/1>(grads, next_index, std::min(s + 1, next_count), &prefetched);
 #ifdef __SSE2__
     // Both features of an entry in one 64-bit load, multiply-add and store.
     const __m128 d01 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(d + s * d_stride)));
@@ -118,6 +179,7 @@ void HashGrid::ScatterPairs(const uint32_t* index, const float* weight, size_t c
     }
 #endif
   }
+  PrefetchCorners</*kForWrite=*/1>(grads, next_index, next_count, &prefetched);
 }
 
 #ifdef __AVX512F__

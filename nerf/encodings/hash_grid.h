@@ -91,17 +91,16 @@ class HashGrid {
     alignas(64) uint32_t index[kBlock * 8];
     alignas(64) float weight[kBlock * 8];
     for (int l = 0; l < config_.levels; ++l) {
+      if constexpr (std::is_same_v<T, float>) {
+        if (F == 2) {  // the default: both features of a corner in one load
+          ForwardPairs(params, positions, n, l, features + l * F, dims);
+          continue;
+        }
+      }
       for (size_t first = 0; first < n; first += kBlock) {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight);
         T* out = features + first * dims + l * F;
-        if constexpr (std::is_same_v<T, float>) {
-          PrefetchEntries</*kForWrite=*/0>(params, index, count);
-          if (F == 2) {  // the default: both features of a corner in one load
-            GatherPairs(params, index, weight, count, out, dims);
-            continue;
-          }
-        }
         for (size_t s = 0; s < count; ++s) {
           for (int f = 0; f < F; ++f) {
             T sum = T(0);
@@ -122,16 +121,15 @@ class HashGrid {
     alignas(64) uint32_t index[kBlock * 8];
     alignas(64) float weight[kBlock * 8];
     for (int l = level_first; l < config_.levels; l += level_stride) {
+      if constexpr (std::is_same_v<T, float>) {
+        if (F == 2) {  // the default: one 8-byte read-modify-write per corner
+          BackwardPairs(positions, n, l, d_features + l * F, dims, grads);
+          continue;
+        }
+      }
       for (size_t first = 0; first < n; first += kBlock) {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight);
-        if constexpr (std::is_same_v<T, float>) {
-          PrefetchEntries</*kForWrite=*/1>(grads, index, count);
-          if (F == 2) {  // the default: one 8-byte read-modify-write per corner
-            ScatterPairs(index, weight, count, d_features + first * dims + l * F, dims, grads);
-            continue;
-          }
-        }
         for (size_t s = 0; s < count; ++s) {
           const T* d = d_features + (first + s) * dims + l * F;
           for (int c = 0; c < 8; ++c) {
@@ -228,13 +226,24 @@ class HashGrid {
       }
     }
   }
-  // out[s * out_stride + {0, 1}] = sum over the 8 corners of weight * entry[{0, 1}], for one block
-  // (F = 2, float).
+  // Forward and Backward of one level for float tables with F = 2 (the default), block by block.
+  // Each block's corners are computed one block ahead, and the table entries of the next block are
+  // prefetched while the current one is read: the gathers' arithmetic overlaps the next block's
+  // cache misses, which a prefetch of the whole block before its reads would wait for.
+  void ForwardPairs(const float* params, const float* positions, size_t n, int level, float* out, int out_stride) const;
+  void BackwardPairs(const float* positions, size_t n, int level, const float* d, int d_stride, float* grads) const;
+  // Their loop: read(first, count, index, weight, next_index, next_count) for each block of one level,
+  // with the next block's corners already computed and the first block's entries prefetched.
+  template <int kForWrite, typename Read>
+  void ForEachBlockAhead(const float* table, const float* positions, size_t n, int level, Read&& read) const;
+  // out[s * out_stride + {0, 1}] = sum over the 8 corners of weight * entry[{0, 1}], for one block,
+  // prefetching the entries of the next block's next_count samples.
   static void GatherPairs(const float* params, const uint32_t* index, const float* weight, size_t count, float* out,
-                          int out_stride);
-  // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners (F = 2, float).
-  static void ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d,
-                           int d_stride, float* grads);
+                          int out_stride, const uint32_t* next_index, size_t next_count);
+  // grads[index + {0, 1}] += weight * d[{0, 1}] for one block's 8 corners, prefetching the next
+  // block's entries.
+  static void ScatterPairs(const uint32_t* index, const float* weight, size_t count, const float* d, int d_stride,
+                           float* grads, const uint32_t* next_index, size_t next_count);
 
   HashGridConfig config_;
   std::vector<double> scales_;

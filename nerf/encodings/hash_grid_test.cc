@@ -63,11 +63,12 @@ TEST(HashGrid, InterpolatesALinearFieldExactlyOnDenseLevels) {
 }
 
 // The float path (both features of an entry in one 8-byte load) against the encoding's definition,
-// evaluated here in double: a dense and two hashed levels, more samples than one block, positions on
-// the box's faces.
-TEST(HashGrid, FloatForwardMatchesTheDefinition) {
+// evaluated here in double: a dense and two hashed levels, positions on the box's faces, and sample
+// counts from one to several blocks (the next block's corners are computed while one is read).
+void ExpectFloatForwardMatchesTheDefinition(int n) {
+  SCOPED_TRACE(n);
   const HashGrid grid(SmallGrid());
-  const int n = 300, dims = grid.config().output_dims();
+  const int dims = grid.config().output_dims();
   std::mt19937 rng(2);
   std::uniform_real_distribution<float> uniform(0, 1);
   std::vector<float> positions(3 * n), params(grid.n_params()), features(dims * n);
@@ -108,6 +109,10 @@ TEST(HashGrid, FloatForwardMatchesTheDefinition) {
     }
   }
   EXPECT_EQ(dense_levels, 1);
+}
+
+TEST(HashGrid, FloatForwardMatchesTheDefinition) {
+  for (const int n : {9, 256, 300, 777}) ExpectFloatForwardMatchesTheDefinition(n);
 }
 
 // Positions outside [0, 1] read the cube's face and NaN reads 0, both in the 16-sample blocks and
