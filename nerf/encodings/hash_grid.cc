@@ -246,41 +246,35 @@ void HashGrid::BlockCorners(const float* positions, size_t count, int level, uin
   if (frac_out != nullptr) {
     for (int k = 0; k < 3; ++k) std::copy_n(frac[k], count, frac_out + k * kBlock);
   }
-  // Same products, in the same order, as TrilinearWeights.
-  for (int c = 0; c < 8; ++c) {
-    float* w = weight + c * kBlock;
-    const bool ux = c & 1, uy = (c >> 1) & 1, uz = (c >> 2) & 1;
-    for (size_t s = 0; s < count; ++s) {
-      const float wx = ux ? frac[0][s] : 1.0f - frac[0][s];
-      const float wy = uy ? frac[1][s] : 1.0f - frac[1][s];
-      const float wz = uz ? frac[2][s] : 1.0f - frac[2][s];
-      w[s] = wx * wy * wz;
-    }
+  // All 8 corners in one pass over the samples, from each axis's two sides: the x-y products once for
+  // the 4 corners that share them, times the z side (the same products, in the same order, as
+  // TrilinearWeights); the hash's y and z terms once per axis, the upper side's by adding the prime
+  // ((y + 1) p = y p + p modulo 2^32), as the dense index's n y and n^2 z terms.
+  for (size_t s = 0; s < count; ++s) {
+    const float wx[2] = {1.0f - frac[0][s], frac[0][s]}, wy[2] = {1.0f - frac[1][s], frac[1][s]};
+    const float wz[2] = {1.0f - frac[2][s], frac[2][s]};
+    const float wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
+    for (int c = 0; c < 8; ++c) weight[c * kBlock + s] = wxy[c & 3] * wz[c >> 2];
   }
   const uint32_t base = static_cast<uint32_t>(level_offsets_[level]);
   const uint32_t F = config_.features;
   if (dense_[level]) {
-    const uint32_t n = vertices_per_axis_[level];
-    for (int c = 0; c < 8; ++c) {
-      uint32_t* out = index + c * kBlock;
-      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-      for (size_t s = 0; s < count; ++s) {
-        const uint32_t x = std::min(cell[0][s] + dx, n - 1);
-        const uint32_t y = std::min(cell[1][s] + dy, n - 1);
-        const uint32_t z = std::min(cell[2][s] + dz, n - 1);
-        out[s] = base + (x + n * (y + n * z)) * F;
-      }
+    const uint32_t n = vertices_per_axis_[level], last = n - 1;
+    for (size_t s = 0; s < count; ++s) {
+      const uint32_t x = cell[0][s], y = cell[1][s], z = cell[2][s];
+      const uint32_t xs[2] = {std::min(x, last), std::min(x + 1, last)};
+      const uint32_t ys[2] = {n * std::min(y, last), n * std::min(y + 1, last)};
+      const uint32_t zs[2] = {n * n * std::min(z, last), n * n * std::min(z + 1, last)};
+      for (int c = 0; c < 8; ++c) index[c * kBlock + s] = base + (xs[c & 1] + ys[(c >> 1) & 1] + zs[c >> 2]) * F;
     }
   } else {
+    constexpr uint32_t kPrimeY = 2654435761u, kPrimeZ = 805459861u;
     const uint32_t mask = static_cast<uint32_t>(level_sizes_[level] - 1);
-    for (int c = 0; c < 8; ++c) {
-      uint32_t* out = index + c * kBlock;
-      const uint32_t dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-      for (size_t s = 0; s < count; ++s) {
-        const uint32_t x = cell[0][s] + dx;
-        const uint32_t y = (cell[1][s] + dy) * 2654435761u;
-        const uint32_t z = (cell[2][s] + dz) * 805459861u;
-        out[s] = base + ((x ^ y ^ z) & mask) * F;
+    for (size_t s = 0; s < count; ++s) {
+      const uint32_t x = cell[0][s], y = cell[1][s] * kPrimeY, z = cell[2][s] * kPrimeZ;
+      const uint32_t xs[2] = {x, x + 1}, ys[2] = {y, y + kPrimeY}, zs[2] = {z, z + kPrimeZ};
+      for (int c = 0; c < 8; ++c) {
+        index[c * kBlock + s] = base + ((xs[c & 1] ^ ys[(c >> 1) & 1] ^ zs[c >> 2]) & mask) * F;
       }
     }
   }
