@@ -158,7 +158,7 @@ class HashGrid {
         const size_t count = std::min(kBlock, n - first);
         BlockCorners(positions + 3 * first, count, l, index, weight, frac);
         if constexpr (std::is_same_v<T, float>) {
-          PrefetchEntries</*kForWrite=*/0>(params, index, count);
+          PrefetchEntries(params, index, count);
           if (F == 2) {  // the default: corner by corner over the block, so the arithmetic vectorises
             PositionGradientPairs(params, index, frac, count, d_features + first * dims + l * F, dims,
                                   static_cast<float>(scales_[l]), positions + 3 * first, d_positions + 3 * first);
@@ -190,15 +190,15 @@ class HashGrid {
   }
 
  private:
-  // Prefetches the table entries of one block's 8 corners before they are read (or updated). The
+  // Prefetches the table entries of one block's 8 corners before they are read (PositionBackward;
+  // the float F = 2 Forward and Backward prefetch one block ahead instead, ForEachBlockAhead). The
   // hashed levels' entries are random reads into tables of megabytes; without being told, the core
   // overlaps only the misses of the few samples its reorder window holds. Fern (96 depth steps):
   // the field's thread time per frame fell 27-30 % (build/bench/render_profile); lego training,
   // 150 steps of build/bench/fast_profile: 1.20-1.29 against 1.00-1.13 M samples per second.
-  template <int kForWrite>
   static void PrefetchEntries(const float* table, const uint32_t* index, size_t count) {
     for (size_t s = 0; s < count; ++s) {  // in the order the samples are then read
-      for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * kBlock + s], kForWrite);
+      for (int c = 0; c < 8; ++c) __builtin_prefetch(table + index[c * kBlock + s]);
     }
   }
   // PositionBackward's float F = 2 case for one block at one level (the same products).
