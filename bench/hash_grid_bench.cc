@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "nerf/encodings/hash_grid.h"
+#include "nerf/encodings/table_pair_loads.h"
 
 namespace {
 
@@ -72,13 +73,7 @@ void GatherInstructionProbe() {
     const __m512i at64 = _mm512_cvtepu32_epi64(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(at)));
     return _mm512_castpd_ps(_mm512_i64gather_pd(at64, table.data(), sizeof(float)));
   });
-  const double loads = time([&](const uint32_t* at) {
-    auto pair = [&](int j) { return reinterpret_cast<const double*>(table.data() + at[j]); };
-    const __m128d p01 = _mm_loadh_pd(_mm_load_sd(pair(0)), pair(1)), p23 = _mm_loadh_pd(_mm_load_sd(pair(2)), pair(3));
-    const __m128d p45 = _mm_loadh_pd(_mm_load_sd(pair(4)), pair(5)), p67 = _mm_loadh_pd(_mm_load_sd(pair(6)), pair(7));
-    const __m256d p03 = _mm256_set_m128d(p23, p01), p47 = _mm256_set_m128d(p67, p45);
-    return _mm512_castpd_ps(_mm512_mask_broadcast_f64x4(_mm512_maskz_broadcast_f64x4(0x0F, p03), 0xF0, p47));
-  });
+  const double loads = time([&](const uint32_t* at) { return nerf::LoadTablePairs(table.data(), at); });
   std::printf("8 entries of 8 bytes, cache-resident, one thread: gather instruction %.2f ns, 64-bit loads %.2f ns\n",
               gather, loads);
 }
@@ -101,6 +96,7 @@ int main(int argc, char** argv) {
   for (float& v : d_features) v = normal(rng);
 
   double forward = 1e30, backward = 1e30;
+  std::vector<double> thread_backward(omp_get_max_threads(), 0.0);  // of the best round
   for (int round = 0; round < rounds; ++round) {
     const double start = Now();
 #pragma omp parallel for schedule(dynamic)
@@ -108,6 +104,7 @@ int main(int argc, char** argv) {
       grid.Forward(params.data(), &positions[3 * first], std::min(kChunk, kSamples - first), &features[dims * first]);
     }
     const double middle = Now();
+    std::vector<double> thread_seconds(thread_backward.size(), 0.0);
 #pragma omp parallel
     {
       const int thread = omp_get_thread_num(), n_threads = omp_get_num_threads();
@@ -115,16 +112,23 @@ int main(int argc, char** argv) {
         grid.Backward(&positions[3 * first], std::min(kChunk, kSamples - first), &d_features[dims * first],
                       grads.data(), thread, n_threads);
       }
+      thread_seconds[thread] = Now() - middle;
     }
     forward = std::min(forward, middle - start);
-    backward = std::min(backward, Now() - middle);
+    if (Now() - middle < backward) {
+      backward = Now() - middle;
+      thread_backward = thread_seconds;
+    }
   }
   const double lookups = static_cast<double>(kSamples) * config.levels;
   std::printf("%zu samples on rays, %d levels, tables of 2^%d entries (%.0f MiB), %d threads, best of %d rounds:\n",
               kSamples, config.levels, config.log2_table_size, grid.n_params() * 4.0 / (1 << 20), omp_get_max_threads(),
               rounds);
   std::printf("  forward  %.2f ms, %.1f ns per sample and level\n", forward * 1e3, forward / lookups * 1e9);
-  std::printf("  backward %.2f ms, %.1f ns per sample and level\n", backward * 1e3, backward / lookups * 1e9);
+  std::printf("  backward %.2f ms, %.1f ns per sample and level; each thread's own levels took", backward * 1e3,
+              backward / lookups * 1e9);
+  for (double seconds : thread_backward) std::printf(" %.2f", seconds * 1e3);
+  std::printf(" ms\n");
 #ifdef __AVX512F__
   GatherInstructionProbe();
 #endif

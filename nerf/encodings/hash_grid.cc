@@ -8,6 +8,7 @@
 #include <immintrin.h>
 #endif
 
+#include "nerf/encodings/table_pair_loads.h"
 #include "util/error.h"
 
 namespace nerf {
@@ -68,17 +69,6 @@ inline __m512 WeightPerPair(const float* w) {
   return _mm512_permutexvar_ps(pair_lanes, _mm512_castps256_ps512(_mm256_load_ps(w)));
 }
 
-// The feature pairs of 8 entries (64-bit lane j: table + at[j]). Eight 64-bit loads put together:
-// on CPUs with the gather-data-sampling fix (Intel up to Ice Lake), a gather of 8 lanes takes about
-// 25 cycles, these about 8.
-inline __m512 LoadPairs(const float* table, const uint32_t* at) {
-  auto pair = [table, at](int j) { return reinterpret_cast<const double*>(table + at[j]); };
-  const __m128d p01 = _mm_loadh_pd(_mm_load_sd(pair(0)), pair(1)), p23 = _mm_loadh_pd(_mm_load_sd(pair(2)), pair(3));
-  const __m128d p45 = _mm_loadh_pd(_mm_load_sd(pair(4)), pair(5)), p67 = _mm_loadh_pd(_mm_load_sd(pair(6)), pair(7));
-  const __m256d p03 = _mm256_set_m128d(p23, p01), p47 = _mm256_set_m128d(p67, p45);
-  return _mm512_castpd_ps(_mm512_mask_broadcast_f64x4(_mm512_maskz_broadcast_f64x4(0x0F, p03), 0xF0, p47));
-}
-
 // The 8 samples' feature pairs (64-bit lane j: sample j) to out[(s + j) * out_stride + {0, 1}].
 inline void StorePairs(__m512 sum, float* out, size_t s, int out_stride) {
   alignas(64) double pairs[8];
@@ -137,7 +127,8 @@ void HashGrid::GatherPairs(const float* params, const uint32_t* index, const flo
     PrefetchCorners</*kForWrite=*/0>(params, next_index, std::min(s + 8, next_count), &prefetched);
     __m512 sum = _mm512_setzero_ps();
     for (int c = 0; c < 8; ++c) {
-      sum = _mm512_fmadd_ps(WeightPerPair(weight + c * kBlock + s), LoadPairs(params, index + c * kBlock + s), sum);
+      const __m512 pairs = LoadTablePairs(params, index + c * kBlock + s);
+      sum = _mm512_fmadd_ps(WeightPerPair(weight + c * kBlock + s), pairs, sum);
     }
     StorePairs(sum, out, s, out_stride);
   }

@@ -1,6 +1,6 @@
-// AVX-512 register-tile helpers shared by the fp32 and AVX512-BF16 dense-layer kernels
-// (dense_kernels.cc, dense_kernels_avx512bf16.cc): each kernel keeps a tile of outputs for a few
-// samples in zmm registers, Q 16-row vectors per sample. Internal to nerf_networks; AVX-512 builds.
+// AVX-512 register-tile helpers shared by the dense-layer kernels (dense_kernels.cc,
+// dense_kernels_avx512bf16.cc, dense_kernels_narrow.cc): each kernel keeps a tile of outputs for a
+// few samples in zmm registers, Q 16-row vectors per sample. Internal to nerf_networks; AVX-512 builds.
 #ifndef NERF_NETWORKS_AVX512_TILES_H_
 #define NERF_NETWORKS_AVX512_TILES_H_
 
@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <type_traits>
+#include <utility>
 
 #include "nerf/networks/dense_kernels.h"
 
@@ -51,7 +52,8 @@ inline void StoreApplyTile(const __m512 (&acc)[S][Q], int rows, size_t s0, Dense
       const __mmask16 mask = q + 1 < Q ? static_cast<__mmask16>(0xFFFF) : last;
       __m512 v = acc[j][q];
       if (epilogue == DenseEpilogue::kRelu) {
-        v = _mm512_max_ps(v, _mm512_setzero_ps());
+        // Under a full mask: GCC 12 warns (maybe-uninitialized) on _mm512_max_ps's undefined source.
+        v = _mm512_maskz_max_ps(static_cast<__mmask16>(0xFFFF), v, _mm512_setzero_ps());
       } else if (epilogue == DenseEpilogue::kReluMask) {
         const __m512 p = _mm512_maskz_loadu_ps(mask, post + (s0 + j) * m + row0 + 16 * q);
         v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(p, _mm512_setzero_ps(), _CMP_GT_OQ), v);
@@ -76,10 +78,10 @@ inline void AddParamGradTile(const __m512 (&acc)[C][Q], int out, int rows, int r
 }
 
 
-// Runs f.template operator()<Q>() for Q = ceil(rows / 16) in 1..4.
+// Runs f(std::integral_constant<int, v>()) for v = value in 1..4 (above 4: 4).
 template <typename F>
-void DispatchTiles(int rows, F&& f) {
-  switch ((rows + 15) / 16) {
+void DispatchOneToFour(int value, F&& f) {
+  switch (value) {
     case 1:
       f(std::integral_constant<int, 1>());
       break;
@@ -93,6 +95,12 @@ void DispatchTiles(int rows, F&& f) {
       f(std::integral_constant<int, 4>());
       break;
   }
+}
+
+// Runs f(std::integral_constant<int, Q>()) for Q = ceil(rows / 16) in 1..4.
+template <typename F>
+void DispatchTiles(int rows, F&& f) {
+  DispatchOneToFour((rows + 15) / 16, std::forward<F>(f));
 }
 
 }  // namespace tiles

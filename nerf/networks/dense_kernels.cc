@@ -15,6 +15,7 @@
 #include "nerf/networks/avx512_tiles.h"
 #include "nerf/networks/dense_kernels_amx.h"
 #include "nerf/networks/dense_kernels_avx512bf16.h"
+#include "nerf/networks/dense_kernels_narrow.h"
 
 namespace nerf {
 namespace {
@@ -33,30 +34,46 @@ using tiles::AddParamGradTile;
 using tiles::TileWidth;
 
 // One panel of at most 64 rows: A_panel is k x (16 Q) column-major, zero-padded; rows = the
-// panel's real row count (the last tile is stored under a mask).
-template <int Q, int S>
+// panel's real row count (the last tile is stored under a mask). K: k known at compile time (0:
+// only at run time). The tile reads its S samples' inputs at a stride of k floats; with 16 samples
+// (Q = 1) and a run-time stride GCC 12 keeps one pointer per sample and spills them, reloading one
+// before every multiply-add, where a compile-time stride makes them offsets from one pointer.
+template <int Q, int S, int K = 0>
 inline void ApplyTile(const float* A_panel, const float* bias_panel, int rows, int k, const float* x,
                       size_t s0, DenseEpilogue epilogue, const float* post, int m, int row0, float* y) {
+  const int stride = K > 0 ? K : k;
+  const float* group = x + s0 * stride;
   __m512 acc[S][Q];
   InitApplyTile<Q, S>(bias_panel, acc);
-  for (int i = 0; i < k; ++i) {
+  for (int i = 0; i < stride; ++i) {
     __m512 w[Q];
     for (int q = 0; q < Q; ++q) w[q] = _mm512_loadu_ps(A_panel + static_cast<size_t>(i) * 16 * Q + 16 * q);
     for (int j = 0; j < S; ++j) {
-      const __m512 v = _mm512_set1_ps(x[(s0 + j) * k + i]);
+      const __m512 v = _mm512_set1_ps(group[j * stride + i]);
       for (int q = 0; q < Q; ++q) acc[j][q] = _mm512_fmadd_ps(w[q], v, acc[j][q]);
     }
   }
   StoreApplyTile<Q, S>(acc, rows, s0, epilogue, post, m, row0, y);
 }
 
+template <int Q, int K>
+void ApplyPanelWithStride(const float* A_panel, const float* bias_panel, int rows, int k, const float* x, size_t n,
+                          DenseEpilogue epilogue, const float* post, int m, int row0, float* y) {
+  constexpr int S = TileWidth(Q);
+  size_t s = 0;
+  for (; s + S <= n; s += S) ApplyTile<Q, S, K>(A_panel, bias_panel, rows, k, x, s, epilogue, post, m, row0, y);
+  for (; s < n; ++s) ApplyTile<Q, 1, K>(A_panel, bias_panel, rows, k, x, s, epilogue, post, m, row0, y);
+}
+
 template <int Q>
 void ApplyPanel(const float* A_panel, const float* bias_panel, int rows, int k, const float* x, size_t n,
                 DenseEpilogue epilogue, const float* post, int m, int row0, float* y) {
-  constexpr int S = TileWidth(Q);
-  size_t s = 0;
-  for (; s + S <= n; s += S) ApplyTile<Q, S>(A_panel, bias_panel, rows, k, x, s, epilogue, post, m, row0, y);
-  for (; s < n; ++s) ApplyTile<Q, 1>(A_panel, bias_panel, rows, k, x, s, epilogue, post, m, row0, y);
+  // The fast field's 16-row layers have 64 inputs (density MLP output).
+  if (Q == 1 && k == 64) {
+    ApplyPanelWithStride<Q, 64>(A_panel, bias_panel, rows, k, x, n, epilogue, post, m, row0, y);
+  } else {
+    ApplyPanelWithStride<Q, 0>(A_panel, bias_panel, rows, k, x, n, epilogue, post, m, row0, y);
+  }
 }
 
 // grad_W's columns c0.. c0 + C of one panel of rows, over n samples: d_y_panel holds each sample's
@@ -208,6 +225,7 @@ namespace {
 void DenseApplyFp32(const float* A, const float* bias, int m, int k, const float* x, size_t n,
                     DenseEpilogue epilogue, const float* post, float* y) {
 #ifdef __AVX512F__
+  if (narrow::Apply(A, bias, m, k, x, n, epilogue, post, y)) return;
   // Panels of 64 rows, each packed k x (16 Q) with zero padding (a few KiB, reused per thread).
   thread_local std::vector<float> packed, packed_bias;
   for (int row0 = 0; row0 < m; row0 += 64) {
@@ -325,6 +343,7 @@ void DenseAccumulateParamGrad(const float* d_y, int out, const float* x, int in,
 #endif
   }
 #ifdef __AVX512F__
+  if (narrow::AccumulateWeightGrad(d_y, out, x, in, n, grad_W)) return;
   for (size_t s0 = 0; s0 < n; s0 += kParamGradSamples) {
     const size_t count = std::min(kParamGradSamples, n - s0);
     const float* d_y_pass = d_y + s0 * out;

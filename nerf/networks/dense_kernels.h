@@ -6,6 +6,9 @@
 // Batches are column-major with one sample per column, as everywhere in nerf/: x is k x n, y is m x n,
 // the weight A is m x k column-major. Each kernel keeps a tile of outputs for a few samples in
 // AVX-512 registers and broadcasts one input at a time; builds without AVX-512 use plain loops.
+// Products with at most 4 output rows (the colour MLP's output layer) and weight gradients with at
+// most 16 rows, over 16-64 inputs, run on the kernels of dense_kernels_narrow.h instead, which put
+// the inputs along the vectors (a 16-row tile would leave most of its lanes idle or reload).
 // The scalar definitions these must match are DenseLayer's (nerf/networks/dense_layer.h).
 //
 // DensePrecision::kBf16 rounds both factors of every product to bfloat16 (fp32's exponent, 8 significant

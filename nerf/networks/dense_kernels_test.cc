@@ -48,6 +48,10 @@ Data RandomData(const Shape& s, uint32_t seed) {
   return d;
 }
 
+MatrixD AsMatrix(const std::vector<float>& v, int rows) {
+  return Eigen::Map<const Eigen::MatrixXf>(v.data(), rows, v.size() / rows).cast<double>();
+}
+
 void ExpectClose(const float* got, const MatrixD& want, int k_inner) {
   const double tolerance = 1e-6 * k_inner + 1e-6;
   for (Eigen::Index j = 0; j < want.cols(); ++j) {
@@ -119,6 +123,41 @@ TEST(DenseKernels, ParamGradCoversEveryTileHeightAndLeftoverColumnCount) {
   }
 }
 
+// Layers with at most 4 outputs, and the weight gradients of layers with at most 16, run on the
+// narrow kernels (dense_kernels_narrow.h) where the inputs fill 1-4 whole vectors: every row count
+// and vector count, sample counts that end inside a 16-sample group and inside a 512-sample pass
+// of the weight gradient, and every epilogue, against the definition.
+TEST(DenseKernels, NarrowLayersMatchTheLayerDefinition) {
+  for (int out = 1; out <= 16; ++out) {
+    for (int in : {16, 32, 48, 64}) {
+      for (size_t n : {size_t{1}, size_t{16}, size_t{37}, size_t{1100}}) {
+        const Shape s{out, in, n};
+        SCOPED_TRACE(testing::Message() << s.out << "x" << s.in << ", n = " << s.n);
+        const Data d = RandomData(s, 5);
+        const DenseLayerShape shape{s.in, s.out, 0};
+        const float* W = d.params.data();
+        const float* b = W + static_cast<size_t>(s.out) * s.in;
+        MatrixD want(s.out, s.n);
+        DenseLayer<double>::Forward(d.params_d.data(), shape, d.x_d, want);
+        std::vector<float> y(s.out * s.n, -7.0f);
+        DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kNone, nullptr, y.data());
+        ExpectClose(y.data(), want, s.in);
+        DenseApply(W, b, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kRelu, nullptr, y.data());
+        DenseLayer<double>::ReluInPlace(want);
+        ExpectClose(y.data(), want, s.in);
+        // kReluMask on a product with out rows: the input gradient of a layer with out inputs.
+        std::vector<float> post(d.post.begin(), d.post.begin() + s.out * s.n);
+        const MatrixD post_d = AsMatrix(post, s.out);
+        DenseApply(W, nullptr, s.out, s.in, d.x.data(), s.n, DenseEpilogue::kReluMask, post.data(), y.data());
+        want = AsMatrix(std::vector<float>(W, b), s.out) * d.x_d;
+        DenseLayer<double>::ReluBackwardInPlace(post_d, want);
+        ExpectClose(y.data(), want, s.in);
+        ExpectParamGradOfTheLayerDefinition(s, 6);
+      }
+    }
+  }
+}
+
 TEST(DenseKernels, RoundToBf16RoundsToNearestEven) {
   EXPECT_EQ(RoundToBf16(1.0f), 1.0f);
   EXPECT_EQ(RoundToBf16(-2.5f), -2.5f);                                  // representable
@@ -136,10 +175,6 @@ std::vector<float> RoundedToBf16(const std::vector<float>& v) {
   std::vector<float> out(v.size());
   for (size_t k = 0; k < v.size(); ++k) out[k] = RoundToBf16(v[k]);
   return out;
-}
-
-MatrixD AsMatrix(const std::vector<float>& v, int rows) {
-  return Eigen::Map<const Eigen::MatrixXf>(v.data(), rows, v.size() / rows).cast<double>();
 }
 
 void ExpectBf16ProductsMatchTheLayerDefinition() {
