@@ -114,9 +114,10 @@ int main(int argc, char** argv) {
       }
       thread_seconds[thread] = Now() - middle;
     }
+    const double backward_seconds = Now() - middle;
     forward = std::min(forward, middle - start);
-    if (Now() - middle < backward) {
-      backward = Now() - middle;
+    if (backward_seconds < backward) {
+      backward = backward_seconds;
       thread_backward = thread_seconds;
     }
   }

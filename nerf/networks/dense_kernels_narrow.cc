@@ -119,8 +119,9 @@ void AccumulateRows(const float* d_y, int out, int row0, const float* x, size_t 
   for (; s < n; ++s) {
     for (int r = 0; r < OUT; ++r) {
       const __m512 g = _mm512_set1_ps(d_y_rows[s * out + r]);
-      for (int v = 0; v < KV; ++v)
+      for (int v = 0; v < KV; ++v) {
         acc[0][r][v] = _mm512_fmadd_ps(_mm512_loadu_ps(x + s * in + 16 * v), g, acc[0][r][v]);
+      }
     }
   }
   alignas(64) float lanes[16];
