@@ -3,7 +3,8 @@
 // (bench/roofline.h). Usage:
 //   fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]
 // Environment overrides for experiments: LOG2T (table size), BATCH (samples per step), DISTORTION
-// (distortion-loss weight), BF16=0/1 (MLP products, nerf/networks/dense_kernels.h).
+// (distortion-loss weight), BF16=0/1 (MLP products, nerf/networks/dense_kernels.h), REFINE (camera
+// refinement), NDC_STEPS (NDC depth steps).
 #include <omp.h>
 
 #include <algorithm>
@@ -105,6 +106,7 @@ int main(int argc, char** argv) {
   }
   if (const char* b = std::getenv("BF16")) config.field.mlp_precision = std::stoi(b) != 0 ? "bf16" : "fp32";
   if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
+  if (const char* n = std::getenv("NDC_STEPS")) config.ndc_depth_steps = std::stoi(n);
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

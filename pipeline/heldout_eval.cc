@@ -139,17 +139,26 @@ HeldOutMetrics HeldOutEstimator::Evaluate(const TrainableModel& model) const {
     metrics.view_psnr.push_back(Psnr(se / n));
     // SSIM over the cells: each rendered with SSIM's window margin where the image has pixels
     // there (at the image's border the window reflects, as in the full image), pixel-weighted.
-    double ssim_sum = 0, ssim_pixels = 0;
-    for (const Tile& cell : tiles_[k]) {
+    // A window (34 x 34 pixels) is less than one of the renderer's tiles, so one Render call would
+    // keep a single thread busy: the windows are shared out to the threads instead, each rendering
+    // its windows alone (a nested parallel region runs on its one thread). A pixel's colour does not
+    // depend on which rays share its batch, so the figures are those of the windows in turn.
+    const std::vector<Tile>& cells = tiles_[k];
+    std::vector<double> cell_ssim(cells.size());
+#pragma omp parallel for schedule(dynamic)
+    for (size_t t = 0; t < cells.size(); ++t) {
+      const Tile& cell = cells[t];
       const int x0 = std::max(0, cell.x0 - kMargin), y0 = std::max(0, cell.y0 - kMargin);
       const int x1 = std::min(view.camera.width, cell.x0 + cell.width + kMargin);
       const int y1 = std::min(view.camera.height, cell.y0 + cell.height + kMargin);
-      const Image window =
-          model.Render(WindowCamera(view.camera, x0, y0, x1 - x0, y1 - y0), view.world_from_cam).rgb;
-      const double mean = SsimOver(window, Crop(view.rgb, x0, y0, x1 - x0, y1 - y0), cell.x0 - x0, cell.y0 - y0,
-                                   cell.width, cell.height);
-      ssim_sum += mean * cell.width * cell.height;
-      ssim_pixels += cell.width * cell.height;
+      const Image window = model.Render(WindowCamera(view.camera, x0, y0, x1 - x0, y1 - y0), view.world_from_cam).rgb;
+      cell_ssim[t] = SsimOver(window, Crop(view.rgb, x0, y0, x1 - x0, y1 - y0), cell.x0 - x0, cell.y0 - y0, cell.width,
+                              cell.height);
+    }
+    double ssim_sum = 0, ssim_pixels = 0;
+    for (size_t t = 0; t < cells.size(); ++t) {
+      ssim_sum += cell_ssim[t] * cells[t].width * cells[t].height;
+      ssim_pixels += cells[t].width * cells[t].height;
     }
     metrics.view_ssim.push_back(ssim_pixels > 0 ? ssim_sum / ssim_pixels : 0.0);
   }

@@ -72,6 +72,11 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   // then, so it must leave them alone (an event there would be a second one).
   config.cameras.good_poses_check_step = 150;
   config.cameras.good_poses_resume_step = 250;
+  // The schedule above was fitted at 96 depth steps, where the cameras have settled by the restart
+  // check at step 400 (it runs every 100 steps). At the default 192 the foggy early steps march
+  // twice the samples per ray, so each holds about half the rays, and in one of two runs the
+  // cameras were still moving at step 400.
+  config.ndc_depth_steps = 96;
   FastModel model(config, &perturbed);
   std::vector<int64_t> restarts;
   for (int step = 0; step < 400; ++step) {

@@ -35,10 +35,11 @@ struct FastModelConfig {
   FastFieldConfig field;
   OccupancyGridConfig occupancy;
   int marching_steps = 1024;       // samples along the sampling box's diagonal (box scenes)
-  // NDC scenes: samples across the depth range z in [-1, 1]. With the distortion loss and opaque
-  // backgrounds, surfaces are sharp enough that few depth steps lose little PSNR and save most of
-  // the samples (docs/EVIDENCE.md).
-  int ndc_depth_steps = 96;
+  // NDC scenes: samples across the depth range z in [-1, 1]. Steps run about as fast at any count
+  // (with fewer rays each: the extra samples are mostly occluded, which a step's budget counts at
+  // half), so this trades PSNR against rendering time: fern after 15 minutes gained 0.32 dB from 96
+  // to 192 and nothing more at 256, for 1.6x the rendering time of 96 (docs/EVIDENCE.md).
+  int ndc_depth_steps = 192;
   // Contracted (360) scenes: the lattice beyond the unit cube, in contracted space, is this many
   // times coarser than inside it (the background is seen at a fraction of the subject's detail).
   double outer_lattice_scale = 4;

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <tuple>
+#include <vector>
 
 #include "datasets/blender_loader.h"
 #include "nerf/cameras/rays.h"
@@ -168,6 +169,52 @@ TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   capped.PrepareForRendering();
   EXPECT_EQ(&capped.RenderOccupancy(), &capped.occupancy());
   EXPECT_NE(capped.Describe().find("training occupancy grid"), std::string::npos) << capped.Describe();
+}
+
+// A pixel's colour does not depend on which rays share its render, nor on the thread that renders
+// it: windows of a view rendered on their own, several at once from a parallel loop (as the held-out
+// estimate renders its SSIM cells), are exactly the full image's pixels.
+TEST(FastModel, WindowsRenderedConcurrentlyAreTheFullImagesPixels) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config;
+  config.field.grid.log2_table_size = 14;
+  config.field.grid.finest_resolution = 128;
+  FastModel model(config, &scene);
+  for (int k = 0; k < 40; ++k) model.Step();  // a field with structure, no longer uniform
+  model.PrepareForRendering();
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  const RenderedImage full = model.Render(view.camera, view.world_from_cam);
+  struct Window {
+    int x0, y0, width, height;
+  };
+  std::vector<Window> windows;
+  for (int y0 = 0; y0 + 34 <= view.camera.height; y0 += 23) {
+    for (int x0 = 0; x0 + 34 <= view.camera.width; x0 += 29) windows.push_back({x0, y0, 34, 34});
+  }
+  windows.push_back({0, 0, view.camera.width, 3});
+  std::vector<RenderedImage> rendered(windows.size());
+#pragma omp parallel for schedule(dynamic)
+  for (size_t w = 0; w < windows.size(); ++w) {
+    PinholeCamera camera = view.camera;
+    camera.width = windows[w].width;
+    camera.height = windows[w].height;
+    camera.cx -= windows[w].x0;
+    camera.cy -= windows[w].y0;
+    rendered[w] = model.Render(camera, view.world_from_cam);
+  }
+  int opaque = 0;
+  for (size_t w = 0; w < windows.size(); ++w) {
+    const Window& window = windows[w];
+    for (int y = 0; y < window.height; ++y) {
+      for (int x = 0; x < window.width; ++x) {
+        const int p = (window.y0 + y) * view.camera.width + window.x0 + x, q = y * window.width + x;
+        ASSERT_EQ(rendered[w].opacity[q], full.opacity[p]) << "window " << w << " pixel " << x << ", " << y;
+        for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(rendered[w].rgb.pixels[3 * q + ch], full.rgb.pixels[3 * p + ch]);
+        opaque += full.opacity[p] > 0.5f;
+      }
+    }
+  }
+  EXPECT_GT(opaque, 100);  // the windows see the object, not only background
 }
 
 // An occupancy grid with no occupied cell: rays march no sample, a training step still runs (every
