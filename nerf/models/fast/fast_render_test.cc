@@ -19,6 +19,15 @@
 namespace nerf {
 namespace {
 
+// The fast model on a small hash grid (tables of 2^log2_table_size entries, finest level
+// finest_resolution), which the embedded scenes need no more than.
+FastModelConfig SmallGridConfig(int log2_table_size = 12, double finest_resolution = 64) {
+  FastModelConfig config;
+  config.field.grid.log2_table_size = log2_table_size;
+  config.field.grid.finest_resolution = finest_resolution;
+  return config;
+}
+
 // Zero tables and weights; the density head's bias makes the density sigma, the colour head's
 // biases the colour.
 void MakeConstantField(const FastFieldLayout& layout, double sigma, const double colour[3], float* params) {
@@ -40,9 +49,7 @@ class ConstantFieldRender : public ::testing::TestWithParam<std::tuple<double, b
 TEST_P(ConstantFieldRender, TransmitsExpOfMinusSigmaTimesDistance) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
   ASSERT_TRUE(scene.white_background);
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 12;
-  config.field.grid.finest_resolution = 64;
+  FastModelConfig config = SmallGridConfig();
   const auto [sigma_step, refined] = GetParam();
   config.occupancy.resolution = 32;
   config.render_occupancy_factor = refined ? 2 : 1;
@@ -106,9 +113,7 @@ INSTANTIATE_TEST_SUITE_P(Thickness, ConstantFieldRender,
 // some out.
 TEST(FastModel, SkippedColoursChangeAPixelByAtMostTheirBound) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 12;
-  config.field.grid.finest_resolution = 64;
+  FastModelConfig config = SmallGridConfig();
   config.render_occupancy_factor = 1;
   config.max_skipped_colour_weight = 0;
   FastModel exact(config, &scene);
@@ -137,9 +142,7 @@ TEST(FastModel, SkippedColoursChangeAPixelByAtMostTheirBound) {
 // step, a checkpoint loaded, the parameters written), and only where the bake fits its budget.
 TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 12;
-  config.field.grid.finest_resolution = 64;
+  FastModelConfig config = SmallGridConfig();
   config.occupancy.resolution = 16;
   config.render_occupancy_max_points = 1e12;
   FastModel model(config, &scene);
@@ -176,9 +179,7 @@ TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
 // estimate renders its SSIM cells), are exactly the full image's pixels.
 TEST(FastModel, WindowsRenderedConcurrentlyAreTheFullImagesPixels) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 14;
-  config.field.grid.finest_resolution = 128;
+  FastModelConfig config = SmallGridConfig(14, 128);
   FastModel model(config, &scene);
   for (int k = 0; k < 40; ++k) model.Step();  // a field with structure, no longer uniform
   model.PrepareForRendering();
@@ -221,9 +222,7 @@ TEST(FastModel, WindowsRenderedConcurrentlyAreTheFullImagesPixels) {
 // ray shows its background) and changes nothing it should not, and a render is all background.
 TEST(FastModel, EmptyOccupancyGridThroughMarchStepAndRender) {
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
-  FastModelConfig config;
-  config.field.grid.log2_table_size = 12;
-  config.field.grid.finest_resolution = 64;
+  FastModelConfig config = SmallGridConfig();
   FastModel model(config, &scene);
   Checkpoint state;
   model.SaveState(&state);
