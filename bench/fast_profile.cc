@@ -4,7 +4,7 @@
 //   fast_profile SCENE_DIR STEPS [half_res|downsample] [n_test_views]
 // Environment overrides for experiments: LOG2T (table size), BATCH (samples per step), DISTORTION
 // (distortion-loss weight), BF16=0/1 (MLP products, nerf/networks/dense_kernels.h), REFINE (camera
-// refinement), NDC_STEPS (NDC depth steps).
+// refinement), NDC_STEPS (NDC depth steps), ERROR_SAMPLING (share of rays from the error map).
 #include <omp.h>
 
 #include <algorithm>
@@ -107,6 +107,7 @@ int main(int argc, char** argv) {
   if (const char* b = std::getenv("BF16")) config.field.mlp_precision = std::stoi(b) != 0 ? "bf16" : "fp32";
   if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
   if (const char* n = std::getenv("NDC_STEPS")) config.ndc_depth_steps = std::stoi(n);
+  if (const char* e = std::getenv("ERROR_SAMPLING")) config.error_sampling = std::stod(e);
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

@@ -145,6 +145,13 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
                                              : "opaque photos: any transparency left on a ray costs loss, so rays become opaque")
                               : (p.space.contracted ? "the contracted space holds the photos' real background out to infinity"
                                                     : "set by option")});
+    choices.push_back(
+        config.fast.error_sampling > 0
+            ? SetupChoice{"ray_sampling", "error map",
+                          StrCat(config.fast.error_sampling * 100, "% of each step's rays where 8x8-pixel cells' ",
+                                 "recent error is high, weighed (p_uniform / p)^",
+                                 config.fast.error_sampling_correction)}
+            : SetupChoice{"ray_sampling", "shuffled epochs", "every training pixel once per epoch, in random order"});
     std::string precision_reason;
     const bool bf16 = ResolveMlpPrecision(config.fast.field, &precision_reason) == DensePrecision::kBf16;
     choices.push_back({"mlp_precision", bf16 ? "bf16 products, fp32 sums" : "fp32", precision_reason});

@@ -53,23 +53,31 @@ void RayBatchSampler::NextShuffledRays(int n, std::vector<uint64_t>* codes) {
   }
 }
 
-void RayBatchSampler::Sample(int n, int64_t step, RayBatch* batch) {
+void FillRay(const PreparedScene& scene, int slot, uint64_t ray_id, int view_index, int x, int y, RayBatch* batch) {
+  const PreparedView& view = scene.views[view_index];
+  batch->rays[slot] = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene.space));
+  for (int c = 0; c < 3; ++c) batch->targets[3 * slot + c] = view.rgb.at(x, y, c);
+  const size_t pixel = static_cast<size_t>(y) * view.camera.width + x;
+  batch->alphas[slot] = view.alpha.empty() ? 1.0f : view.alpha[pixel];
+  batch->ray_ids[slot] = ray_id;
+  batch->views[slot] = view_index;
+  batch->pixels[2 * slot] = static_cast<float>(x);
+  batch->pixels[2 * slot + 1] = static_cast<float>(y);
+}
+
+void ResizeRayBatch(int n, RayBatch* batch) {
   batch->rays.resize(n);
   batch->targets.resize(3 * n);
   batch->alphas.resize(n);
   batch->ray_ids.resize(n);
   batch->views.resize(n);
   batch->pixels.resize(2 * n);
+}
+
+void RayBatchSampler::Sample(int n, int64_t step, RayBatch* batch) {
+  ResizeRayBatch(n, batch);
   auto add = [&](int slot, uint64_t ray_id, int view_index, int x, int y) {
-    const PreparedView& view = scene_->views[view_index];
-    batch->rays[slot] = CastRay<float>(CameraRay(view.camera, view.world_from_cam, x, y, scene_->space));
-    for (int c = 0; c < 3; ++c) batch->targets[3 * slot + c] = view.rgb.at(x, y, c);
-    const size_t pixel = static_cast<size_t>(y) * view.camera.width + x;
-    batch->alphas[slot] = view.alpha.empty() ? 1.0f : view.alpha[pixel];
-    batch->ray_ids[slot] = ray_id;
-    batch->views[slot] = view_index;
-    batch->pixels[2 * slot] = static_cast<float>(x);
-    batch->pixels[2 * slot + 1] = static_cast<float>(y);
+    FillRay(*scene_, slot, ray_id, view_index, x, y, batch);
   };
   if (!options_.no_batching) {
     NextShuffledRays(n, &codes_);

@@ -31,6 +31,13 @@ struct RayBatch {
   std::vector<float> pixels;      // 2 per ray: its pixel (i, j)
 };
 
+// Writes the ray through pixel (x, y) of scene view `view_index`, its target, alpha, id, view and
+// pixel, to slot `slot` of *batch (whose vectors are sized for it).
+void FillRay(const PreparedScene& scene, int slot, uint64_t ray_id, int view_index, int x, int y, RayBatch* batch);
+
+// Resizes every vector of *batch to n rays.
+void ResizeRayBatch(int n, RayBatch* batch);
+
 class RayBatchSampler {
  public:
   RayBatchSampler(const PreparedScene* scene, const RayBatchOptions& options);

@@ -6,32 +6,13 @@
 #include <set>
 #include <tuple>
 
+#include "nerf/cameras/coded_test_scene.h"
+
 namespace nerf {
 namespace {
 
-// Three views of different sizes, the middle one held out; every pixel's colour names its view
-// and position, so a drawn ray's target says where it came from.
-PreparedScene CodedScene() {
-  PreparedScene scene;
-  const int widths[] = {7, 5, 4}, heights[] = {3, 4, 6};
-  for (int v = 0; v < 3; ++v) {
-    PreparedView view;
-    view.split = v == 1 ? Split::kTest : Split::kTrain;
-    view.camera = {widths[v], heights[v], 10.0, 10.0, widths[v] / 2.0, heights[v] / 2.0};
-    view.world_from_cam = Eigen::Matrix4d::Identity();
-    view.world_from_cam(0, 3) = v;
-    view.rgb = Image(widths[v], heights[v], 3);
-    for (int y = 0; y < heights[v]; ++y) {
-      for (int x = 0; x < widths[v]; ++x) {
-        view.rgb.at(x, y, 0) = v;
-        view.rgb.at(x, y, 1) = x;
-        view.rgb.at(x, y, 2) = y;
-      }
-    }
-    scene.views.push_back(std::move(view));
-  }
-  return scene;
-}
+// Three views of different sizes, the middle one held out.
+PreparedScene CodedScene() { return CodedTestScene({7, 5, 4}, {3, 4, 6}, 1); }
 
 TEST(RayBatchSampler, EveryEpochDrawsEachTrainingPixelOnce) {
   const PreparedScene scene = CodedScene();

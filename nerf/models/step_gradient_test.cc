@@ -89,6 +89,11 @@ void ExpectFastStepGradientMatches(const FastModelConfig& config, double progres
   ASSERT_GT(samples.n_samples(), 1000u);
   ASSERT_FALSE(samples.backgrounds.empty());
   ASSERT_FALSE(samples.distortion_distance.empty());
+  if (config.error_sampling > 0) {  // the rays weigh differently in the objective
+    ASSERT_EQ(samples.ray_weights.size(), static_cast<size_t>(samples.n_rays()));
+    const auto [lightest, heaviest] = std::minmax_element(samples.ray_weights.begin(), samples.ray_weights.end());
+    EXPECT_LT(*lightest, 0.9f * *heaviest);
+  }
 
   std::vector<double> grads(params.size());
   const FastLossTerms terms =
@@ -126,6 +131,13 @@ FastModelConfig DistortionOnFromTheStart() {
 // objective is in play.
 TEST(StepGradient, FastModelStepMatchesDoublePrecisionAndCentralDifferences) {
   ExpectFastStepGradientMatches(DistortionOnFromTheStart(), 0.0, {});
+}
+
+// Rays drawn from the error map (nerf/cameras/error_map.h): each ray's terms weighed by its loss weight.
+TEST(StepGradient, FastModelStepWithErrorMapRayWeightsMatchesDoublePrecisionAndCentralDifferences) {
+  FastModelConfig config = DistortionOnFromTheStart();
+  config.error_sampling = 0.5;
+  ExpectFastStepGradientMatches(config, 0.0, {});
 }
 
 // Coarse-to-fine (camera refinement's level weights) a third of the way: some levels partly open.

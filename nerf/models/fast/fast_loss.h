@@ -1,7 +1,10 @@
 // The fast model's training objective on one step's samples, and its reverse pass:
 //
-//   L = sum_rays sum_channels (rgb - target)^2 / (3 n_rays)        (the MSE the step reports)
-//     + distortion_weight / n_rays * sum_rays distortion(weights)  (nerf/rendering/distortion_loss.h)
+//   L = sum_rays w_ray sum_channels (rgb - target)^2 / (3 n_rays)        (unweighted: the MSE the step reports)
+//     + distortion_weight / n_rays * sum_rays w_ray distortion(weights)  (nerf/rendering/distortion_loss.h)
+//
+// w_ray: the ray's loss weight (FastSamples::ray_weights; 1 unless the rays were drawn from an error
+// map, nerf/cameras/error_map.h).
 //
 // rgb: the ray's samples composited (nerf/rendering/volume_rendering.h) on its background. The samples'
 // geometry (FastSamples) is fixed for the step: marching, the occupancy grid and the dropping of
@@ -39,14 +42,17 @@ struct FastSamples {
   std::vector<float> distortion_distance;
   float distortion_width = 0;
   double distortion_weight = 0;  // per ray, before the 1 / n_rays
+  std::vector<float> ray_weights;  // per ray, or empty: every ray weighs 1
 
   int n_rays() const { return static_cast<int>(counts.size()); }
   size_t n_samples() const { return offsets.empty() ? 0 : offsets.back(); }
 };
 
 struct FastLossTerms {
-  double squared_error = 0;  // summed over rays and channels
-  double distortion = 0;     // summed over rays, unweighted
+  double squared_error = 0;  // summed over rays and channels, without the ray weights
+  double distortion = 0;     // summed over rays, without the ray weights or distortion_weight
+  // The same sums with each ray's terms weighed by its ray weight (what L holds).
+  double weighted_squared_error = 0, weighted_distortion = 0;
 };
 
 // Buffers of one thread's chunk of rays.
@@ -65,11 +71,13 @@ struct FastLossWorkspace {
 // the MLP part of d L / d params to `grads` (if not null) and leaves d L / d features in ws->d_features (the
 // hash scatter is the caller's, so that it can be split by level). d_sh (if not null; 16 per ray,
 // indexed by ray) receives d L / d SH4(view direction) of each ray of the chunk, summed over its
-// samples (camera refinement).
+// samples (camera refinement). ray_squared_errors (if not null; indexed by ray) receives each ray's
+// squared error summed over the channels, unweighted (the error map's record).
 template <typename T>
-FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* params, const FastSamples& samples,
-                                       int r0, int r1, const Eigen::Ref<const typename FastField<T>::Matrix>& features,
-                                       FastLossWorkspace<T>* ws, T* grads, T* d_sh = nullptr) {
+FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* params, const FastSamples& samples, int r0,
+                                       int r1, const Eigen::Ref<const typename FastField<T>::Matrix>& features,
+                                       FastLossWorkspace<T>* ws, T* grads, T* d_sh = nullptr,
+                                       float* ray_squared_errors = nullptr) {
   const size_t s0 = samples.offsets[r0], count = samples.offsets[r1] - s0;
   const T inv_count = T(1) / T(3 * samples.n_rays());
   const T distortion_scale = T(samples.distortion_weight / samples.n_rays());
@@ -90,20 +98,26 @@ FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* param
     RayRenderOutput<T> out;
     CompositeRayWithDeltas(ws->raw.data() + 4 * local, ws->z.data(), ws->deltas.data(), n, static_cast<const T*>(nullptr),
                            background, &ws->composite, &out);
+    const T ray_weight = samples.ray_weights.empty() ? T(1) : T(samples.ray_weights[r]);
     T d_rgb[3];
+    double ray_error = 0;
     for (int ch = 0; ch < 3; ++ch) {
       T value;
-      d_rgb[ch] = Derivative1(SquaredError{samples.targets[3 * r + ch]}, out.rgb[ch], &value) * inv_count;
-      terms.squared_error += static_cast<double>(value);
+      d_rgb[ch] = Derivative1(SquaredError{samples.targets[3 * r + ch]}, out.rgb[ch], &value) * inv_count * ray_weight;
+      ray_error += static_cast<double>(value);
     }
+    terms.squared_error += ray_error;
+    terms.weighted_squared_error += static_cast<double>(ray_weight) * ray_error;
+    if (ray_squared_errors != nullptr) ray_squared_errors[r] = static_cast<float>(ray_error);
     const T* d_weight = nullptr;
     if (distortion_on && n > 0) {
       ws->d_weight.resize(n);
       ws->widths.assign(n, samples.distortion_width);
       const T distortion = DistortionLossWithGradient(ws->composite.weight.data(), &samples.distortion_distance[first],
                                                       ws->widths.data(), n, ws->d_weight.data());
-      for (T& d : ws->d_weight) d *= distortion_scale;
+      for (T& d : ws->d_weight) d *= distortion_scale * ray_weight;
       terms.distortion += static_cast<double>(distortion);
+      terms.weighted_distortion += static_cast<double>(ray_weight * distortion);
       d_weight = ws->d_weight.data();
     }
     CompositeRayBackward(ws->raw.data() + 4 * local, static_cast<const T*>(nullptr), n, background, ws->composite,
@@ -125,7 +139,8 @@ FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* param
 
 // L (see the top of this file) from its terms.
 inline double FastObjective(const FastLossTerms& terms, const FastSamples& samples) {
-  return terms.squared_error / (3.0 * samples.n_rays()) + samples.distortion_weight / samples.n_rays() * terms.distortion;
+  return terms.weighted_squared_error / (3.0 * samples.n_rays()) +
+         samples.distortion_weight / samples.n_rays() * terms.weighted_distortion;
 }
 
 // The whole batch's terms of L, with d L / d params written to grads: the hash encoding (its levels

@@ -168,13 +168,26 @@ size_t FastModel::EncodeVisibleSamples(double* encode_seconds) {
 }
 
 int FastModel::DrawRays() {
-  if (!sampler_) {
-    RayBatchOptions options;
-    options.seed = config_.seed;
-    sampler_ = std::make_unique<RayBatchSampler>(scene_, options);
-  }
   const int n_rays = batch_rays_;
-  sampler_->Sample(n_rays, step(), &batch_);
+  if (!sampler_ && !error_sampler_) {  // made on first use: a model loaded to render has no pixels
+    if (config_.error_sampling > 0) {
+      ErrorMapOptions options;
+      options.mined_fraction = config_.error_sampling;
+      options.correction = config_.error_sampling_correction;
+      options.seed = config_.seed;
+      error_sampler_ = std::make_unique<ErrorMapSampler>(scene_, options);
+    } else {
+      RayBatchOptions options;
+      options.seed = config_.seed;
+      sampler_ = std::make_unique<RayBatchSampler>(scene_, options);
+    }
+  }
+  if (error_sampler_) {
+    error_sampler_->Sample(n_rays, &batch_, &samples_.ray_weights);
+  } else {
+    sampler_->Sample(n_rays, step(), &batch_);
+    samples_.ray_weights.clear();
+  }
   // Per ray: its lattice's jitter, the background it is composited on, and its target seen on that
   // background (the target pixel is stored composited on white: c a + (1 - a) -> c a + b (1 - a)).
   const bool random_background = TrainsOnRandomBackgrounds();
@@ -224,6 +237,7 @@ int FastModel::MarchSamples(int n_rays) {
   s.counts.resize(n_rays);
   s.targets.resize(3 * n_rays);
   if (!s.backgrounds.empty()) s.backgrounds.resize(3 * n_rays);
+  if (!s.ray_weights.empty()) s.ray_weights.resize(n_rays);
   s.offsets.resize(n_rays + 1);
   s.offsets[0] = 0;
   for (int r = 0; r < n_rays; ++r) s.offsets[r + 1] = s.offsets[r] + s.counts[r];
@@ -281,6 +295,8 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
   d_features_.resize(static_cast<size_t>(dims) * s.n_samples());
   if (with_view_gradient) d_sh_.resize(SphericalHarmonics4::kOutputs * n_rays);
   float* d_sh = with_view_gradient ? d_sh_.data() : nullptr;
+  if (error_sampler_) ray_squared_errors_.resize(n_rays);
+  float* ray_errors = error_sampler_ ? ray_squared_errors_.data() : nullptr;
 #pragma omp parallel
   {
     ThreadState& state = threads_[omp_get_thread_num()];
@@ -292,7 +308,7 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
       const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
       const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
       chunk_terms[c] =
-          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, grads, d_sh);
+          FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, grads, d_sh, ray_errors);
       if (count > 0) {
         std::memcpy(&d_features_[dims * s0], state.loss.d_features.data(), sizeof(float) * dims * count);
         field_.WeighLevels(&d_features_[dims * s0], count);  // to d loss / d grid output
@@ -310,6 +326,8 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
   for (const FastLossTerms& t : chunk_terms) {
     terms.squared_error += t.squared_error;
     terms.distortion += t.distortion;
+    terms.weighted_squared_error += t.weighted_squared_error;
+    terms.weighted_distortion += t.weighted_distortion;
   }
   return terms;
 }
@@ -365,6 +383,7 @@ StepStats FastModel::Step() {
   timings_.occluded += marched - total;
   last_occluded_fraction_ = marched > 0 ? static_cast<double>(marched - total) / marched : 0;
   const FastLossTerms terms = LossAndMlpBackward(refine_cameras);
+  if (error_sampler_) error_sampler_->Record(batch_, ray_squared_errors_.data(), n_rays);
   lap(&timings_.field);
   HashBackward();
   lap(&timings_.hash_backward);

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "nerf/cameras/camera_refinement.h"
+#include "nerf/cameras/error_map.h"
 #include "nerf/cameras/ray_batch.h"
 #include "nerf/models/fast/camera_gradient.h"
 #include "nerf/models/fast/fast_field.h"
@@ -50,6 +51,11 @@ struct FastModelConfig {
   int batch_samples = 1 << 17;
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
+  // Training rays from an error map (nerf/cameras/error_map.h): this fraction of each draw in
+  // proportion to the recent error of 8 x 8 pixel cells, the rest uniformly, each ray's loss weighed
+  // by (p_uniform / p)^error_sampling_correction. 0: rays in shuffled epochs (RayBatchSampler).
+  double error_sampling = 0;
+  double error_sampling_correction = 0.6;
   double learning_rate = 1e-2;
   // Thousands of steps over which the learning rate falls 10x, on top of the budget's anneal.
   double lrate_decay = 20;
@@ -133,6 +139,10 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "a training step's cost in samples: visible ones, half the occluded ones evaluated (rays adapt)");
   v.Number("initial_batch_rays", &c->initial_batch_rays, 1, 1 << 20, "rays of the first step");
   v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
+  v.Number("error_sampling", &c->error_sampling, 0, 0.99,
+           "share of the training rays drawn in proportion to recent error (0: shuffled epochs)");
+  v.Number("error_sampling_correction", &c->error_sampling_correction, 0, 1,
+           "exponent of the error-drawn rays' loss weights (1: importance sampling, 0: none)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
   v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9, "thousands of steps over which the learning rate falls 10x");
   v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
@@ -338,6 +348,8 @@ class FastModel : public TrainableModel {
   FloatBuffer params_, grads_;
   Adam adam_;
   std::unique_ptr<RayBatchSampler> sampler_;
+  std::unique_ptr<ErrorMapSampler> error_sampler_;  // instead of sampler_ where error_sampling > 0
+  std::vector<float> ray_squared_errors_;           // per ray of the step, for error_sampler_
   RayBatch batch_;
   std::vector<ThreadState> threads_;
   int batch_rays_;

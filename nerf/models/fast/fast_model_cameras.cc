@@ -174,6 +174,8 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
   std::unique_ptr<RayBatchSampler> own_sampler =
       std::make_unique<RayBatchSampler>(scene_, RayBatchOptions{false, 0, 0.5, config_.seed + 1, {view}});
   std::swap(sampler_, own_sampler);
+  std::unique_ptr<ErrorMapSampler> no_error_sampler;  // the training views' map stays out of the fit
+  std::swap(error_sampler_, no_error_sampler);
   std::vector<int> own_slots(scene_->views.size(), -1);
   own_slots[view] = 0;
   std::swap(camera_of_view_, own_slots);
@@ -191,6 +193,7 @@ Eigen::Matrix4d FastModel::FitViewPose(int view, int steps) {
     fitted.Step(static_cast<double>(k) / steps, std::min(samples_.n_rays(), options.max_rays));
   }
   std::swap(sampler_, own_sampler);
+  std::swap(error_sampler_, no_error_sampler);
   std::swap(camera_of_view_, own_slots);
   batch_rays_ = saved_rays;
   double p[kCameraParams];
