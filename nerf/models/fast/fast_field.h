@@ -38,7 +38,7 @@ struct FastFieldConfig {
   int density_hidden = 64;     // one hidden layer
   int density_outputs = 16;    // density logit + 15 geometry features
   int colour_hidden = 64;      // hidden width of the colour MLP
-  // One layer renders 1.3-1.4x faster but trained lego, fern and bonsai no better (docs/EVIDENCE.md).
+  // One layer renders 1.3-1.4x faster; its one pair of runs per scene was within the VM's drift (docs/EVIDENCE.md).
   int colour_hidden_layers = 2;
   // Precision of both MLPs' products, forward and backward (nerf/networks/dense_kernels.h). bf16:
   // factors rounded to bfloat16, products summed in fp32, as instant-ngp trains in fp16: more steps
