@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "nerf/cameras/error_map.h"
 #include "nerf/models/fast/fast_model.h"
 #include "nerf/models/seed/seed_model.h"
 #include "util/atomic_file.h"
@@ -148,8 +149,9 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     choices.push_back(
         config.fast.error_sampling > 0
             ? SetupChoice{"ray_sampling", "error map",
-                          StrCat(config.fast.error_sampling * 100, "% of each step's rays where 8x8-pixel cells' ",
-                                 "recent error is high, weighed (p_uniform / p)^",
+                          StrCat(config.fast.error_sampling * 100, "% of each step's rays where ",
+                                 ErrorMapSampler::kCellPixels, "x", ErrorMapSampler::kCellPixels,
+                                 "-pixel cells' recent error is high, weighed (p_uniform / p)^",
                                  config.fast.error_sampling_correction)}
             : SetupChoice{"ray_sampling", "shuffled epochs", "every training pixel once per epoch, in random order"});
     std::string precision_reason;
