@@ -1,5 +1,6 @@
 // AVX-512 helpers that round fp32 operands to bfloat16 and lay them out for the bf16 kernels
-// (dense_kernels.cc, dense_kernels_amx.cc). Internal to nerf_networks; AVX512-BF16 builds only.
+// (dense_kernels.cc, dense_kernels_amx.cc, dense_kernels_amx_grad.cc). Internal to nerf_networks;
+// AVX512-BF16 builds only.
 //
 // bf16 operands travel as uint16_t (their bit patterns); a pair of them as one uint32_t, the unit
 // that vdpbf16ps and TDPBF16PS multiply and add: acc += a[2r] b[2r] + a[2r + 1] b[2r + 1].
