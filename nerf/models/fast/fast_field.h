@@ -38,8 +38,9 @@ struct FastFieldConfig {
   int density_hidden = 64;     // one hidden layer
   int density_outputs = 16;    // density logit + 15 geometry features
   int colour_hidden = 64;      // hidden width of the colour MLP
-  // One layer renders 1.3-1.4x faster; its one pair of runs per scene was within the VM's drift (docs/EVIDENCE.md).
-  int colour_hidden_layers = 2;
+  // One layer: 44 % fewer MACs per kept sample, renders 1.3-1.4x faster, and two rounds of runs scored
+  // the same or better than two layers (docs/EVIDENCE.md).
+  int colour_hidden_layers = 1;
   // Precision of both MLPs' products, forward and backward (nerf/networks/dense_kernels.h). bf16:
   // factors rounded to bfloat16, products summed in fp32, as instant-ngp trains in fp16: more steps
   // in a budget and no loss of PSNR where the CPU multiplies bf16 (AVX512-BF16, AMX). Without those
@@ -171,7 +172,7 @@ class FastField {
 
   // After a density-only Forward (directions nullptr) of n samples into ctx and raw: the rgb
   // logits of the m samples samples[0..m) (indices into that batch), into their slots of raw;
-  // directions: 3m, one per listed sample. Rendering uses it to run the colour MLP (two thirds of
+  // directions: 3m, one per listed sample. Rendering uses it to run the colour MLP (two fifths of
   // the MLP work) only on samples whose compositing weight is not negligible. Forward only
   // (FieldPass::kInference).
   void ForwardColourOf(const T* params, const float* directions, const int* samples, size_t m,

@@ -70,7 +70,7 @@ struct FastModelConfig {
   // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
   // docs/EVIDENCE.md).
   double min_transmittance = 1e-2;
-  // Rendering gives a sample a colour (runs the colour MLP, two thirds of the MLP work, on it)
+  // Rendering gives a sample a colour (runs the colour MLP, two fifths of the MLP work, on it)
   // unless the compositing weights T_i alpha_i of the ray's samples left without one, its own
   // included, add up to at most this: the colours left out change each channel of a pixel by at most
   // this much. Most of them are the faint samples in front of surfaces and on rays that miss.
