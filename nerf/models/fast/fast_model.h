@@ -63,7 +63,8 @@ struct FastModelConfig {
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
   double lrate_decay_360 = 0;
   // The learning rate also falls exponentially over the run's budget, to this fraction of its start
-  // at the end (1: off). Annealing the step size to the budget is what lets a run of minutes settle.
+  // at the end (1: off). For 360 scenes it is the only decay. Lego scored higher with less of it
+  // (docs/EVIDENCE.md); the value waits for more runs.
   double budget_decay = 0.1;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   // Early ray termination when rendering (and the samples training keeps): what is left of the light
