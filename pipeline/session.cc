@@ -101,6 +101,23 @@ void UpgradeCheckpointConfig(json* config) {
   }
 }
 
+// The fast model's learning-rate schedule in the scene's space, for the setup report.
+SetupChoice LearningRateChoice(const FastModelConfig& fast, const RaySpace& space) {
+  const double decay_ksteps = fast.lrate_decay_for(space);
+  const double anneal = fast.budget_decay_for(space);
+  const char* suffix = space.contracted ? "_360" : "";
+  const std::string step_decay = decay_ksteps > 0
+                                     ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", suffix, ")")
+                                     : StrCat("no step decay (fast.lrate_decay", suffix, " 0)");
+  const std::string budget = anneal < 1 ? StrCat("x", anneal, " over the budget (fast.budget_decay", suffix, ")")
+                                        : StrCat("no anneal over the budget (fast.budget_decay", suffix, " 1)");
+  const std::string value = decay_ksteps > 0 && anneal < 1 ? "step decay + anneal"
+                            : decay_ksteps > 0             ? "step decay"
+                            : anneal < 1                   ? "anneal only"
+                                                           : "constant";
+  return {"learning_rate", value, StrCat(fast.learning_rate, ", ", step_decay, ", ", budget)};
+}
+
 }  // namespace
 
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
@@ -160,16 +177,7 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     std::string camera_reason;
     const bool refine = RefinesCameras(config.fast, p, &camera_reason);
     choices.push_back({"camera_refinement", refine ? "on" : "off", camera_reason});
-    const double decay_ksteps = config.fast.lrate_decay_for(p.space);
-    const std::string anneal = StrCat(config.fast.learning_rate, ", x", config.fast.budget_decay, " over the budget");
-    choices.push_back(
-        decay_ksteps > 0
-            ? SetupChoice{"learning_rate", "step decay + anneal",
-                          StrCat(anneal, " and 10x down per ", decay_ksteps, "k steps (fast.lrate_decay",
-                                 p.space.contracted ? "_360)" : ")")}
-            : SetupChoice{"learning_rate", "anneal only",
-                          StrCat(anneal, "; 360 scenes have no step decay (fast.lrate_decay_360 0): their PSNR "
-                                         "still climbs at the budget's end")});
+    choices.push_back(LearningRateChoice(config.fast, p.space));
     const double distortion = config.fast.distortion_weight_for(p.space);
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),

@@ -57,15 +57,16 @@ struct FastModelConfig {
   double error_sampling = 0;
   double error_sampling_correction = 0.6;
   double learning_rate = 1e-2;
-  // Thousands of steps over which the learning rate falls 10x, on top of the budget's anneal.
+  // Box and NDC scenes: thousands of steps over which the learning rate falls 10x.
   double lrate_decay = 20;
   // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
   double lrate_decay_360 = 0;
   // The learning rate also falls exponentially over the run's budget, to this fraction of its start
-  // at the end (1: off). For 360 scenes it is the only decay. Lego scored higher with less of it
-  // (docs/EVIDENCE.md); the value waits for more runs.
-  double budget_decay = 0.1;
+  // at the end (1: off). Box and NDC scenes: off, their step decay alone scored higher on lego and
+  // fern (docs/EVIDENCE.md). Contracted (360) scenes: their only decay.
+  double budget_decay = 1;
+  double budget_decay_360 = 0.1;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   // Early ray termination when rendering (and the samples training keeps): what is left of the light
   // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
@@ -110,6 +111,7 @@ struct FastModelConfig {
   // and the field never recovers; 256 is the end of the occupancy grid's warm-up.
   int distortion_start_step = 256;
   double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
+  double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
   double distortion_weight_for(const RaySpace& space) const {
     return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
   }
@@ -149,7 +151,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
            "360 scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
-           "the learning rate also falls over the budget to this fraction at its end (1: off)");
+           "box and NDC scenes: the learning rate also falls over the budget to this fraction at its end (1: off)");
+  v.Number("budget_decay_360", &c->budget_decay_360, 1e-6, 1,
+           "360 scenes: the learning rate falls over the budget to this fraction at its end (1: off)");
   v.Number("adam_beta1", &c->adam_beta1, 0, 0.99999, "Adam's first-moment decay");
   v.Number("adam_beta2", &c->adam_beta2, 0, 0.99999, "Adam's second-moment decay");
   v.Number("adam_epsilon", &c->adam_epsilon, 1e-30, 1, "Adam's epsilon");
@@ -177,8 +181,8 @@ void VisitOptions(V& v, FastModelConfig* c) {
 }
 
 // Adam's learning rate at `step` of a field that has run `progress` (0-1) of its budget:
-// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_360 in
-// contracted spaces (0: no step decay).
+// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_360
+// (0: no step decay) and budget_decay_360 in contracted spaces.
 double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
 
 // Whether the fast model refines `scene`'s cameras, and why (for the setup report).

@@ -59,7 +59,7 @@ double FastLearningRate(const FastModelConfig& config, const RaySpace& space, in
   const double decay_ksteps = config.lrate_decay_for(space);
   const double stepped =
       decay_ksteps > 0 ? DecayedLearningRate(config.learning_rate, decay_ksteps, step) : config.learning_rate;
-  return stepped * std::pow(config.budget_decay, progress);
+  return stepped * std::pow(config.budget_decay_for(space), progress);
 }
 
 }  // namespace nerf
