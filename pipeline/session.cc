@@ -99,6 +99,10 @@ void UpgradeCheckpointConfig(json* config) {
     fast["mlp_precision"] = fast["bf16_mlp"].get<bool>() ? "bf16" : "fp32";
     fast.erase("bf16_mlp");
   }
+  // fast.budget_decay was every space's anneal until 360 scenes got fast.budget_decay_360.
+  if (fast.is_object() && fast.contains("budget_decay") && !fast.contains("budget_decay_360")) {
+    fast["budget_decay_360"] = fast["budget_decay"];
+  }
 }
 
 // The fast model's learning-rate schedule in the scene's space, for the setup report.

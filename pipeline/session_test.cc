@@ -40,6 +40,19 @@ TEST(ParseCheckpointMetadata, ReadsTheEarlierBf16FlagAsTheMlpPrecision) {
   EXPECT_INPUT_ERROR(ParseCheckpointMetadata(WithConfig(config), "odd.ckpt"), "unknown option 'bf16_mlp'");
 }
 
+// Checkpoints written before fast.budget_decay_360 annealed 360 scenes by fast.budget_decay: a
+// resumed run keeps the schedule it was trained with.
+TEST(ParseCheckpointMetadata, GivesEarlierCheckpoints360ScenesTheirBudgetDecay) {
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  config["fast"].erase("budget_decay_360");
+  config["fast"]["budget_decay"] = 0.1;
+  const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(config), "old.ckpt");
+  EXPECT_EQ(info.config.fast.budget_decay, 0.1);
+  EXPECT_EQ(info.config.fast.budget_decay_360, 0.1);
+  config["fast"]["budget_decay_360"] = 0.5;
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.budget_decay_360, 0.5);
+}
+
 TEST(ResolveMlpPrecision, AutoTakesBf16OnlyWhereTheCpuMultipliesIt) {
   FastFieldConfig config;
   std::string reason;

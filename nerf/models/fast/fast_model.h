@@ -64,9 +64,9 @@ struct FastModelConfig {
   double lrate_decay_360 = 0;
   // The learning rate also falls exponentially over the run's budget, to this fraction of its start
   // at the end (1: off). Box and NDC scenes: off, their step decay alone scored higher on lego and
-  // fern (docs/EVIDENCE.md). Contracted (360) scenes: their only decay.
+  // fern (docs/EVIDENCE.md). Contracted (360) scenes: their only decay; 0.3 led 0.1 on bonsai.
   double budget_decay = 1;
-  double budget_decay_360 = 0.1;
+  double budget_decay_360 = 0.3;
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   // Early ray termination when rendering (and the samples training keeps): what is left of the light
   // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
