@@ -105,23 +105,6 @@ void UpgradeCheckpointConfig(json* config) {
   }
 }
 
-// The fast model's learning-rate schedule in the scene's space, for the setup report.
-SetupChoice LearningRateChoice(const FastModelConfig& fast, const RaySpace& space) {
-  const double decay_ksteps = fast.lrate_decay_for(space);
-  const double anneal = fast.budget_decay_for(space);
-  const char* suffix = space.contracted ? "_360" : "";
-  const std::string step_decay = decay_ksteps > 0
-                                     ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", suffix, ")")
-                                     : StrCat("no step decay (fast.lrate_decay", suffix, " 0)");
-  const std::string budget = anneal < 1 ? StrCat("x", anneal, " over the budget (fast.budget_decay", suffix, ")")
-                                        : StrCat("no anneal over the budget (fast.budget_decay", suffix, " 1)");
-  const std::string value = decay_ksteps > 0 && anneal < 1 ? "step decay + anneal"
-                            : decay_ksteps > 0             ? "step decay"
-                            : anneal < 1                   ? "anneal only"
-                                                           : "constant";
-  return {"learning_rate", value, StrCat(fast.learning_rate, ", ", step_decay, ", ", budget)};
-}
-
 }  // namespace
 
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
@@ -181,7 +164,7 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     std::string camera_reason;
     const bool refine = RefinesCameras(config.fast, p, &camera_reason);
     choices.push_back({"camera_refinement", refine ? "on" : "off", camera_reason});
-    choices.push_back(LearningRateChoice(config.fast, p.space));
+    choices.push_back(FastLearningRateChoice(config.fast, p.space));
     const double distortion = config.fast.distortion_weight_for(p.space);
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),

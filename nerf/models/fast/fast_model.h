@@ -185,6 +185,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
 // (0: no step decay) and budget_decay_360 in contracted spaces.
 double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
 
+// FastLearningRate's schedule in `space` and the options that set it, for the setup report.
+SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace& space);
+
 // Whether the fast model refines `scene`'s cameras, and why (for the setup report).
 bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);
 
