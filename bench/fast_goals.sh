@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The fast model's goals on the full scenes in ../shared/data, through `nerf train` and `nerf eval`.
-# Run by hand from the repository root after building; writes bench/results/. Takes ~35 min (MINUTES_30=1: +35).
+# Run by hand from the repository root after building; writes bench/results/. Takes ~35 min (MINUTES_30=1: +35;
+# BONSAI=1: +21, `nerf poses` on the 252 photos then 15 minutes of training).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${DATA:-../shared/data}
@@ -23,3 +24,7 @@ PY
 run lego_fast_10min "$data/lego" 10
 run fern_fast_15min "$data/fern" 15
 if [ "${MINUTES_30:-0}" = 1 ]; then run lego_fast_30min "$data/lego" 30; fi
+if [ "${BONSAI:-0}" = 1 ]; then
+  build/nerf poses "$data/bonsai/images" -o "$out/bonsai_scene" 2>&1 | grep -vE '^\[colmap' | tee "$out/bonsai.poses.log"
+  run bonsai_fast_15min "$out/bonsai_scene" 15
+fi

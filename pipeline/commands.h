@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "datasets/scene.h"
+#include "sfm/pose_pipeline.h"
 
 namespace nerf {
 
@@ -67,6 +68,7 @@ struct PosesArgs {
   int sift_size = 1600;
   int max_features = 4096;
   std::string matcher = "auto";
+  double max_camera_isolation = PosePipelineOptions().max_camera_isolation;
 };
 int RunPoses(const PosesArgs& args);
 

@@ -72,6 +72,10 @@ void AddPoseOptions(CLI::App* cmd, nerf::PosesArgs* target) {
                   "auto (exhaustive up to 40 photos, else sequential for photos in capture order and "
                   "vocab_tree for others), exhaustive, sequential or vocab_tree")
       ->check(CLI::IsMember({"auto", "exhaustive", "sequential", "vocab_tree"}));
+  cmd->add_option("--max-camera-isolation", target->max_camera_isolation,
+                  "leave out a photo whose camera COLMAP put more than this many times the typical spacing from "
+                  "every other camera (a misregistration); 0 keeps every photo (default 5)")
+      ->check(CLI::Range(0.0, 1e6));
 }
 
 CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {

@@ -14,6 +14,7 @@ int RunPoses(const PosesArgs& args) {
   options.colmap.max_image_size = args.sift_size;
   options.colmap.max_num_features = args.max_features;
   options.matcher.requested = args.matcher;
+  options.max_camera_isolation = args.max_camera_isolation;
   const PosePipelineReport report = RecoverPoses(args.images_dir, args.scene_dir, options);
   double colmap_seconds = 0;
   for (const ColmapStageReport& stage : report.stages) {
@@ -25,6 +26,10 @@ int RunPoses(const PosesArgs& args) {
               report.n_registered, report.n_images, report.n_points, report.mean_reprojection_error,
               report.reused ? " (COLMAP model reused)" : "",
               report.reused ? "" : (", COLMAP " + std::to_string(static_cast<int>(colmap_seconds + 0.5)) + " s").c_str());
+  for (const RemovedImage& camera : report.isolated) {
+    std::printf("Left out: %s, its camera %.1fx the typical spacing from any other (misregistered by COLMAP)\n",
+                camera.name.c_str(), camera.isolation);
+  }
   const SceneImagesReport& images = report.images;
   if (images.undistorted) {
     std::printf("Lens: %s; undistorted to a pinhole camera (distortion moved pixels up to %.1f px; focal %.1f px, "

@@ -1,6 +1,7 @@
 #include "sfm/pose_pipeline.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include "datasets/image.h"
 #include "datasets/llff_loader.h"
 #include "sfm/colmap_model.h"
+#include "sfm/isolated_cameras.h"
 #include "sfm/llff_export.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -25,6 +27,11 @@ void PosePipelineOptions::Check() const {
     throw InputError("min_registered_fraction must be in (0, 1]");
   }
   if (!(images.max_ignored_shift_px >= 0)) throw InputError("max_ignored_shift_px must be >= 0");
+  // Below 1 at least half the cameras would count as isolated (half are at least the median spacing from
+  // their nearest neighbour); 2 is the least that still means far.
+  if (!(max_camera_isolation == 0 || max_camera_isolation >= 2)) {
+    throw InputError("max_camera_isolation must be 0 (keep every photo) or at least 2");
+  }
 }
 
 namespace {
@@ -211,6 +218,28 @@ std::vector<fs::path> RegisteredPhotos(const ColmapModel& model, const std::vect
   return kept;
 }
 
+// Takes the photos whose cameras are isolated (sfm/isolated_cameras.h) out of the model and out of
+// `kept`, and says which.
+void LeaveOutIsolatedCameras(double max_isolation, ColmapModel* model, std::vector<fs::path>* kept,
+                             PosePipelineReport* report) {
+  report->isolated = RemoveIsolatedImages(max_isolation, model);
+  const std::vector<RemovedImage>& removed = report->isolated;
+  if (removed.empty()) return;
+  std::set<std::string> names;
+  std::string list;
+  for (const RemovedImage& image : removed) {
+    names.insert(image.name);
+    list += StrCat(" ", image.name, " (", std::round(image.isolation * 10) / 10, "x)");
+  }
+  kept->erase(std::remove_if(kept->begin(), kept->end(),
+                             [&](const fs::path& photo) { return names.count(photo.filename().string()) > 0; }),
+              kept->end());
+  Warn(report, StrCat(removed.size(), " photo(s) left out: COLMAP put their camera more than ", max_isolation,
+                      " times the typical spacing between neighbouring cameras from every other camera (a "
+                      "misregistration; --max-camera-isolation 0 keeps them):",
+                      list));
+}
+
 LensCamera SceneLens(const ColmapModel& model, const std::string& source) {
   CheckInput(model.cameras.size() == 1, source, "COLMAP's model has ", model.cameras.size(),
              " cameras; the pipeline shares one camera between all photos");
@@ -247,6 +276,10 @@ void WriteReportJson(const fs::path& path, const PosePipelineReport& report, con
   summary["max_distortion_shift_px"] = report.images.max_shift_px;
   summary["undistortion_zoom"] = report.images.zoom;
   summary["training_images"] = report.images.training_factor == 1 ? "images" : StrCat("images_", report.images.training_factor);
+  for (const RemovedImage& camera : report.isolated) {
+    summary["isolated_left_out"].push_back({{"name", camera.name}, {"isolation", camera.isolation}});
+  }
+  summary["max_camera_isolation"] = options.max_camera_isolation;
   summary["warnings"] = report.warnings;
   WriteStringAtomically(path.string(), summary.dump(2) + "\n");
 }
@@ -274,11 +307,12 @@ PosePipelineReport RecoverPoses(const std::string& input, const std::string& sce
   std::fprintf(stderr, "[poses] matching: %s (%s)\n", report.matcher.matcher.c_str(), report.matcher.reason.c_str());
   const std::string model_dir = RunOrReuseColmap(photos, input, scene, options, &report);
 
-  const ColmapModel model = ReadColmapModel(model_dir);
+  ColmapModel model = ReadColmapModel(model_dir);
   report.n_registered = model.images.size();
   report.n_points = model.points.size();
   report.mean_reprojection_error = model.MeanReprojectionError();
-  const std::vector<fs::path> kept = RegisteredPhotos(model, photos, input, options, &report);
+  std::vector<fs::path> kept = RegisteredPhotos(model, photos, input, options, &report);
+  LeaveOutIsolatedCameras(options.max_camera_isolation, &model, &kept, &report);
 
   // Scene images from the photos as COLMAP saw them, then the poses in their camera.
   const LensCamera lens = SceneLens(model, input);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "sfm/colmap_runner.h"
+#include "sfm/isolated_cameras.h"
 #include "sfm/matcher_choice.h"
 #include "sfm/scene_images.h"
 #include "sfm/video_frames.h"
@@ -27,6 +28,9 @@ struct PosePipelineOptions {
   SceneImagesOptions images;
   // Fail when fewer than this fraction of the photos get a pose.
   double min_registered_fraction = 0.75;
+  // Leave out a photo whose camera is more than this many times the capture's typical spacing from
+  // every other camera: COLMAP misregistered it (sfm/isolated_cameras.h). 0 keeps every photo.
+  double max_camera_isolation = 5;
   void Check() const;  // throws InputError
 };
 
@@ -41,6 +45,7 @@ struct PosePipelineReport {
   MatcherChoice matcher;
   SceneImagesReport images;
   std::string lens_model;  // COLMAP's camera model and parameters, for the report
+  std::vector<RemovedImage> isolated;  // registered but left out (max_camera_isolation)
   std::vector<std::string> warnings;
 };
 
