@@ -52,18 +52,32 @@ void OccupancyGrid::SetSampleLengths(const std::function<float(const float* unit
 
 void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int stride, int phase) {
   const int r = config_.resolution;
-  // Visited: the cells of this stride's phase and every occupied cell. Testing the occupied cells at
-  // each update keeps a thin surface's cell occupied although most random points in it miss the
-  // surface (docs/EVIDENCE.md).
-  auto is_visited = [&](size_t c) { return c % stride == static_cast<size_t>(phase) || occupied_[c]; };
+  const float decay = config_.decay;
+  // Visited: the cells of this stride's phase, and each occupied cell that could leave the grid
+  // before the stride comes round to it again. Testing those at each update keeps a thin surface's
+  // cell occupied although most random points in it miss the surface (docs/EVIDENCE.md). A cell
+  // whose density stays above its threshold after `stride` decays without a test stays occupied
+  // until its phase whether it is tested or not, since a test only ever raises the value: testing
+  // it would change nothing the grid decides before then. A cell never tested (density at float
+  // max) is tested.
+  const float cap = ThresholdCap(), decays_until_phase = std::pow(decay, stride);
+  auto is_visited = [&](size_t c) {
+    if (c % stride == static_cast<size_t>(phase)) return true;
+    if (!occupied_[c]) return false;
+    return density_[c] == std::numeric_limits<float>::max() ||
+           density_[c] * decays_until_phase <= CellThreshold(c, cap);
+  };
   visited_.clear();
+  visited_mask_.assign(density_.size(), 0);
   for (size_t c = 0; c < density_.size(); ++c) {
-    if (is_visited(c)) visited_.push_back(static_cast<uint32_t>(c));
+    if (is_visited(c)) {
+      visited_.push_back(static_cast<uint32_t>(c));
+      visited_mask_[c] = 1;
+    }
   }
   const size_t cells = visited_.size();
   const size_t batch = 1 << 14;
   const size_t n_batches = (cells + batch - 1) / batch;
-  const float decay = config_.decay;
 #pragma omp parallel
   {
     std::vector<float> points(3 * batch), values(batch);
@@ -91,7 +105,7 @@ void OccupancyGrid::Update(const DensityFunction& density, uint64_t seed, int st
     if (stride > 1) {
 #pragma omp for schedule(static)
       for (size_t cell = 0; cell < density_.size(); ++cell) {
-        if (!is_visited(cell) && density_[cell] != std::numeric_limits<float>::max()) {
+        if (!visited_mask_[cell] && density_[cell] != std::numeric_limits<float>::max()) {
           density_[cell] *= decay;
         }
       }
@@ -108,13 +122,8 @@ void OccupancyGrid::Reset() {
 void OccupancyGrid::RefreshOccupancy() {
   // As instant-ngp: the threshold is capped by the mean density, so that an untrained field (whose
   // densities are all small) keeps its denser half instead of emptying the whole grid.
-  const float mean = ThresholdCap();
-  const float threshold = std::min(density_threshold_, mean);
-  if (cell_thresholds_.empty()) {
-    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > threshold;
-  } else {
-    for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > std::min(cell_thresholds_[c], mean);
-  }
+  const float cap = ThresholdCap();
+  for (size_t c = 0; c < density_.size(); ++c) occupied_[c] = density_[c] > CellThreshold(c, cap);
   const int r = config_.resolution;
   std::fill(block_occupied_.begin(), block_occupied_.end(), 0);
   std::fill(occupied_bricks_.begin(), occupied_bricks_.end(), 0);

@@ -2,8 +2,9 @@
 //
 // A res^3 grid over the sampling box keeps, per cell, an exponential moving average of the field's
 // density: every update, each cell's value decays (times `decay`), and the cells visited by that
-// update (all; or 1 / update_stride of them and every occupied cell) take the max with the density
-// at a random point in the cell. A cell is occupied while its density could make a sample of length
+// update (all; or 1 / update_stride of them, and the occupied cells that could otherwise leave the
+// grid before the stride comes round to them) take the max with the density at a random point in
+// the cell. A cell is occupied while its density could make a sample of length
 // `step` more than `opacity_threshold` opaque. It starts fully occupied. Samples are only taken in
 // occupied cells; the grid decides which samples exist, never how a kept sample's value or gradient
 // is computed. The density threshold is capped by the grid's mean density (instant-ngp does the same).
@@ -100,8 +101,9 @@ class OccupancyGrid {
   // cell's centre in [0, 1]^3 box coordinates; the occupancy threshold of a cell is then the density
   // that makes such a sample opacity_threshold opaque. Default: `step` everywhere.
   void SetSampleLengths(const std::function<float(const float* unit_centre)>& length);
-  // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells, the
-  // density evaluated in parallel batches by `density`.
+  // Updates the cells c with c % stride == phase (all cells for stride 1) and the occupied cells
+  // that stride decays would take to their threshold, the density evaluated in parallel batches by
+  // `density`; every other cell decays.
   void Update(const DensityFunction& density, uint64_t seed, int stride = 1, int phase = 0);
   // A grid `factor` times finer over the same box, for rendering a trained field: a fine cell inside
   // an occupied cell of this grid takes the largest density at points_per_axis^3 stratified random
@@ -126,6 +128,10 @@ class OccupancyGrid {
   float mean_cap_ = -1;  // Refined: the coarse grid's mean density caps the thresholds; -1: this grid's
   // What caps the density thresholds: mean_cap_, or this grid's mean density.
   float ThresholdCap() const;
+  // The density above which cell c is occupied, given ThresholdCap().
+  float CellThreshold(size_t c, float cap) const {
+    return std::min(cell_thresholds_.empty() ? density_threshold_ : cell_thresholds_[c], cap);
+  }
   // Level k (k >= 1) of the block hierarchy: ceil(resolution / 2^k)^3 blocks. Levels 0-2 (the
   // cells, 2^3 and 4^3 blocks) are answered by occupied_bricks_; from kFirstFlagLevel on, flags
   // "some cell of the block is occupied" at block_occupied_[offset...].
@@ -151,7 +157,9 @@ class OccupancyGrid {
     return (static_cast<size_t>(z >> 2) * bricks_per_side_ + (y >> 2)) * bricks_per_side_ + (x >> 2);
   }
   static int BrickBit(int x, int y, int z) { return (z & 3) << 4 | (y & 3) << 2 | (x & 3); }
-  std::vector<uint32_t> visited_;  // cells of the current update (kept to reuse its storage)
+  // Cells of the current update, listed and flagged (kept to reuse their storage).
+  std::vector<uint32_t> visited_;
+  std::vector<uint8_t> visited_mask_;
 };
 
 }  // namespace nerf

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 
 namespace nerf {
@@ -49,7 +50,8 @@ TEST(OccupancyGrid, EmptyBlockSizeIsTheLargestEmptyAlignedBlock) {
 }
 
 // An update decays every cell and raises the visited ones - those with c % stride == phase and the
-// occupied ones - to the density found there: visited max(decay * old, new), the others decay * old.
+// occupied ones (decay 0.5 could take any of them below the threshold within a stride) - to the
+// density found there: visited max(decay * old, new), the others decay * old.
 TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
   OccupancyGridConfig config;
   config.resolution = 16;
@@ -79,6 +81,37 @@ TEST(OccupancyGrid, UpdateDecaysEveryCellAndRaisesTheVisitedOnes) {
     const float expected = x_of(c) < 8 ? 2.0f : (c % stride == 3 ? 1.5f : (c % stride == 4 ? 1.0f : 0.0f));
     ASSERT_EQ(grid.density()[c], expected) << c;
   }
+}
+
+// An occupied cell is tested again at each update only while `stride` decays could take it below its
+// threshold (-log(0.99) / 0.01 = 1.005 here) before its phase comes round; a cell far above it keeps
+// decaying untested, and stays occupied until then.
+TEST(OccupancyGrid, UpdateTestsOnlyTheOccupiedCellsThatCouldLeaveBeforeTheirPhase) {
+  OccupancyGridConfig config;
+  config.resolution = 16;
+  config.decay = 0.9;
+  const int stride = 8, phase = 2;  // 0.9^8 = 0.43: a cell stays above 1.005 for a whole stride from 2.33 up
+  OccupancyGrid grid(config, Eigen::Vector3f::Constant(-1), Eigen::Vector3f::Constant(1), 0.01f);
+  auto x_of = [](size_t c) { return static_cast<int>(c % 16); };  // c % 8 is x % 8: phase 2 is x = 2 and 10
+  // x < 4: far above the threshold (100); 4 <= x < 8: just above it (2); the rest empty (0).
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    grid.density()[c] = x_of(c) < 4 ? 100.0f : x_of(c) < 8 ? 2.0f : 0.0f;
+  }
+  grid.density()[0] = std::numeric_limits<float>::max();  // never tested
+  grid.RefreshOccupancy();
+  grid.Update([](const float*, size_t n, float* density) { std::fill(density, density + n, 500.0f); }, 4, stride,
+              phase);
+  for (size_t c = 0; c < grid.density().size(); ++c) {
+    const int x = x_of(c);
+    float expected = 0.0f;  // empty and not this phase's: 0 decayed
+    if (c == 0 || x % stride == phase || (x >= 4 && x < 8)) {
+      expected = 500.0f;  // tested: never before, this phase's, or 2 * 0.43 below 1.005
+    } else if (x < 4) {
+      expected = 100.0f * static_cast<float>(config.decay);  // far above: decayed, untested
+    }
+    ASSERT_EQ(grid.density()[c], expected) << c;
+  }
+  EXPECT_EQ(grid.OccupiedFraction(), 9.0 / 16);  // x < 8 and x = 10
 }
 
 // A ball of density seen by a coarse grid whose cells touching it are occupied, all but one: the
