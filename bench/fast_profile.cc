@@ -108,6 +108,7 @@ int main(int argc, char** argv) {
   if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
   if (const char* n = std::getenv("NDC_STEPS")) config.ndc_depth_steps = std::stoi(n);
   if (const char* e = std::getenv("ERROR_SAMPLING")) config.error_sampling = std::stod(e);
+  if (const char* l2 = std::getenv("HASH_L2")) config.hash_l2 = config.hash_l2_ndc = config.hash_l2_360 = std::stod(l2);
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

@@ -103,6 +103,11 @@ void UpgradeCheckpointConfig(json* config) {
   if (fast.is_object() && fast.contains("budget_decay") && !fast.contains("budget_decay_360")) {
     fast["budget_decay_360"] = fast["budget_decay"];
   }
+  // Checkpoints from before the hash tables' weight decay trained without it: a resumed run keeps
+  // going without.
+  if (fast.is_object() && !fast.contains("hash_l2_ndc")) {
+    for (const char* key : {"hash_l2", "hash_l2_ndc", "hash_l2_360"}) fast[key] = 0.0;
+  }
 }
 
 }  // namespace
@@ -169,6 +174,11 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),
                          "mip-NeRF 360's distortion loss turns fog into surfaces that rays cross in few samples"});
+    }
+    const double hash_l2 = config.fast.hash_l2_for(p.space);
+    if (hash_l2 > 0) {
+      choices.push_back({"hash_weight_decay", StrCat("x", hash_l2),
+                         "pulls the hash entries that few training rays constrain towards 0"});
     }
   } else {
     choices.push_back({"empty_space", "hierarchical sampling",

@@ -53,6 +53,17 @@ TEST(ParseCheckpointMetadata, GivesEarlierCheckpoints360ScenesTheirBudgetDecay) 
   EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.budget_decay_360, 0.5);
 }
 
+// Checkpoints written before the hash tables' weight decay trained without it.
+TEST(ParseCheckpointMetadata, GivesEarlierCheckpointsNoHashWeightDecay) {
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.hash_l2_ndc, 0.03);
+  for (const char* key : {"hash_l2", "hash_l2_ndc", "hash_l2_360"}) config["fast"].erase(key);
+  const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(config), "old.ckpt");
+  EXPECT_EQ(info.config.fast.hash_l2, 0.0);
+  EXPECT_EQ(info.config.fast.hash_l2_ndc, 0.0);
+  EXPECT_EQ(info.config.fast.hash_l2_360, 0.0);
+}
+
 TEST(ResolveMlpPrecision, AutoTakesBf16OnlyWhereTheCpuMultipliesIt) {
   FastFieldConfig config;
   std::string reason;

@@ -83,6 +83,38 @@ TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
   EXPECT_NE(adam.first_moment()[0], 0.0f);
 }
 
+TEST(Adam, L2RangesMoveEachMinimumToWhereTheRegularisedLossHasIt) {
+  // Data loss (p - 3)^2 on every entry, plus (c / 2) p^2 on [10, 150) with c = 2: the minimum is at
+  // p = 2 * 3 / (2 + c) = 1.5 inside the range and 3 outside. The range's edges cross SIMD blocks
+  // (10, 150) and the sparse range's edge (130), and the last block is short (200 entries).
+  const size_t n = 200;
+  AdamOptions options;
+  options.beta2 = 0.99;
+  Adam adam(n, options);
+  adam.set_sparse_range(0, 130);
+  adam.set_l2_ranges({{10, 150, 2.0f}});
+  std::vector<float> params(n, 0.0f), grads(n);
+  for (int step = 0; step < 3000; ++step) {
+    for (size_t i = 0; i < n; ++i) grads[i] = 2.0f * (params[i] - 3.0f);
+    grads[70] = 0.0f;  // no sample reached it: no data gradient and no L2 either
+    adam.Step(step < 2000 ? 0.05 : 0.005, grads.data(), params.data());
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (i == 70) {
+      EXPECT_EQ(params[i], 0.0f);
+    } else {
+      EXPECT_NEAR(params[i], i >= 10 && i < 150 ? 1.5f : 3.0f, 2e-2f) << "entry " << i;
+    }
+  }
+}
+
+TEST(Adam, RejectsOverlappingL2Ranges) {
+  Adam adam(100);
+  EXPECT_THROW(adam.set_l2_ranges({{0, 50, 1.0f}, {40, 60, 1.0f}}), std::invalid_argument);
+  EXPECT_THROW(adam.set_l2_ranges({{0, 101, 1.0f}}), std::invalid_argument);
+  EXPECT_THROW(adam.set_l2_ranges({{0, 10, -1.0f}}), std::invalid_argument);
+}
+
 TEST(Adam, RejectsBadOptions) {
   AdamOptions options;
   options.beta1 = 1.0;

@@ -86,7 +86,7 @@ struct FastModelConfig {
   // and save few samples (docs/EVIDENCE.md).
   int render_occupancy_factor = 2;
   int render_occupancy_points = 2;
-  double render_occupancy_max_points = 3.2e7;
+  double render_occupancy_max_points = 1.6e7;
   // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
@@ -110,10 +110,23 @@ struct FastModelConfig {
   // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera,
   // and the field never recovers; 256 is the end of the occupancy grid's warm-up.
   int distortion_start_step = 256;
+  // Weight decay on the hash tables: hash_l2 * sum(p^2) / (T F) added to the loss (T F: the floats
+  // of a full level), applied as tiny-cuda-nn's L2 only to the entries a step's samples reach. The
+  // same weight per entry at every level: on the fine levels, whose entries few rays constrain, it
+  // pulls towards 0 what the views leave free. 0: off. Box scenes: off, it cost lego 1 dB at 10
+  // minutes; 360 scenes: off, not measured (docs/EVIDENCE.md).
+  double hash_l2 = 0;
+  // NDC (forward-facing) scenes: fern's 17 views leave much of the field free (held-out PSNR flat
+  // from a third of the budget while the training PSNR climbs); 0.03 led 0.01 and 0 there.
+  double hash_l2_ndc = 0.03;
+  double hash_l2_360 = 0;
   double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
   double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
   double distortion_weight_for(const RaySpace& space) const {
     return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
+  }
+  double hash_l2_for(const RaySpace& space) const {
+    return space.ndc ? hash_l2_ndc : space.contracted ? hash_l2_360 : hash_l2;
   }
   // Camera refinement (nerf/cameras/camera_refinement.h): a pose correction per training camera and a
   // shared focal scale, learned with the field. auto | on | off; auto is off (RefinesCameras says
@@ -173,6 +186,10 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("distortion_weight_ndc", &c->distortion_weight_ndc, 0, 1e3, "NDC scenes: weight of the distortion loss");
   v.Number("distortion_weight_360", &c->distortion_weight_360, 0, 1e3, "360 scenes: weight of the distortion loss");
   v.Number("distortion_start_step", &c->distortion_start_step, 0, 1e9, "the distortion loss acts from this step on");
+  v.Number("hash_l2", &c->hash_l2, 0, 1e6,
+           "box scenes: weight decay on the hash tables, this * sum(entry^2) / (T F) in the loss");
+  v.Number("hash_l2_ndc", &c->hash_l2_ndc, 0, 1e6, "NDC scenes: weight decay on the hash tables");
+  v.Number("hash_l2_360", &c->hash_l2_360, 0, 1e6, "360 scenes: weight decay on the hash tables");
   v.Choice("refine_cameras", &c->refine_cameras, {"auto", "on", "off"},
            "refine the training cameras with the field (auto: off)");
   v.Object("cameras", [&](auto& cameras) { VisitOptions(cameras, &c->cameras); });

@@ -4,8 +4,49 @@
 
 #include <cmath>
 
+#include "datasets/blender_loader.h"
+#include "nerf/models/fast/tiny_fast_config.h"
+#include "util/test_util.h"
+
 namespace nerf {
 namespace {
+
+// The hash tables' sum of squares after 30 steps on lego_small (a box scene) with these weight
+// decays, and how many entries moved from their initial values.
+struct HashTableState {
+  double sum_of_squares = 0;
+  size_t moved = 0;
+};
+
+HashTableState HashTablesAfterTraining(double hash_l2, double hash_l2_ndc) {
+  BlenderOptions blender;
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small", blender), {});
+  FastModelConfig config = TinyFastModelConfig();
+  config.hash_l2 = hash_l2;
+  config.hash_l2_ndc = hash_l2_ndc;
+  FastModel model(config, &scene);
+  const std::vector<float> initial(model.params().begin(), model.params().end());
+  for (int step = 0; step < 30; ++step) model.Step();
+  HashTableState state;
+  for (size_t i = 0; i < model.layout().grid().n_params(); ++i) {
+    state.sum_of_squares += static_cast<double>(model.params()[i]) * model.params()[i];
+    state.moved += model.params()[i] != initial[i];
+  }
+  return state;
+}
+
+// The weight decay shrinks the tables and touches no entry that no sample reached (the entries
+// that moved are the same count); the NDC scenes' weight leaves a box scene alone.
+TEST(FastModel, HashWeightDecayShrinksTheReachedEntriesOfItsSceneSpaceOnly) {
+  const HashTableState plain = HashTablesAfterTraining(0, 0);
+  const HashTableState decayed = HashTablesAfterTraining(100, 0);
+  const HashTableState ndc_only = HashTablesAfterTraining(0, 100);
+  ASSERT_GT(plain.moved, 0u);
+  EXPECT_LT(decayed.sum_of_squares, 0.9 * plain.sum_of_squares);
+  EXPECT_NEAR(static_cast<double>(decayed.moved), static_cast<double>(plain.moved), 0.05 * plain.moved);
+  // Equal up to the threads' order of summation in the steps.
+  EXPECT_NEAR(ndc_only.sum_of_squares, plain.sum_of_squares, 1e-5 * plain.sum_of_squares);
+}
 
 // Known answers of the schedule: the step decay (10x per lrate_decay thousand steps) times the
 // budget's anneal (budget_decay at the end of the budget), with 360 scenes on their own decays.
