@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <stdexcept>
 
 namespace nerf {
@@ -30,32 +29,13 @@ void Adam::Reset() {
   step_ = 0;
 }
 
-void Adam::set_l2_ranges(std::vector<L2Range> ranges) {
-  std::sort(ranges.begin(), ranges.end(), [](const L2Range& a, const L2Range& b) { return a.begin < b.begin; });
-  for (size_t k = 0; k < ranges.size(); ++k) {
-    if (ranges[k].begin > ranges[k].end || ranges[k].end > m_.size() || !(ranges[k].coefficient >= 0) ||
-        (k > 0 && ranges[k].begin < ranges[k - 1].end)) {
-      throw std::invalid_argument("Adam's L2 ranges must lie within its parameters, apart, with coefficients >= 0");
-    }
+void Adam::set_sparse_range(size_t begin, size_t end, float l2) {
+  if (begin > end || end > m_.size() || !(l2 >= 0)) {
+    throw std::invalid_argument("Adam's sparse range must lie within its parameters, with l2 >= 0");
   }
-  l2_ranges_ = std::move(ranges);
-  block_l2_.assign((m_.size() + kBlock - 1) / kBlock, 0.0f);
-  for (const L2Range& range : l2_ranges_) {
-    if (range.begin == range.end) continue;
-    const size_t first = range.begin / kBlock, last = (range.end - 1) / kBlock;
-    for (size_t block = first; block <= last; ++block) {
-      const bool whole = block * kBlock >= range.begin && (block + 1) * kBlock <= range.end;
-      block_l2_[block] = whole ? range.coefficient : std::numeric_limits<float>::quiet_NaN();
-    }
-  }
-}
-
-float Adam::EntryL2(size_t i) const {
-  auto after = std::upper_bound(l2_ranges_.begin(), l2_ranges_.end(), i,
-                                [](size_t index, const L2Range& range) { return index < range.begin; });
-  if (after == l2_ranges_.begin()) return 0.0f;
-  --after;
-  return i < after->end ? after->coefficient : 0.0f;
+  sparse_begin_ = begin;
+  sparse_end_ = end;
+  sparse_l2_ = l2;
 }
 
 namespace {
@@ -89,19 +69,20 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   // entries to be left alone: a branch per entry would keep the loop scalar, and then Adam runs far
   // below the memory bandwidth it needs (bench/fast_profile's roofline). Sparse blocks whose
   // gradients are all 0 are skipped whole.
+  constexpr size_t kBlock = 64;
   using Block = Eigen::Array<float, kBlock, 1>;
   const size_t n_blocks = (n + kBlock - 1) / kBlock;
 #pragma omp parallel for schedule(static, 64)
   for (size_t block = 0; block < n_blocks; ++block) {
     const size_t begin = block * kBlock, end = std::min(n, begin + kBlock);
     const bool sparse = begin < sparse_end_ && end > sparse_begin_;
-    const float l2 = block_l2_.empty() ? 0.0f : block_l2_[block];
-    if (end - begin < kBlock || (sparse && (begin < sparse_begin_ || end > sparse_end_)) || std::isnan(l2)) {
-      // The last block, or one across a sparse or L2 range's edge.
-      for (size_t i = begin; i < end; ++i) {
+    if (end - begin < kBlock || (sparse && (begin < sparse_begin_ || end > sparse_end_))) {
+      for (size_t i = begin; i < end; ++i) {  // the last block, or one across a sparse range's edge
         float g = grads[i];
-        if (g == 0.0f && i >= sparse_begin_ && i < sparse_end_) continue;
-        if (!l2_ranges_.empty()) g += EntryL2(i) * params[i];
+        if (i >= sparse_begin_ && i < sparse_end_) {
+          if (g == 0.0f) continue;
+          if (sparse_l2_ != 0.0f) g += sparse_l2_ * params[i];
+        }
         m_[i] = b1 * m_[i] + one_minus_b1 * g;
         v_[i] = b2 * v_[i] + one_minus_b2 * g * g;
         params[i] -= step_size * m_[i] / (std::sqrt(v_[i]) * inv_sqrt_correction2 + eps);
@@ -111,6 +92,7 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
     if (sparse && AllZero(grads + begin, kBlock)) continue;
     const Eigen::Map<const Block> g_data(grads + begin);
     Eigen::Map<Block> m(m_.data() + begin), v(v_.data() + begin), p(params + begin);
+    const float l2 = sparse ? sparse_l2_ : 0.0f;
     const Block g = l2 == 0.0f ? Block(g_data) : Block(g_data + l2 * p);
     const Block m_new = b1 * m + one_minus_b1 * g;
     const Block v_new = b2 * v + (one_minus_b2 * g) * g;

@@ -39,31 +39,17 @@ class Adam {
   void Reset();
   // Entries in [begin, end) whose gradient is exactly 0 are left alone (value and moments), as
   // tiny-cuda-nn does for hash tables: most entries see no sample in a step, and decaying their
-  // moments would move them anyway.
-  void set_sparse_range(size_t begin, size_t end) {
-    sparse_begin_ = begin;
-    sparse_end_ = end;
-  }
-  // L2 regularisation, tiny-cuda-nn's way: an entry of [begin, end) that Step updates takes
-  // coefficient * value onto its gradient (the gradient of coefficient / 2 * value^2), after the
-  // sparse range's test, so entries that no sample reached stay as they are. Ranges must not overlap.
-  struct L2Range {
-    size_t begin, end;
-    float coefficient;
-  };
-  void set_l2_ranges(std::vector<L2Range> ranges);
+  // moments would move them anyway. The others take l2 * value onto their gradient (the gradient
+  // of l2 / 2 * value^2): tiny-cuda-nn's L2, which leaves the entries no sample reached as they are.
+  // Throws std::invalid_argument for a range outside the parameters or l2 < 0.
+  void set_sparse_range(size_t begin, size_t end, float l2 = 0.0f);
 
  private:
   AdamOptions options_;
   FloatBuffer m_, v_;
   int64_t step_ = 0;
   size_t sparse_begin_ = 0, sparse_end_ = 0;
-  static constexpr size_t kBlock = 64;  // Step's unit of SIMD work
-  std::vector<L2Range> l2_ranges_;      // sorted by begin
-  // Per block of kBlock entries: the coefficient of the range that holds the whole block, 0 outside
-  // every range, NaN for a block that crosses a range's edge (updated entry by entry).
-  std::vector<float> block_l2_;
-  float EntryL2(size_t i) const;
+  float sparse_l2_ = 0;
 };
 
 // Checkpoints hold each optimised block (a model's field, its camera corrections) as its n

@@ -83,16 +83,15 @@ TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
   EXPECT_NE(adam.first_moment()[0], 0.0f);
 }
 
-TEST(Adam, L2RangesMoveEachMinimumToWhereTheRegularisedLossHasIt) {
-  // Data loss (p - 3)^2 on every entry, plus (c / 2) p^2 on [10, 150) with c = 2: the minimum is at
-  // p = 2 * 3 / (2 + c) = 1.5 inside the range and 3 outside. The range's edges cross SIMD blocks
-  // (10, 150) and the sparse range's edge (130), and the last block is short (200 entries).
+TEST(Adam, SparseL2MovesEachMinimumToWhereTheRegularisedLossHasIt) {
+  // Data loss (p - 3)^2 on every entry, plus (c / 2) p^2 on the sparse range [10, 150) with c = 2:
+  // the minimum is at p = 2 * 3 / (2 + c) = 1.5 inside the range and 3 outside. The range's edges
+  // cross SIMD blocks (10, 150), and the last block is short (200 entries).
   const size_t n = 200;
   AdamOptions options;
   options.beta2 = 0.99;
   Adam adam(n, options);
-  adam.set_sparse_range(0, 130);
-  adam.set_l2_ranges({{10, 150, 2.0f}});
+  adam.set_sparse_range(10, 150, 2.0f);
   std::vector<float> params(n, 0.0f), grads(n);
   for (int step = 0; step < 3000; ++step) {
     for (size_t i = 0; i < n; ++i) grads[i] = 2.0f * (params[i] - 3.0f);
@@ -108,11 +107,11 @@ TEST(Adam, L2RangesMoveEachMinimumToWhereTheRegularisedLossHasIt) {
   }
 }
 
-TEST(Adam, RejectsOverlappingL2Ranges) {
+TEST(Adam, RejectsASparseRangeOutsideItsParametersOrANegativeL2) {
   Adam adam(100);
-  EXPECT_THROW(adam.set_l2_ranges({{0, 50, 1.0f}, {40, 60, 1.0f}}), std::invalid_argument);
-  EXPECT_THROW(adam.set_l2_ranges({{0, 101, 1.0f}}), std::invalid_argument);
-  EXPECT_THROW(adam.set_l2_ranges({{0, 10, -1.0f}}), std::invalid_argument);
+  EXPECT_THROW(adam.set_sparse_range(0, 101), std::invalid_argument);
+  EXPECT_THROW(adam.set_sparse_range(60, 50), std::invalid_argument);
+  EXPECT_THROW(adam.set_sparse_range(0, 10, -1.0f), std::invalid_argument);
 }
 
 TEST(Adam, RejectsBadOptions) {

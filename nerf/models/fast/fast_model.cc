@@ -60,13 +60,12 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       return step * r * r / outer_range;
     });
   }
-  adam_.set_sparse_range(0, layout_.grid().n_params());
-  if (const double hash_l2 = config_.hash_l2_for(scene->space); hash_l2 > 0) {
-    // d/dp of hash_l2 * sum(p^2) / (T F), the same at every level.
-    const HashGridConfig& grid = layout_.grid().config();
-    const double full_level = std::ldexp(1.0, grid.log2_table_size) * grid.features;
-    adam_.set_l2_ranges({{0, layout_.grid().n_params(), static_cast<float>(2.0 * hash_l2 / full_level)}});
-  }
+  // The hash tables are updated sparsely, with their weight decay: d/dp of hash_l2 * sum(p^2) / (T F),
+  // the same at every level.
+  const HashGridConfig& grid = layout_.grid().config();
+  const double full_level = std::ldexp(1.0, grid.log2_table_size) * grid.features;
+  adam_.set_sparse_range(0, layout_.grid().n_params(),
+                         static_cast<float>(2.0 * config_.hash_l2_for(scene->space) / full_level));
   threads_.resize(omp_get_max_threads());
   for (ThreadState& t : threads_) t.grads.resize(layout_.n_params());
   if (RefinesCameras(config_, *scene_)) {
