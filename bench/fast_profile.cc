@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
   const double load_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   nerf::FastModelConfig config;
   if (const char* t = std::getenv("LOG2T")) config.field.grid.log2_table_size = std::stoi(t);
-  if (const char* b = std::getenv("BATCH")) config.batch_samples = std::stoi(b);
+  if (const char* b = std::getenv("BATCH")) config.batch_samples = config.batch_samples_ndc = std::stoi(b);
   if (const char* d = std::getenv("DISTORTION")) {
     config.distortion_weight = config.distortion_weight_ndc = std::stod(d);
   }

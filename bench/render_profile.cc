@@ -44,8 +44,8 @@ std::vector<float> Dilated(const std::vector<float>& grid, int k) {
 }
 
 // Experiments on the configuration: MIN_T overrides the early-termination transmittance, MIN_W the
-// skipped colour weight per ray, RENDER_FACTOR and RENDER_POINTS the rendering grid's refinement, OUTER the
-// contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
+// skipped colour weight per ray, RENDER_FACTOR, RENDER_POINTS and RENDER_MAX_POINTS the rendering grid's refinement,
+// OUTER the contracted lattice's outer coarsening (fast.outer_lattice_scale), BF16=0/1 the MLP products
 // (nerf/networks/dense_kernels.h), NDC_STEPS the NDC depth steps, OCC_ALPHA the occupancy grid's opacity
 // threshold.
 void ApplyConfigExperiments(nerf::PipelineConfig* config) {
@@ -53,6 +53,7 @@ void ApplyConfigExperiments(nerf::PipelineConfig* config) {
   if (const char* v = std::getenv("MIN_W")) config->fast.max_skipped_colour_weight = std::stod(v);
   if (const char* v = std::getenv("RENDER_FACTOR")) config->fast.render_occupancy_factor = std::stoi(v);
   if (const char* v = std::getenv("RENDER_POINTS")) config->fast.render_occupancy_points = std::stoi(v);
+  if (const char* v = std::getenv("RENDER_MAX_POINTS")) config->fast.render_occupancy_max_points = std::stod(v);
   if (const char* v = std::getenv("BF16")) config->fast.field.mlp_precision = std::stoi(v) != 0 ? "bf16" : "fp32";
   if (const char* v = std::getenv("NDC_STEPS")) config->fast.ndc_depth_steps = std::stoi(v);
   if (const char* v = std::getenv("OCC_ALPHA")) config->fast.occupancy.opacity_threshold = std::stod(v);

@@ -57,7 +57,7 @@ int RunEval(const EvalArgs& args) {
   const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/true);
   CheckSceneMatchesCheckpoint(checkpoint, args.checkpoint, loaded, args.allow_other_scene);
   const PreparedScene& scene = loaded.prepared;
-  std::unique_ptr<TrainableModel> model = MakeModel(info.config, &scene);
+  std::unique_ptr<TrainableModel> model = MakeCheckpointModel(info, &scene);
   model->LoadState(checkpoint);
   const std::vector<int> views = scene.ViewsInSplit(split);
   CheckInput(!views.empty(), data_dir, "has no ", args.split, " views");

@@ -22,7 +22,7 @@ int RunRender(const RenderArgs& args) {
   const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/false);
   CheckSceneMatchesCheckpoint(checkpoint, args.checkpoint, loaded, args.allow_other_scene);
   const PreparedScene& scene = loaded.prepared;
-  std::unique_ptr<TrainableModel> model = MakeModel(info.config, &scene);
+  std::unique_ptr<TrainableModel> model = MakeCheckpointModel(info, &scene);
   model->LoadState(checkpoint);
 
   std::string path = args.path;

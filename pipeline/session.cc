@@ -57,6 +57,7 @@ std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& 
   meta["format"] = loaded.format == SceneFormat::kLlff ? "llff" : "blender";
   meta["llff_downsample"] = loaded.llff_downsample;
   meta["scene"] = SceneSignature(loaded);
+  meta["space"] = loaded.prepared.space.ndc ? "ndc" : loaded.prepared.space.contracted ? "contracted" : "box";
   return meta.dump(2);
 }
 
@@ -108,6 +109,13 @@ void UpgradeCheckpointConfig(json* config) {
   if (fast.is_object() && !fast.contains("hash_l2_ndc")) {
     for (const char* key : {"hash_l2", "hash_l2_ndc", "hash_l2_360"}) fast[key] = 0.0;
   }
+  // Before fast.finest_resolution_ndc, NDC scenes' grids had fast.grid.finest_resolution: 0 keeps
+  // that grid (and its parameter count).
+  if (fast.is_object() && !fast.contains("finest_resolution_ndc")) fast["finest_resolution_ndc"] = 0.0;
+  // Before fast.batch_samples_ndc, fast.batch_samples was every space's.
+  if (fast.is_object() && !fast.contains("batch_samples_ndc") && fast.contains("batch_samples")) {
+    fast["batch_samples_ndc"] = fast["batch_samples"];
+  }
 }
 
 }  // namespace
@@ -126,7 +134,21 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
   ApplyConfigJson(meta["config"], StrCat(path, " config"), &info.config);
   info.data_dir = meta["data"].get<std::string>();
   if (meta.contains("llff_downsample")) info.config.llff_downsample = meta["llff_downsample"].get<int>();
+  if (meta.contains("space")) info.trained_ndc = meta["space"] == "ndc";
   return info;
+}
+
+std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, const PreparedScene* scene) {
+  PipelineConfig config = info.config;
+  FastModelConfig& fast = config.fast;
+  if (info.trained_ndc && *info.trained_ndc != scene->space.ndc) {
+    // The grid field_for gave the trained space, as the one every space gets here.
+    if (*info.trained_ndc && fast.finest_resolution_ndc > 0) {
+      fast.field.grid.finest_resolution = fast.finest_resolution_ndc;
+    }
+    fast.finest_resolution_ndc = 0;
+  }
+  return MakeModel(config, scene);
 }
 
 void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir) {
@@ -174,6 +196,15 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),
                          "mip-NeRF 360's distortion loss turns fog into surfaces that rays cross in few samples"});
+    }
+    if (p.space.ndc) {
+      choices.push_back(
+          {"batch", StrCat(config.fast.batch_samples_ndc, " samples per step"),
+           "forward-facing: more, smaller steps (fast.batch_samples_ndc; other scenes fast.batch_samples)"});
+    }
+    if (p.space.ndc && config.fast.finest_resolution_ndc > 0) {
+      choices.push_back({"hash_grid", StrCat("finest level ", config.fast.finest_resolution_ndc),
+                         "NDC spans the image: levels much finer than its pixels fit what the views leave free"});
     }
     const double hash_l2 = config.fast.hash_l2_for(p.space);
     if (hash_l2 > 0) {

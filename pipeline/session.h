@@ -6,6 +6,7 @@
 #include <atomic>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,13 @@ void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string
 struct CheckpointInfo {
   PipelineConfig config;
   std::string data_dir;
+  std::optional<bool> trained_ndc;  // whether it trained in NDC space; unknown for older checkpoints
 };
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path);
+// MakeModel for a checkpoint's model rendered on `scene`: the fast field's grid depends on the space
+// it trained in (fast.finest_resolution_ndc), so on a scene of another space (--allow-other-scene)
+// the model keeps the trained space's grid.
+std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, const PreparedScene* scene);
 
 // The setup choices as a table (stdout) and as OUT/setup.json.
 void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir);

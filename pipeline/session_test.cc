@@ -64,6 +64,25 @@ TEST(ParseCheckpointMetadata, GivesEarlierCheckpointsNoHashWeightDecay) {
   EXPECT_EQ(info.config.fast.hash_l2_360, 0.0);
 }
 
+// Checkpoints from before fast.finest_resolution_ndc trained NDC scenes on fast.grid.finest_resolution:
+// they load with the NDC resolution 0 (that one), so their grid and parameter count stay.
+TEST(ParseCheckpointMetadata, KeepsTheGridOfEarlierNdcCheckpoints) {
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.finest_resolution_ndc, 1024);
+  config["fast"].erase("finest_resolution_ndc");
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "old.ckpt").config.fast.finest_resolution_ndc, 0);
+}
+
+// Checkpoints from before fast.batch_samples_ndc trained every space on fast.batch_samples: a resumed
+// run keeps its batch.
+TEST(ParseCheckpointMetadata, KeepsTheBatchOfEarlierNdcCheckpoints) {
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.batch_samples_ndc, 1 << 16);
+  config["fast"].erase("batch_samples_ndc");
+  config["fast"]["batch_samples"] = 1 << 17;
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "old.ckpt").config.fast.batch_samples_ndc, 1 << 17);
+}
+
 TEST(ResolveMlpPrecision, AutoTakesBf16OnlyWhereTheCpuMultipliesIt) {
   FastFieldConfig config;
   std::string reason;

@@ -288,9 +288,15 @@ class TrainingRun {
       }
     }
     Save(last_path_);
-    Save(final_path_);
-    checkpoint_seconds_ = time_offset_ + Now();
+    checkpoint_seconds_ = time_offset_ + Now();  // the trained model, in last.ckpt
     progress.Finish(StrCat("step ", model_->step()));
+    // Baked once here and saved in final.ckpt, so that its evaluations and videos do not bake again.
+    const double bake_start = Now();
+    if (model_->PrepareForRendering()) {
+      bake_seconds_ = Now() - bake_start;
+      std::printf("Prepared the model for rendering in %.1f s (saved in final.ckpt)\n", bake_seconds_);
+    }
+    Save(final_path_);
     return true;
   }
 
@@ -306,6 +312,7 @@ class TrainingRun {
     summary.scene = SceneLine(loaded_);
     summary.curve_description = curve_.Description();
     summary.stages = {{"loading", load_seconds_}, {"training", checkpoint_seconds_ - time_offset_ - load_seconds_}};
+    if (bake_seconds_ > 0) summary.stages.push_back({"preparing for rendering", bake_seconds_});
     if (curve_.empty()) {
       std::printf("Trained %lld steps in %.1f s; no held-out views to evaluate\n",
                   static_cast<long long>(model_->step()), checkpoint_seconds_);
@@ -412,7 +419,7 @@ class TrainingRun {
   TrainingReport report_;
   HeldOutCurve curve_;
   const std::string metadata_;
-  double time_offset_ = 0, checkpoint_seconds_ = 0;
+  double time_offset_ = 0, checkpoint_seconds_ = 0, bake_seconds_ = 0;
   int64_t saved_step_ = -1;  // of the last checkpoint written
   double recent_psnr_sum_ = 0;  // training PSNR since the last row of the curve
   int recent_count_ = 0;

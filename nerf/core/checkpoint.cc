@@ -9,7 +9,7 @@ namespace nerf {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'E', 'R', 'F', 'C', 'K', 'P', 'T'};
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 2: the render cache after the extra state
 
 uint64_t Fnv1a(const char* data, size_t size) {
   uint64_t hash = 1469598103934665603ull;
@@ -78,6 +78,8 @@ void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint) {
   Append(&out, checkpoint.step);
   Append(&out, static_cast<uint64_t>(checkpoint.extra.size()));
   out.append(reinterpret_cast<const char*>(checkpoint.extra.data()), checkpoint.extra.size() * sizeof(float));
+  Append(&out, static_cast<uint64_t>(checkpoint.render_cache.size()));
+  out += checkpoint.render_cache;
   Append(&out, Fnv1a(out.data(), out.size()));
   WriteStringAtomically(path, out);
 }
@@ -89,7 +91,7 @@ Checkpoint LoadCheckpoint(const std::string& path) {
   Reader reader(bytes, path);
   reader.ReadString(sizeof(kMagic));
   const uint32_t version = reader.Read<uint32_t>();
-  CheckInput(version == kVersion, path, "unsupported checkpoint version ", version);
+  CheckInput(version == 1 || version == kVersion, path, "unsupported checkpoint version ", version);
   Checkpoint checkpoint;
   checkpoint.config_json = reader.ReadString(reader.Read<uint64_t>());
   const uint64_t n = reader.Read<uint64_t>();
@@ -103,6 +105,11 @@ Checkpoint LoadCheckpoint(const std::string& path) {
   CheckInput(n_extra <= bytes.size() / sizeof(float), path, "truncated checkpoint (claims ", n_extra,
              " state values)");
   reader.ReadFloats(n_extra, &checkpoint.extra);
+  if (version >= 2) {
+    const uint64_t n_render = reader.Read<uint64_t>();
+    CheckInput(n_render <= bytes.size(), path, "truncated checkpoint (claims ", n_render, " bytes of render cache)");
+    checkpoint.render_cache = reader.ReadString(n_render);
+  }
   const size_t body = reader.offset();
   const uint64_t checksum = reader.Read<uint64_t>();
   CheckInput(checksum == Fnv1a(bytes.data(), body), path,

@@ -3,8 +3,10 @@
 // File layout (little-endian): "NERFCKPT", u32 version, u64 config length, config bytes,
 // u64 n_params, n_params float32 each of params, Adam m, Adam v; i64 step; u64 n_extra, n_extra
 // float32 of model state that is not a parameter (the model's to lay out: the fast model's occupancy
-// grid and camera-update state); u64 FNV-1a checksum of all
-// preceding bytes. Written atomically; a truncated or corrupt file is rejected with a clear error.
+// grid and camera-update state); from version 2, u64 n_render, n_render bytes of what the model
+// prepared for rendering (a cache it can rebuild: the fast model's baked occupancy grid); u64 FNV-1a
+// checksum of all preceding bytes. Version 1 files (no render bytes) still load. Written
+// atomically; a truncated or corrupt file is rejected with a clear error.
 #ifndef NERF_CORE_CHECKPOINT_H_
 #define NERF_CORE_CHECKPOINT_H_
 
@@ -21,6 +23,7 @@ struct Checkpoint {
   std::vector<float> adam_v;
   int64_t step = 0;
   std::vector<float> extra;  // model state that is not optimised (e.g. occupancy densities)
+  std::string render_cache;  // what the model baked for rendering; empty: nothing (it rebuilds it)
 };
 
 void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint);

@@ -29,10 +29,11 @@ class TrainableModel {
   virtual RenderedImage Render(const PinholeCamera& camera,
                                const Eigen::Matrix4d& world_from_cam) const = 0;
   // Before rendering many frames: work that makes each frame cheaper, kept until the model next
-  // changes (the fast model bakes a finer occupancy grid for rendering from its field). Renders
-  // without it are only slower; `nerf eval`, `nerf render` and a run's final evaluation call it, the
-  // estimates while training (a few pixels each) do not.
-  virtual void PrepareForRendering() const {}
+  // changes (the fast model bakes a finer occupancy grid for rendering from its field, and keeps it
+  // in its checkpoints); true when it did such work now. Renders without it are only slower; the end
+  // of training, `nerf eval`, `nerf render` and a run's final evaluation call it, the estimates
+  // while training (a few pixels each) do not.
+  virtual bool PrepareForRendering() const { return false; }
   // Parameters and optimiser state (config_json is the caller's).
   virtual void SaveState(Checkpoint* checkpoint) const = 0;
   virtual void LoadState(const Checkpoint& checkpoint) = 0;

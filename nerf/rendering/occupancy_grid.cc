@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "util/error.h"
 
@@ -195,6 +196,27 @@ OccupancyGrid OccupancyGrid::Refined(int factor, int points_per_axis, const Dens
   }
   fine.RefreshOccupancy();
   return fine;
+}
+
+std::vector<uint8_t> OccupancyGrid::PackedOccupancy() const {
+  std::vector<uint8_t> packed((occupied_.size() + 7) / 8, 0);
+  for (size_t c = 0; c < occupied_.size(); ++c) packed[c / 8] |= static_cast<uint8_t>(occupied_[c] << (c % 8));
+  return packed;
+}
+
+OccupancyGrid OccupancyGrid::FromPackedOccupancy(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                                                 const Eigen::Vector3f& box_max, const std::vector<uint8_t>& packed) {
+  OccupancyGrid grid(config, box_min, box_max, 1.0f);
+  if (packed.size() != (grid.density_.size() + 7) / 8) {
+    throw std::invalid_argument(
+        StrCat("packed occupancy of ", packed.size(), " bytes for a grid of ", grid.density_.size(), " cells"));
+  }
+  // Occupied where the density, 1 or 0, is above 1/2 (the cap above the threshold).
+  grid.density_threshold_ = 0.5f;
+  grid.mean_cap_ = 1.0f;
+  for (size_t c = 0; c < grid.density_.size(); ++c) grid.density_[c] = packed[c / 8] >> (c % 8) & 1;
+  grid.RefreshOccupancy();
+  return grid;
 }
 
 float OccupancyGrid::ThresholdCap() const {

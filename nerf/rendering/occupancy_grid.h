@@ -111,6 +111,14 @@ class OccupancyGrid {
   // cell: the parent cell's), capped by this grid's mean density.
   OccupancyGrid Refined(int factor, int points_per_axis, const DensityFunction& density, uint64_t seed) const;
   double OccupiedFraction() const;
+  // The occupied cells, one bit each (cell c in byte c / 8, bit c % 8): all that marching reads of a
+  // grid, for storing a baked one.
+  std::vector<uint8_t> PackedOccupancy() const;
+  // A grid over the box whose occupied cells are `packed`'s (PackedOccupancy of a grid with this
+  // config), for marching only: its densities are 1 in occupied cells and 0 elsewhere. Throws
+  // std::invalid_argument where packed's size does not fit the resolution.
+  static OccupancyGrid FromPackedOccupancy(const OccupancyGridConfig& config, const Eigen::Vector3f& box_min,
+                                           const Eigen::Vector3f& box_max, const std::vector<uint8_t>& packed);
   // Raw state, for checkpoints.
   std::vector<float>& density() { return density_; }
   const std::vector<float>& density() const { return density_; }

@@ -175,5 +175,36 @@ TEST(OccupancyGrid, RefinedKeepsTheFineCellsTheDensityFillsAndNoOthers) {
   EXPECT_LT(fine.OccupiedFraction(), 0.6 * coarse.OccupiedFraction());
 }
 
+// A grid rebuilt from its packed cells marches the same: every cell's occupancy and empty block, at a
+// resolution whose cell count is not a multiple of 8 (a partial last byte).
+TEST(OccupancyGrid, FromPackedOccupancyRestoresEveryCellAndEmptyBlock) {
+  OccupancyGridConfig config;
+  config.resolution = 37;
+  const int r = config.resolution;
+  const Eigen::Vector3f box_min = Eigen::Vector3f::Constant(-1), box_max = Eigen::Vector3f::Constant(1);
+  OccupancyGrid grid(config, box_min, box_max, 0.01f);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+  for (float& d : grid.density()) d = uniform(rng) < 0.02f ? 1e6f : 0.0f;
+  grid.RefreshOccupancy();
+  const std::vector<uint8_t> packed = grid.PackedOccupancy();
+  ASSERT_EQ(packed.size(), (static_cast<size_t>(r) * r * r + 7) / 8);
+  const OccupancyGrid back = OccupancyGrid::FromPackedOccupancy(config, box_min, box_max, packed);
+  int occupied = 0;
+  for (int z = 0; z < r; ++z) {
+    for (int y = 0; y < r; ++y) {
+      for (int x = 0; x < r; ++x) {
+        ASSERT_EQ(back.OccupiedCell(x, y, z), grid.OccupiedCell(x, y, z)) << x << " " << y << " " << z;
+        ASSERT_EQ(back.EmptyBlockSize(x, y, z), grid.EmptyBlockSize(x, y, z)) << x << " " << y << " " << z;
+        occupied += grid.OccupiedCell(x, y, z);
+      }
+    }
+  }
+  EXPECT_GT(occupied, 500);
+  EXPECT_EQ(back.OccupiedFraction(), grid.OccupiedFraction());
+  std::vector<uint8_t> short_by_one(packed.begin(), packed.end() - 1);
+  EXPECT_THROW(OccupancyGrid::FromPackedOccupancy(config, box_min, box_max, short_by_one), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace nerf

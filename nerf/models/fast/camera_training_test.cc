@@ -26,7 +26,9 @@ std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std
 FastModelConfig EmbeddedSceneConfig(const std::string& refine_cameras, int seed) {
   FastModelConfig config;
   config.field.grid.log2_table_size = 17;
-  config.batch_samples = 1 << 17;
+  // One grid and batch for both embedded scenes (fern is NDC), those the bounds below were set on.
+  config.batch_samples = config.batch_samples_ndc = 1 << 17;
+  config.finest_resolution_ndc = 0;
   config.refine_cameras = refine_cameras;
   config.seed = seed;
   return config;

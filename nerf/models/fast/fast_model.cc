@@ -35,7 +35,7 @@ double Now() {
 FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
     : config_((config.Check(), config)),
       scene_(scene),
-      layout_(config.field),
+      layout_(config.field_for(scene->space)),
       field_(layout_),
       box_(MakeSamplingBox(*scene, config)),
       occupancy_(config.occupancy, box_.min, box_.max, box_.step),
@@ -46,7 +46,8 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
       // The sampling box's step is 1 / marching_steps of its diagonal, 1 / ndc_depth_steps of NDC's
       // depth range.
       distortion_scale_(1.0f / (box_.step * (scene->space.ndc ? config.ndc_depth_steps : config.marching_steps))),
-      distortion_weight_(config.distortion_weight_for(scene->space)) {
+      distortion_weight_(config.distortion_weight_for(scene->space)),
+      batch_samples_(config.batch_samples_for(scene->space)) {
   InitializeFastField(layout_, config.seed, params_.data());
   if (box_.contracted) {
     // A sample at contracted radius rho > 1 (world radius r = 1 / (2 - rho)) stands for the world
@@ -235,7 +236,7 @@ int FastModel::MarchSamples(int n_rays) {
   // occupied, would otherwise march ten times that through the initial ray count.
   size_t kept_samples = 0;
   int kept_rays = 0;
-  while (kept_rays < n_rays && kept_samples < 2 * static_cast<size_t>(config_.batch_samples)) {
+  while (kept_rays < n_rays && kept_samples < 2 * static_cast<size_t>(batch_samples_)) {
     kept_samples += s.counts[kept_rays++];
   }
   n_rays = kept_rays;
@@ -416,7 +417,7 @@ StepStats FastModel::Step() {
   // whose density was evaluated (those are encoded and take the density MLP, but none of the rest).
   const double cost_per_ray = std::max(1.0, (total + 0.5 * (last_evaluated_ - total)) / n_rays);
   mean_samples_per_ray_ = static_cast<double>(marched) / n_rays;
-  batch_rays_ = std::clamp(static_cast<int>(config_.batch_samples / cost_per_ray), 256, config_.max_batch_rays);
+  batch_rays_ = std::clamp(static_cast<int>(batch_samples_ / cost_per_ray), 256, config_.max_batch_rays);
   if (adam_.step() % config_.occupancy.update_interval == 0) UpdateOccupancy();
   lap(&timings_.occupancy);
   // Last, so that the new field starts as a new model's does.

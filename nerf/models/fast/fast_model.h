@@ -6,9 +6,10 @@
 // each ray cut behind its opaque point (occluded_samples.h) -> loss and MLP reverse pass in chunks
 // of rays on both cores (nerf/models/fast/fast_loss.h, per-thread gradient buffers) -> hash-table
 // scatter split by level across threads -> Adam (sparse on the tables). The number of rays per step
-// adapts so that a step costs about `batch_samples` samples (its visible ones and half the occluded
-// ones evaluated). Rendering (nerf/models/fast/fast_render.cc) marches a pool of live rays, topped
-// up tile by tile, in waves of a few samples per ray, with early ray termination.
+// adapts so that a step costs about `batch_samples` (NDC scenes: `batch_samples_ndc`) samples (its
+// visible ones and half the occluded ones evaluated). Rendering (nerf/models/fast/fast_render.cc)
+// marches a pool of live rays, topped up tile by tile, in waves of a few samples per ray, with early
+// ray termination, on a finer occupancy grid baked at the end of training.
 #ifndef NERF_MODELS_FAST_FAST_MODEL_H_
 #define NERF_MODELS_FAST_FAST_MODEL_H_
 
@@ -49,6 +50,10 @@ struct FastModelConfig {
   // samples and half of its occluded ones that were evaluated). Lego, 10 minutes: 2^17 scored above
   // both 2^18 (fewer, larger steps) and 2^16 (docs/EVIDENCE.md).
   int batch_samples = 1 << 17;
+  // NDC (forward-facing) scenes: fern's 15 minutes scored higher on 2^16 (more, smaller steps) than
+  // on 2^17, and far lower on 2^18.
+  int batch_samples_ndc = 1 << 16;
+  int batch_samples_for(const RaySpace& space) const { return space.ndc ? batch_samples_ndc : batch_samples; }
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
   // Training rays from an error map (nerf/cameras/error_map.h): this fraction of each draw in
@@ -78,15 +83,15 @@ struct FastModelConfig {
   // this much. Most of them are the faint samples in front of surfaces and on rays that miss.
   double max_skipped_colour_weight = 1e-3;
   // Rendering (not training) marches an occupancy grid render_occupancy_factor times finer than
-  // training's, baked from the field by PrepareForRendering (OccupancyGrid::Refined): the empty
-  // parts of occupied cells then cost no samples. 1: off. The
+  // training's, baked from the field by PrepareForRendering (OccupancyGrid::Refined) at the end of
+  // training and saved with it: the empty parts of occupied cells then cost no samples. 1: off. The
   // bake takes the largest density at render_occupancy_points^3 stratified points per fine cell
   // (one point misses thin parts); it is left out, and Describe says so, where it would evaluate
-  // more than render_occupancy_max_points points: grids with much fog, where it would cost seconds
-  // and save few samples (docs/EVIDENCE.md).
+  // more than render_occupancy_max_points points: grids with much fog, where it would cost many
+  // seconds (~13 M points per second on 2 cores) and save few samples (docs/EVIDENCE.md).
   int render_occupancy_factor = 2;
   int render_occupancy_points = 2;
-  double render_occupancy_max_points = 1.6e7;
+  double render_occupancy_max_points = 1e8;
   // RGBA scenes shown on white: train each ray against its pixel composited on a random colour
   // (instant-ngp does the same), so the field must learn transparency instead of painting white
   // where the object is not. Rendering still composites on white.
@@ -120,6 +125,17 @@ struct FastModelConfig {
   // from a third of the budget while the training PSNR climbs); 0.03 led 0.01 and 0 there.
   double hash_l2_ndc = 0.03;
   double hash_l2_360 = 0;
+  // NDC scenes: the hash grid's finest resolution, in place of field.grid.finest_resolution (0: that
+  // one). NDC's x and y span the image (the box is 1.5 times wider), so 1024 gives a 504-pixel-wide
+  // capture about 1.4 cells per pixel; 2048's finer levels fit what its 17 views leave free (fern,
+  // docs/EVIDENCE.md).
+  double finest_resolution_ndc = 1024;
+  // The field this scene's space trains: field, with the NDC finest resolution for NDC scenes.
+  FastFieldConfig field_for(const RaySpace& space) const {
+    FastFieldConfig config = field;
+    if (space.ndc && finest_resolution_ndc > 0) config.grid.finest_resolution = finest_resolution_ndc;
+    return config;
+  }
   double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
   double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
   double distortion_weight_for(const RaySpace& space) const {
@@ -152,7 +168,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "360 scenes: how much coarser the lattice is beyond the unit cube");
   v.Number("max_samples_per_ray", &c->max_samples_per_ray, 1, 1 << 16, "samples per ray at most");
   v.Number("batch_samples", &c->batch_samples, 1024, 1 << 24,
-           "a training step's cost in samples: visible ones, half the occluded ones evaluated (rays adapt)");
+           "box and 360 scenes: a training step's cost in samples: visible ones, half the occluded ones evaluated "
+           "(rays adapt)");
+  v.Number("batch_samples_ndc", &c->batch_samples_ndc, 1024, 1 << 24, "NDC scenes: a training step's cost in samples");
   v.Number("initial_batch_rays", &c->initial_batch_rays, 1, 1 << 20, "rays of the first step");
   v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
   v.Number("error_sampling", &c->error_sampling, 0, 0.99,
@@ -190,6 +208,8 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "box scenes: weight decay on the hash tables, this * sum(entry^2) / (T F) in the loss");
   v.Number("hash_l2_ndc", &c->hash_l2_ndc, 0, 1e6, "NDC scenes: weight decay on the hash tables");
   v.Number("hash_l2_360", &c->hash_l2_360, 0, 1e6, "360 scenes: weight decay on the hash tables");
+  v.Number("finest_resolution_ndc", &c->finest_resolution_ndc, 0, 1 << 20,
+           "NDC scenes: the hash grid's finest resolution, in place of fast.grid.finest_resolution (0: that one)");
   v.Choice("refine_cameras", &c->refine_cameras, {"auto", "on", "off"},
            "refine the training cameras with the field (auto: off)");
   v.Object("cameras", [&](auto& cameras) { VisitOptions(cameras, &c->cameras); });
@@ -261,8 +281,10 @@ class FastModel : public TrainableModel {
   // As Render, adding what it cost to *stats (if not null).
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                        FastRenderStats* stats) const;
-  // Bakes the rendering grid (render_occupancy_factor) unless it is baked, off, or over its budget.
-  void PrepareForRendering() const override;
+  // Bakes the rendering grid (render_occupancy_factor) unless it is baked, off, or over its budget;
+  // true when it baked one now. SaveState keeps a baked grid in the checkpoint (its render cache)
+  // and LoadState restores it, so a trained model is baked once.
+  bool PrepareForRendering() const override;
   // The grid rendering marches: the one PrepareForRendering baked, until the field next changes;
   // otherwise the training grid.
   const OccupancyGrid& RenderOccupancy() const;
@@ -324,6 +346,9 @@ class FastModel : public TrainableModel {
     field_.Forward(params_.data(), unit, nullptr, n, ctx, raw->data(), FieldPass::kInference);
     for (size_t k = 0; k < n; ++k) density[k] = (*raw)[4 * k + 3];
   }
+  // LoadState: the rendering grid of the checkpoint's render cache, where it was baked with this
+  // configuration's render_occupancy_factor and _points (else none, baked again when asked).
+  void LoadRenderCache(const std::string& cache);
   // The field or the training grid changed: the baked rendering grid no longer holds.
   void DropRenderOccupancy() {
     std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
@@ -385,6 +410,7 @@ class FastModel : public TrainableModel {
   double last_occluded_fraction_ = 0;  // last step: samples behind transmittance min_transmittance
   float distortion_scale_;  // ray-space distance -> units of the scene's depth range
   double distortion_weight_;  // config_.distortion_weight_for this scene's space
+  int batch_samples_;         // config_.batch_samples_for this scene's space
   double run_progress_ = 0;
   // Field restart: the steps and the run's progress before it (0 if none), the cameras' mean
   // correction then, and the settling test's correction at its last window.

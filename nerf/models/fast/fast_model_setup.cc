@@ -14,6 +14,10 @@ namespace nerf {
 void FastModelConfig::Check() const {
   CheckOptionValues(*this);
   field.Check();
+  if (finest_resolution_ndc > 0 && finest_resolution_ndc < field.grid.base_resolution) {
+    throw InputError(StrCat("finest_resolution_ndc is ", finest_resolution_ndc, "; it may not be below ",
+                            "grid.base_resolution (", field.grid.base_resolution, ")"));
+  }
   if (max_batch_rays < initial_batch_rays) throw InputError("need initial_batch_rays <= max_batch_rays");
   if (occupancy.resolution * render_occupancy_factor > 512) {
     throw InputError(StrCat("occupancy.resolution x render_occupancy_factor is ",

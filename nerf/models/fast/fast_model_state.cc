@@ -1,16 +1,28 @@
 // FastModel's state in checkpoints, and its one-line description.
 #include <algorithm>
+#include <cstring>
+#include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include "nerf/models/fast/fast_model.h"
 #include "util/error.h"
 
 namespace nerf {
 
+namespace {
+
+// The render cache: the baked rendering grid as i32 render_occupancy_factor, i32
+// render_occupancy_points, then its OccupancyGrid::PackedOccupancy bytes.
+constexpr size_t kRenderCacheHeader = 2 * sizeof(int32_t);
+
+}  // namespace
+
 // Checkpoint parameters: the field's, then (with camera refinement) the corrections'; the same for
 // Adam's moments. The extra state: the occupancy densities, then (with camera refinement) the
 // cameras' update state (CameraCorrections::AppendUpdateState) and the field restart's
-// kRestartState values (steps and progress before it, the cameras' correction then).
+// kRestartState values (steps and progress before it, the cameras' correction then). The render
+// cache: the baked rendering grid, where one is baked for the field saved.
 void FastModel::SaveState(Checkpoint* checkpoint) const {
   checkpoint->params.clear();
   checkpoint->adam_m.clear();
@@ -25,6 +37,34 @@ void FastModel::SaveState(Checkpoint* checkpoint) const {
     checkpoint->extra.push_back(static_cast<float>(steps_before_restart_));
     checkpoint->extra.push_back(static_cast<float>(restart_progress_));
     checkpoint->extra.push_back(static_cast<float>(restart_correction_deg_));
+  }
+  checkpoint->render_cache.clear();
+  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
+  if (render_occupancy_) {
+    const int32_t header[2] = {config_.render_occupancy_factor, config_.render_occupancy_points};
+    const std::vector<uint8_t> packed = render_occupancy_->PackedOccupancy();
+    checkpoint->render_cache.assign(reinterpret_cast<const char*>(header), kRenderCacheHeader);
+    checkpoint->render_cache.append(packed.begin(), packed.end());
+  }
+}
+
+void FastModel::LoadRenderCache(const std::string& cache) {
+  DropRenderOccupancy();
+  if (cache.empty()) return;
+  CheckInput(cache.size() >= kRenderCacheHeader, "checkpoint", "render cache of ", cache.size(), " bytes is truncated");
+  int32_t header[2];
+  std::memcpy(header, cache.data(), kRenderCacheHeader);
+  // Baked with another refinement than this configuration's: left out, baked again when asked.
+  if (header[0] != config_.render_occupancy_factor || header[1] != config_.render_occupancy_points) return;
+  OccupancyGridConfig fine = occupancy_.config();
+  fine.resolution *= config_.render_occupancy_factor;
+  const std::vector<uint8_t> packed(cache.begin() + kRenderCacheHeader, cache.end());
+  try {
+    auto grid = std::make_unique<OccupancyGrid>(OccupancyGrid::FromPackedOccupancy(fine, box_.min, box_.max, packed));
+    std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
+    render_occupancy_ = std::move(grid);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(StrCat("checkpoint: baked rendering grid does not fit the occupancy grid (", e.what(), ")"));
   }
 }
 
@@ -72,7 +112,7 @@ void FastModel::LoadState(const Checkpoint& checkpoint) {
   }
   occupancy_.density().assign(checkpoint.extra.begin(), checkpoint.extra.begin() + occupancy);
   occupancy_.RefreshOccupancy();
-  DropRenderOccupancy();
+  LoadRenderCache(checkpoint.render_cache);
 }
 
 std::string FastModel::Describe() const {

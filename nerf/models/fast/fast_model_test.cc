@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "datasets/blender_loader.h"
+#include "datasets/llff_loader.h"
 #include "nerf/models/fast/tiny_fast_config.h"
 #include "util/test_util.h"
 
@@ -46,6 +47,30 @@ TEST(FastModel, HashWeightDecayShrinksTheReachedEntriesOfItsSceneSpaceOnly) {
   EXPECT_NEAR(static_cast<double>(decayed.moved), static_cast<double>(plain.moved), 0.05 * plain.moved);
   // Equal up to the threads' order of summation in the steps.
   EXPECT_NEAR(ndc_only.sum_of_squares, plain.sum_of_squares, 1e-5 * plain.sum_of_squares);
+}
+
+// NDC scenes train a grid whose finest level is finest_resolution_ndc (0: the grid's own), box
+// scenes the grid's own, and on their own batch; an NDC resolution below the coarsest level is
+// refused.
+TEST(FastModel, NdcScenesTrainTheirOwnFinestResolutionAndBatch) {
+  LlffOptions llff;
+  llff.load_images = false;
+  const PreparedScene fern = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), {});
+  const PreparedScene lego = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  ASSERT_TRUE(fern.space.ndc);
+  ASSERT_FALSE(lego.space.ndc);
+  FastModelConfig config = TinyFastModelConfig();  // finest level 32
+  config.finest_resolution_ndc = 16;
+  EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 16);
+  EXPECT_EQ(FastModel(config, &lego).layout().grid().config().finest_resolution, 32);
+  config.finest_resolution_ndc = 0;
+  EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 32);
+  config.batch_samples = 1 << 13;
+  config.batch_samples_ndc = 1 << 12;
+  EXPECT_EQ(config.batch_samples_for(fern.space), 1 << 12);
+  EXPECT_EQ(config.batch_samples_for(lego.space), 1 << 13);
+  config.finest_resolution_ndc = config.field.grid.base_resolution - 1;
+  EXPECT_INPUT_ERROR(config.Check(), "finest_resolution_ndc");
 }
 
 // Known answers of the schedule: the step decay (10x per lrate_decay thousand steps) times the

@@ -281,9 +281,9 @@ double FastModel::RenderOccupancyPoints() const {
   return points <= config_.render_occupancy_max_points ? points : 0;
 }
 
-void FastModel::PrepareForRendering() const {
+bool FastModel::PrepareForRendering() const {
   std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
-  if (render_occupancy_ || RenderOccupancyPoints() == 0) return;
+  if (render_occupancy_ || RenderOccupancyPoints() == 0) return false;
   // In the grid's batches on every thread, each with its own workspace.
   auto density = [this](const float* unit, size_t n, float* out) {
     FastField<float>::Context ctx;
@@ -292,6 +292,7 @@ void FastModel::PrepareForRendering() const {
   };
   render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
       config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
+  return true;
 }
 
 const OccupancyGrid& FastModel::RenderOccupancy() const {

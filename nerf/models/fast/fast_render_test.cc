@@ -156,10 +156,12 @@ TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   EXPECT_EQ(&model.RenderOccupancy(), grid);  // not baked again
   model.Step();
   EXPECT_FALSE(baked());
-  model.PrepareForRendering();
-  Checkpoint state;
-  model.SaveState(&state);
-  model.LoadState(state);
+  Checkpoint unbaked;  // saved with no grid baked for its field
+  model.SaveState(&unbaked);
+  EXPECT_TRUE(unbaked.render_cache.empty());
+  EXPECT_TRUE(model.PrepareForRendering());
+  EXPECT_FALSE(model.PrepareForRendering());  // baked already
+  model.LoadState(unbaked);
   EXPECT_FALSE(baked());
   model.PrepareForRendering();
   model.params()[0] += 1.0f;
@@ -172,6 +174,46 @@ TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   capped.PrepareForRendering();
   EXPECT_EQ(&capped.RenderOccupancy(), &capped.occupancy());
   EXPECT_NE(capped.Describe().find("training occupancy grid"), std::string::npos) << capped.Describe();
+}
+
+// A baked rendering grid travels in the checkpoint: a model loading it renders exactly the same
+// image without baking, while a model configured for another refinement ignores it and bakes its
+// own. A cache that does not fit the grid is refused with an error naming it.
+TEST(FastModel, BakedRenderingGridTravelsInTheCheckpoint) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModelConfig config = SmallGridConfig(14, 128);
+  config.occupancy.resolution = 16;
+  config.render_occupancy_max_points = 1e12;
+  FastModel trained(config, &scene);
+  for (int k = 0; k < 40; ++k) trained.Step();
+  ASSERT_TRUE(trained.PrepareForRendering());
+  Checkpoint state;
+  trained.SaveState(&state);
+  ASSERT_FALSE(state.render_cache.empty());
+  const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
+  const RenderedImage expected = trained.Render(view.camera, view.world_from_cam);
+
+  FastModel loaded(config, &scene);
+  loaded.LoadState(state);
+  ASSERT_NE(&loaded.RenderOccupancy(), &loaded.occupancy());
+  EXPECT_EQ(loaded.RenderOccupancy().PackedOccupancy(), trained.RenderOccupancy().PackedOccupancy());
+  EXPECT_EQ(loaded.RenderOccupancy().config().resolution, 32);
+  EXPECT_FALSE(loaded.PrepareForRendering());  // nothing left to bake
+  const RenderedImage image = loaded.Render(view.camera, view.world_from_cam);
+  EXPECT_EQ(image.rgb.pixels, expected.rgb.pixels);
+  EXPECT_EQ(image.opacity, expected.opacity);
+
+  FastModelConfig finer = config;
+  finer.render_occupancy_factor = 4;
+  FastModel refined_otherwise(finer, &scene);
+  refined_otherwise.LoadState(state);
+  EXPECT_EQ(&refined_otherwise.RenderOccupancy(), &refined_otherwise.occupancy());
+  EXPECT_TRUE(refined_otherwise.PrepareForRendering());
+  EXPECT_EQ(refined_otherwise.RenderOccupancy().config().resolution, 64);
+
+  Checkpoint truncated = state;
+  truncated.render_cache.pop_back();
+  EXPECT_INPUT_ERROR(loaded.LoadState(truncated), "baked rendering grid");
 }
 
 // A pixel's colour does not depend on which rays share its render, nor on the thread that renders
