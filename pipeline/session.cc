@@ -140,13 +140,10 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
 
 std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, const PreparedScene* scene) {
   PipelineConfig config = info.config;
-  FastModelConfig& fast = config.fast;
   if (info.trained_ndc && *info.trained_ndc != scene->space.ndc) {
-    // The grid field_for gave the trained space, as the one every space gets here.
-    if (*info.trained_ndc && fast.finest_resolution_ndc > 0) {
-      fast.field.grid.finest_resolution = fast.finest_resolution_ndc;
-    }
-    fast.finest_resolution_ndc = 0;
+    RaySpace trained;
+    trained.ndc = *info.trained_ndc;
+    config.fast = config.fast.WithFieldOf(trained);
   }
   return MakeModel(config, scene);
 }

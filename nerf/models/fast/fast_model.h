@@ -136,6 +136,14 @@ struct FastModelConfig {
     if (space.ndc && finest_resolution_ndc > 0) config.grid.finest_resolution = finest_resolution_ndc;
     return config;
   }
+  // This config with the field `trained` gets in every space: for a checkpoint trained in that space
+  // and used on a scene of another.
+  FastModelConfig WithFieldOf(const RaySpace& trained) const {
+    FastModelConfig config = *this;
+    config.field = field_for(trained);
+    config.finest_resolution_ndc = 0;
+    return config;
+  }
   double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
   double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
   double distortion_weight_for(const RaySpace& space) const {

@@ -63,6 +63,9 @@ TEST(FastModel, NdcScenesTrainTheirOwnFinestResolutionAndBatch) {
   config.finest_resolution_ndc = 16;
   EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 16);
   EXPECT_EQ(FastModel(config, &lego).layout().grid().config().finest_resolution, 32);
+  // A model trained in one space keeps its grid on a scene of the other.
+  EXPECT_EQ(FastModel(config.WithFieldOf(fern.space), &lego).layout().grid().config().finest_resolution, 16);
+  EXPECT_EQ(FastModel(config.WithFieldOf(lego.space), &fern).layout().grid().config().finest_resolution, 32);
   config.finest_resolution_ndc = 0;
   EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 32);
   config.batch_samples = 1 << 13;
