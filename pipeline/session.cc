@@ -112,6 +112,10 @@ void UpgradeCheckpointConfig(json* config) {
   // Before fast.finest_resolution_ndc, NDC scenes' grids had fast.grid.finest_resolution: 0 keeps
   // that grid (and its parameter count).
   if (fast.is_object() && !fast.contains("finest_resolution_ndc")) fast["finest_resolution_ndc"] = 0.0;
+  // Before fast.lrate_decay_ndc, NDC scenes decayed on fast.lrate_decay.
+  if (fast.is_object() && !fast.contains("lrate_decay_ndc") && fast.contains("lrate_decay")) {
+    fast["lrate_decay_ndc"] = fast["lrate_decay"];
+  }
   // Before fast.batch_samples_ndc, fast.batch_samples was every space's.
   if (fast.is_object() && !fast.contains("batch_samples_ndc") && fast.contains("batch_samples")) {
     fast["batch_samples_ndc"] = fast["batch_samples"];

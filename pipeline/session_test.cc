@@ -56,7 +56,7 @@ TEST(ParseCheckpointMetadata, GivesEarlierCheckpoints360ScenesTheirBudgetDecay) 
 // Checkpoints written before the hash tables' weight decay trained without it.
 TEST(ParseCheckpointMetadata, GivesEarlierCheckpointsNoHashWeightDecay) {
   nlohmann::json config = ConfigToJson(PipelineConfig{});
-  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.hash_l2_ndc, 0.03);
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.hash_l2_ndc, 0.05);
   for (const char* key : {"hash_l2", "hash_l2_ndc", "hash_l2_360"}) config["fast"].erase(key);
   const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(config), "old.ckpt");
   EXPECT_EQ(info.config.fast.hash_l2, 0.0);
@@ -81,6 +81,14 @@ TEST(ParseCheckpointMetadata, KeepsTheBatchOfEarlierNdcCheckpoints) {
   config["fast"].erase("batch_samples_ndc");
   config["fast"]["batch_samples"] = 1 << 17;
   EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "old.ckpt").config.fast.batch_samples_ndc, 1 << 17);
+}
+
+TEST(ParseCheckpointMetadata, KeepsTheLearningRateDecayOfEarlierNdcCheckpoints) {
+  nlohmann::json config = ConfigToJson(PipelineConfig{});
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.lrate_decay_ndc, 15);
+  config["fast"].erase("lrate_decay_ndc");
+  config["fast"]["lrate_decay"] = 20;
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "old.ckpt").config.fast.lrate_decay_ndc, 20);
 }
 
 TEST(ResolveMlpPrecision, AutoTakesBf16OnlyWhereTheCpuMultipliesIt) {

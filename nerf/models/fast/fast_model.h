@@ -62,8 +62,12 @@ struct FastModelConfig {
   double error_sampling = 0;
   double error_sampling_correction = 0.6;
   double learning_rate = 1e-2;
-  // Box and NDC scenes: thousands of steps over which the learning rate falls 10x.
+  // Box scenes: thousands of steps over which the learning rate falls 10x.
   double lrate_decay = 20;
+  // NDC (forward-facing) scenes: faster, so the field settles before it overfits a capture's few
+  // views. Fern, 15 minutes (~35k steps): at 20 its held-out PSNR peaked at 9 minutes and fell
+  // after, at 15 it held to 12 minutes and ended higher; 30 scored lower (docs/EVIDENCE.md).
+  double lrate_decay_ndc = 15;
   // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
   double lrate_decay_360 = 0;
@@ -122,8 +126,10 @@ struct FastModelConfig {
   // minutes; 360 scenes: off, not measured (docs/EVIDENCE.md).
   double hash_l2 = 0;
   // NDC (forward-facing) scenes: fern's 17 views leave much of the field free (held-out PSNR flat
-  // from a third of the budget while the training PSNR climbs); 0.03 led 0.01 and 0 there.
-  double hash_l2_ndc = 0.03;
+  // from a third of the budget while the training PSNR climbs): at 2^17 samples per step 0.03 led
+  // 0.01, 0 and 0.1; at 2^16 (more steps) 0.05 led 0.03 from 4 minutes, tied it at the end, and with
+  // lrate_decay_ndc 15 ended 0.03-0.07 dB higher (docs/EVIDENCE.md).
+  double hash_l2_ndc = 0.05;
   double hash_l2_360 = 0;
   // NDC scenes: the hash grid's finest resolution, in place of field.grid.finest_resolution (0: that
   // one). NDC's x and y span the image (the box is 1.5 times wider), so 1024 gives a 504-pixel-wide
@@ -144,7 +150,9 @@ struct FastModelConfig {
     config.finest_resolution_ndc = 0;
     return config;
   }
-  double lrate_decay_for(const RaySpace& space) const { return space.contracted ? lrate_decay_360 : lrate_decay; }
+  double lrate_decay_for(const RaySpace& space) const {
+    return space.ndc ? lrate_decay_ndc : space.contracted ? lrate_decay_360 : lrate_decay;
+  }
   double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
   double distortion_weight_for(const RaySpace& space) const {
     return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
@@ -186,7 +194,10 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("error_sampling_correction", &c->error_sampling_correction, 0, 1,
            "exponent of the error-drawn rays' loss weights (1: importance sampling, 0: none)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
-  v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9, "thousands of steps over which the learning rate falls 10x");
+  v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9,
+           "box scenes: thousands of steps over which the learning rate falls 10x");
+  v.Number("lrate_decay_ndc", &c->lrate_decay_ndc, 1e-6, 1e9,
+           "NDC scenes: thousands of steps over which the learning rate falls 10x");
   v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
            "360 scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
@@ -226,8 +237,8 @@ void VisitOptions(V& v, FastModelConfig* c) {
 }
 
 // Adam's learning rate at `step` of a field that has run `progress` (0-1) of its budget:
-// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_360
-// (0: no step decay) and budget_decay_360 in contracted spaces.
+// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_ndc in
+// NDC spaces, and lrate_decay_360 (0: no step decay) and budget_decay_360 in contracted spaces.
 double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
 
 // FastLearningRate's schedule in `space` and the options that set it, for the setup report.

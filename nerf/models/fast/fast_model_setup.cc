@@ -69,12 +69,13 @@ double FastLearningRate(const FastModelConfig& config, const RaySpace& space, in
 SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace& space) {
   const double decay_ksteps = config.lrate_decay_for(space);
   const double anneal = config.budget_decay_for(space);
-  const char* suffix = space.contracted ? "_360" : "";
-  const std::string step_decay = decay_ksteps > 0
-                                     ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", suffix, ")")
-                                     : StrCat("no step decay (fast.lrate_decay", suffix, " 0)");
-  const std::string budget = anneal < 1 ? StrCat("x", anneal, " over the budget (fast.budget_decay", suffix, ")")
-                                        : StrCat("no anneal over the budget (fast.budget_decay", suffix, " 1)");
+  const char* decay_suffix = space.ndc ? "_ndc" : space.contracted ? "_360" : "";
+  const char* anneal_suffix = space.contracted ? "_360" : "";
+  const std::string step_decay =
+      decay_ksteps > 0 ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", decay_suffix, ")")
+                       : StrCat("no step decay (fast.lrate_decay", decay_suffix, " 0)");
+  const std::string budget = anneal < 1 ? StrCat("x", anneal, " over the budget (fast.budget_decay", anneal_suffix, ")")
+                                        : StrCat("no anneal over the budget (fast.budget_decay", anneal_suffix, " 1)");
   const std::string value = decay_ksteps > 0 && anneal < 1 ? "step decay + anneal"
                             : decay_ksteps > 0             ? "step decay"
                             : anneal < 1                   ? "anneal only"

@@ -77,11 +77,13 @@ TEST(FastModel, NdcScenesTrainTheirOwnFinestResolutionAndBatch) {
 }
 
 // Known answers of the schedule: the step decay (10x per lrate_decay thousand steps) times the
-// budget's anneal (budget_decay at the end of the budget), with 360 scenes on their own decays.
-TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWith360ScenesOnTheirOwnDecays) {
+// budget's anneal (budget_decay at the end of the budget), with NDC scenes on their own step decay
+// and 360 scenes on their own decays.
+TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWithNdcAnd360ScenesOnTheirOwnDecays) {
   FastModelConfig config;
   config.learning_rate = 0.01;
   config.lrate_decay = 20;
+  config.lrate_decay_ndc = 10;
   config.lrate_decay_360 = 0;
   config.budget_decay = 0.1;
   config.budget_decay_360 = 0.01;
@@ -90,7 +92,8 @@ TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWith360ScenesOnTheirOwnDeca
   contracted.contracted = true;
   EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 0, 0.0), 0.01);
   EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 20000, 0.0), 0.001);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, ndc, 10000, 1.0), 0.01 * std::pow(0.1, 0.5) * 0.1);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, ndc, 10000, 1.0), 0.01 * 0.1 * 0.1);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 10000, 1.0), 0.01 * std::pow(0.1, 0.5) * 0.1);
   EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 0, 0.5), 0.01 * std::sqrt(0.1));
   // 360: no step decay, only their own anneal.
   EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 20000, 0.0), 0.01);
