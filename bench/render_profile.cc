@@ -155,12 +155,15 @@ void ProfileViews(const nerf::FastModel& fast, const nerf::PreparedScene& scene,
     std::printf("view %d: mean opacity %.3f, %.1f%% of pixels above 0.99\n", n, acc / image.opacity.size(),
                 100.0 * opaque / image.opacity.size());
   }
-  std::printf("%d views: PSNR %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
-              "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
-              "march %.3f field %.3f composite %.3f\n",
-              n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
-              100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples,
-              stats->march_seconds / n, stats->field_seconds / n, stats->composite_seconds / n);
+  // The PSNR of the views' mean MSE: `nerf eval --json`'s psnr_of_mean_mse (its psnr is the mean of
+  // the views' PSNRs).
+  std::printf(
+      "%d views: PSNR of the mean MSE %.2f dB, %.3f s per frame; %.1f samples per ray entering the box "
+      "(%.2f M per frame, %.1f %% composited before their ray ended, %.1f %% coloured); thread-seconds per frame: "
+      "march %.3f field %.3f composite %.3f\n",
+      n, nerf::Psnr(mse / n), seconds / n, stats->samples / stats->rays, stats->samples / n / 1e6,
+      100.0 * stats->composited / stats->samples, 100.0 * stats->coloured / stats->samples, stats->march_seconds / n,
+      stats->field_seconds / n, stats->composite_seconds / n);
   std::printf("\nRoofline per frame, in thread-seconds (probes run now, on %d threads):\n%s\n", omp_get_max_threads(),
               nerf::RooflineTable(RenderRoofline(fast, *stats, n)).c_str());
 }
