@@ -108,5 +108,28 @@ TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWithNdcAnd360ScenesOnTheirO
   EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 0, 1.0), 0.0001);
 }
 
+// The setup report names the option that sets each space's schedule, so a user can change it.
+TEST(FastLearningRateChoice, NamesEachSpacesOwnOptions) {
+  const FastModelConfig config;
+  RaySpace box, ndc, contracted;
+  ndc.ndc = true;
+  contracted.contracted = true;
+  const SetupChoice box_choice = FastLearningRateChoice(config, box);
+  EXPECT_EQ(box_choice.value, "step decay");
+  EXPECT_NE(box_choice.reason.find("10x down per 20k steps (fast.lrate_decay)"), std::string::npos)
+      << box_choice.reason;
+  const SetupChoice ndc_choice = FastLearningRateChoice(config, ndc);
+  EXPECT_EQ(ndc_choice.value, "step decay");
+  EXPECT_NE(ndc_choice.reason.find("10x down per 15k steps (fast.lrate_decay_ndc)"), std::string::npos)
+      << ndc_choice.reason;
+  EXPECT_NE(ndc_choice.reason.find("(fast.budget_decay 1)"), std::string::npos) << ndc_choice.reason;
+  const SetupChoice contracted_choice = FastLearningRateChoice(config, contracted);
+  EXPECT_EQ(contracted_choice.value, "anneal only");
+  EXPECT_NE(contracted_choice.reason.find("no step decay (fast.lrate_decay_360 0)"), std::string::npos)
+      << contracted_choice.reason;
+  EXPECT_NE(contracted_choice.reason.find("x0.3 over the budget (fast.budget_decay_360)"), std::string::npos)
+      << contracted_choice.reason;
+}
+
 }  // namespace
 }  // namespace nerf
