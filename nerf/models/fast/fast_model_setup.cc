@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "nerf/cameras/scene_setup.h"
-#include "nerf/models/fast/fast_model.h"
+#include "nerf/models/fast/fast_model_config.h"
 #include "nerf/optim/adam.h"
 #include "util/error.h"
 
