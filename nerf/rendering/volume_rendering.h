@@ -41,7 +41,9 @@ struct CompositeContext {
 
 // One sample composited: its opacity from its density over its delta (AlphaFromDensity), its weight
 // T_i * alpha_i and the transmittance past it (CompositeStep). Every renderer and training path
-// composites through this, in float; the backward passes differentiate the two functors.
+// composites through this, in float, except that the fast renderer computes a wave's opacities at
+// once (AlphasFromDensities, nerf/core/batch_kernels.h) before stepping through CompositeStep; the
+// backward passes differentiate the two functors.
 template <typename T>
 struct CompositedSample {
   T alpha, weight, transmittance;

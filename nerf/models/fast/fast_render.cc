@@ -15,9 +15,9 @@
 #include <mutex>
 #include <vector>
 
+#include "nerf/core/batch_kernels.h"
 #include "nerf/core/kernels.h"
 #include "nerf/models/fast/fast_model.h"
-#include "nerf/rendering/volume_rendering.h"
 
 namespace nerf {
 namespace {
@@ -194,6 +194,10 @@ class RayPool {
     coloured_.clear();
     colour_directions_.clear();
     ray_done_.resize(alive_.size());
+    // All the wave's opacities first, vectorised; the front-to-back pass below is serial per ray.
+    const size_t n_samples = sample_t_.size();
+    alpha_.resize(n_samples);
+    AlphasFromDensities(&raw_[3], 4, sample_delta_.data(), n_samples, alpha_.data());
     size_t i = 0;
     for (size_t a = 0; a < alive_.size(); ++a) {
       const int k = alive_[a];
@@ -202,17 +206,20 @@ class RayPool {
         weight_[i] = 0.0f;
         if (done) continue;
         ++stats_.composited;
-        const CompositedSample<float> sample = CompositeSample(transmittance_[k], raw_[4 * i + 3], sample_delta_[i]);
-        weight_[i] = sample.weight;
-        if (skipped_weight_[k] + sample.weight <= in_.max_skipped_colour_weight) {
-          skipped_weight_[k] += sample.weight;
+        const float step_in[2] = {transmittance_[k], alpha_[i]};
+        float step_out[2];  // weight, transmittance past the sample
+        CompositeStep()(step_in, step_out);
+        const float weight = step_out[0];
+        weight_[i] = weight;
+        if (skipped_weight_[k] + weight <= in_.max_skipped_colour_weight) {
+          skipped_weight_[k] += weight;
         } else {
           coloured_.push_back(static_cast<int>(i));
           colour_directions_.insert(colour_directions_.end(), rays_[k].viewdir, rays_[k].viewdir + 3);
         }
-        depth_[k] += sample.weight * sample_t_[i];
-        acc_[k] += sample.weight;
-        transmittance_[k] = sample.transmittance;
+        depth_[k] += weight * sample_t_[i];
+        acc_[k] += weight;
+        transmittance_[k] = step_out[1];
         if (transmittance_[k] < in_.min_transmittance) done = true;
       }
       ray_done_[a] = done;
@@ -221,17 +228,18 @@ class RayPool {
 
   // Adds the coloured samples to their rays, then writes the rays that ended to their pixels.
   void AddColoursAndRetire() {
+    colours_.resize(3 * coloured_.size());
+    for (size_t j = 0; j < coloured_.size(); ++j) {
+      for (int ch = 0; ch < 3; ++ch) colours_[3 * j + ch] = raw_[4 * coloured_[j] + ch];
+    }
+    Sigmoids(colours_.data(), colours_.size(), colours_.data());
     size_t i = 0, next_coloured = 0, next_alive = 0;
     for (size_t a = 0; a < alive_.size(); ++a) {
       const int k = alive_[a];
       const size_t end = i + sample_count_[a];
       for (; next_coloured < coloured_.size() && static_cast<size_t>(coloured_[next_coloured]) < end; ++next_coloured) {
         const int c = coloured_[next_coloured];
-        for (int ch = 0; ch < 3; ++ch) {
-          float colour;
-          Sigmoid()(&raw_[4 * c + ch], &colour);
-          rgb_[3 * k + ch] += weight_[c] * colour;
-        }
+        for (int ch = 0; ch < 3; ++ch) rgb_[3 * k + ch] += weight_[c] * colours_[3 * next_coloured + ch];
       }
       i = end;
       if (ray_done_[a]) {
@@ -256,7 +264,8 @@ class RayPool {
   // Per wave: the live slots, their sample counts, and per sample.
   std::vector<int> alive_, sample_count_, tile_pixels_, coloured_;
   std::vector<char> ray_done_;
-  std::vector<float> sample_param_, sample_t_, sample_delta_, positions_, raw_, weight_, colour_directions_;
+  std::vector<float> sample_param_, sample_t_, sample_delta_, positions_, raw_, alpha_, weight_, colour_directions_,
+      colours_;
   FastRenderStats stats_;
   double clock_ = 0;
 };
