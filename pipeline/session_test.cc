@@ -56,7 +56,7 @@ TEST(ParseCheckpointMetadata, GivesEarlierCheckpoints360ScenesTheirBudgetDecay) 
 // Checkpoints written before the hash tables' weight decay trained without it.
 TEST(ParseCheckpointMetadata, GivesEarlierCheckpointsNoHashWeightDecay) {
   nlohmann::json config = ConfigToJson(PipelineConfig{});
-  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.hash_l2_ndc, 0.05);
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.hash_l2_ndc, 0.07);
   for (const char* key : {"hash_l2", "hash_l2_ndc", "hash_l2_360"}) config["fast"].erase(key);
   const CheckpointInfo info = ParseCheckpointMetadata(WithConfig(config), "old.ckpt");
   EXPECT_EQ(info.config.fast.hash_l2, 0.0);

@@ -109,9 +109,9 @@ struct FastModelConfig {
   double hash_l2 = 0;
   // NDC (forward-facing) scenes: fern's 17 views leave much of the field free (held-out PSNR flat
   // from a third of the budget while the training PSNR climbs): at 2^17 samples per step 0.03 led
-  // 0.01, 0 and 0.1; at 2^16 (more steps) 0.05 led 0.03 from 4 minutes, tied it at the end, and with
-  // lrate_decay_ndc 15 ended 0.03-0.07 dB higher (docs/EVIDENCE.md).
-  double hash_l2_ndc = 0.05;
+  // 0.01, 0 and 0.1; at 2^16 (more steps) with lrate_decay_ndc 15, 0.07 led 0.05 and 0.1 (two runs
+  // each at 0.05 and 0.07; docs/EVIDENCE.md).
+  double hash_l2_ndc = 0.07;
   double hash_l2_360 = 0;
   // NDC scenes: the hash grid's finest resolution, in place of field.grid.finest_resolution (0: that
   // one). NDC's x and y span the image (the box is 1.5 times wider), so 1024 gives a 504-pixel-wide
