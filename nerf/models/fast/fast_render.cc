@@ -197,7 +197,7 @@ class RayPool {
     // All the wave's opacities first, vectorised; the front-to-back pass below is serial per ray.
     const size_t n_samples = sample_t_.size();
     alpha_.resize(n_samples);
-    AlphasFromDensities(&raw_[3], 4, sample_delta_.data(), n_samples, alpha_.data());
+    if (n_samples > 0) AlphasFromDensities(raw_.data() + 3, 4, sample_delta_.data(), n_samples, alpha_.data());
     size_t i = 0;
     for (size_t a = 0; a < alive_.size(); ++a) {
       const int k = alive_[a];
