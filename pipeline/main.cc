@@ -74,7 +74,8 @@ void AddPoseOptions(CLI::App* cmd, nerf::PosesArgs* target) {
       ->check(CLI::IsMember({"auto", "exhaustive", "sequential", "vocab_tree"}));
   cmd->add_option("--max-camera-isolation", target->max_camera_isolation,
                   "leave out a photo whose camera COLMAP put more than this many times the typical spacing from "
-                  "every other camera (a misregistration); 0 keeps every photo (default 5)")
+                  "every other camera or, for photos in capture order, from both the photos before and after it "
+                  "(a misregistration); 0 keeps every photo (default 5)")
       ->check(CLI::Range(0.0, 1e6));
 }
 

@@ -27,8 +27,9 @@ int RunPoses(const PosesArgs& args) {
               report.reused ? " (COLMAP model reused)" : "",
               report.reused ? "" : (", COLMAP " + std::to_string(static_cast<int>(colmap_seconds + 0.5)) + " s").c_str());
   for (const RemovedImage& camera : report.isolated) {
-    std::printf("Left out: %s, its camera %.1fx the typical spacing from any other (misregistered by COLMAP)\n",
-                camera.name.c_str(), camera.isolation);
+    std::printf("Left out: %s, its camera %.1fx the typical spacing from %s (misregistered by COLMAP)\n",
+                camera.name.c_str(), camera.isolation,
+                camera.capture_order_jump ? "both the photos before and after it" : "any other");
   }
   const SceneImagesReport& images = report.images;
   if (images.undistorted) {

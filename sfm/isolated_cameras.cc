@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
 
 #include "datasets/camera_conventions.h"
 
@@ -33,19 +34,57 @@ std::vector<IsolatedCamera> FindIsolatedCameras(const std::vector<Eigen::Vector3
   return isolated;
 }
 
-std::vector<RemovedImage> RemoveIsolatedImages(double max_isolation, ColmapModel* model) {
+std::vector<IsolatedCamera> FindCaptureOrderJumps(const std::vector<Eigen::Vector3d>& centres_in_order,
+                                                  double max_jump) {
+  std::vector<IsolatedCamera> jumps;
+  const size_t n = centres_in_order.size();
+  if (max_jump <= 0 || n < kMinCamerasForIsolation) return jumps;
+  std::vector<double> steps(n - 1);
+  for (size_t i = 0; i + 1 < n; ++i) steps[i] = (centres_in_order[i + 1] - centres_in_order[i]).norm();
+  std::vector<double> sorted = steps;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  if (!(median > 0)) return jumps;  // photos from (nearly) one spot
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const double jump = std::min(steps[i - 1], steps[i]) / median;
+    if (jump > max_jump) jumps.push_back({i, jump});
+  }
+  std::sort(jumps.begin(), jumps.end(),
+            [](const IsolatedCamera& a, const IsolatedCamera& b) { return a.isolation > b.isolation; });
+  return jumps;
+}
+
+std::vector<RemovedImage> RemoveIsolatedImages(double max_isolation, bool in_capture_order, ColmapModel* model) {
   std::vector<uint32_t> ids;
+  for (const auto& [id, image] : model->images) ids.push_back(id);
+  // In capture order: the photos' names sort in it (sfm/matcher_choice.h).
+  std::sort(ids.begin(), ids.end(),
+            [&](uint32_t a, uint32_t b) { return model->images.at(a).name < model->images.at(b).name; });
   std::vector<Eigen::Vector3d> centres;
-  for (const auto& [id, image] : model->images) {
-    ids.push_back(id);
+  for (uint32_t id : ids) {
+    const ColmapImage& image = model->images.at(id);
     centres.push_back(
         WorldFromCamFromColmap(image.cam_from_world_rotation, image.cam_from_world_translation).block<3, 1>(0, 3));
   }
-  std::vector<RemovedImage> removed;
+  // Each camera once, at the larger of its two measures.
+  std::map<size_t, RemovedImage> flagged;
   for (const IsolatedCamera& camera : FindIsolatedCameras(centres, max_isolation)) {
-    removed.push_back({model->images.at(ids[camera.index]).name, camera.isolation});
-    model->images.erase(ids[camera.index]);
+    flagged[camera.index] = {model->images.at(ids[camera.index]).name, camera.isolation, false};
   }
+  if (in_capture_order) {
+    for (const IsolatedCamera& camera : FindCaptureOrderJumps(centres, max_isolation)) {
+      RemovedImage& image = flagged[camera.index];
+      if (camera.isolation > image.isolation)
+        image = {model->images.at(ids[camera.index]).name, camera.isolation, true};
+    }
+  }
+  std::vector<RemovedImage> removed;
+  for (const auto& [index, image] : flagged) {
+    removed.push_back(image);
+    model->images.erase(ids[index]);
+  }
+  std::sort(removed.begin(), removed.end(),
+            [](const RemovedImage& a, const RemovedImage& b) { return a.isolation > b.isolation; });
   return removed;
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "datasets/camera_conventions.h"
@@ -49,6 +50,32 @@ TEST(FindIsolatedCameras, KeepsEvenWalksTwoGroupsAndSmallSets) {
 TEST(FindIsolatedCameras, PhotosFromOneSpotHaveNoneIsolated) {
   std::vector<Eigen::Vector3d> centres(10, Eigen::Vector3d(1, 2, 3));
   EXPECT_TRUE(FindIsolatedCameras(centres, 5).empty());
+  EXPECT_TRUE(FindCaptureOrderJumps(centres, 5).empty());
+}
+
+TEST(FindCaptureOrderJumps, FindsTheCameraThatLandsAcrossTheWalk) {
+  // Camera 17 of a walk registered on the far side of the ring, next to camera 47: it has a close
+  // neighbour, so it is not isolated, but it is ~8 m from the photos taken before and after it.
+  std::vector<Eigen::Vector3d> centres = Ring(60);
+  centres[17] = centres[47] + Eigen::Vector3d(0.05, 0.05, 0);
+  EXPECT_TRUE(FindIsolatedCameras(centres, 5).empty());
+  const std::vector<IsolatedCamera> jumps = FindCaptureOrderJumps(centres, 5);
+  ASSERT_EQ(jumps.size(), 1u);
+  EXPECT_EQ(jumps[0].index, 17u);
+  EXPECT_GT(jumps[0].isolation, 5);
+  EXPECT_TRUE(FindCaptureOrderJumps(centres, 0).empty());
+}
+
+TEST(FindCaptureOrderJumps, KeepsEvenWalksASecondSweepAndTheEnds) {
+  EXPECT_TRUE(FindCaptureOrderJumps(Ring(60), 5).empty());
+  // A second sweep begun elsewhere: one long step between two walks, which no camera makes twice.
+  std::vector<Eigen::Vector3d> two = Ring(30);
+  for (const Eigen::Vector3d& c : Ring(30)) two.push_back(c + Eigen::Vector3d(0, 0, 10));
+  EXPECT_TRUE(FindCaptureOrderJumps(two, 5).empty());
+  // The last camera far away has one neighbour in capture order (FindIsolatedCameras' case).
+  std::vector<Eigen::Vector3d> far_end = Ring(60);
+  far_end.back() = Eigen::Vector3d(0, 0, 30);
+  EXPECT_TRUE(FindCaptureOrderJumps(far_end, 5).empty());
 }
 
 // A COLMAP model of cameras at `centres`, each turned to look at the origin, so that COLMAP's
@@ -65,7 +92,9 @@ ColmapModel ModelOfCameras(const std::vector<Eigen::Vector3d>& centres) {
     world_from_cam.block<3, 1>(0, 3) = centres[i];
     ColmapImage image;
     image.image_id = static_cast<uint32_t>(i + 1);
-    image.name = "photo_" + std::to_string(i) + ".jpg";
+    char name[32];
+    std::snprintf(name, sizeof(name), "photo_%03zu.jpg", i);  // names that sort in capture order
+    image.name = name;
     ColmapFromWorldFromCam(world_from_cam, &image.cam_from_world_rotation, &image.cam_from_world_translation);
     model.images[image.image_id] = image;
   }
@@ -76,16 +105,37 @@ TEST(RemoveIsolatedImages, RemovesTheImageOfTheIsolatedCameraCentre) {
   std::vector<Eigen::Vector3d> centres = Ring(40);
   centres.emplace_back(0.3, 0.2, 3.0);  // above the subject, inside the ring
   ColmapModel model = ModelOfCameras(centres);
-  const std::vector<RemovedImage> removed = RemoveIsolatedImages(5, &model);
+  const std::vector<RemovedImage> removed = RemoveIsolatedImages(5, /*in_capture_order=*/false, &model);
   ASSERT_EQ(removed.size(), 1u);
-  EXPECT_EQ(removed[0].name, "photo_40.jpg");
+  EXPECT_EQ(removed[0].name, "photo_040.jpg");
   EXPECT_GT(removed[0].isolation, 5);
+  EXPECT_FALSE(removed[0].capture_order_jump);
   EXPECT_EQ(model.images.size(), 40u);
   EXPECT_EQ(model.images.count(41), 0u);
 
   ColmapModel ring = ModelOfCameras(Ring(40));
-  EXPECT_TRUE(RemoveIsolatedImages(5, &ring).empty());
+  EXPECT_TRUE(RemoveIsolatedImages(5, /*in_capture_order=*/true, &ring).empty());
   EXPECT_EQ(ring.images.size(), 40u);
+}
+
+TEST(RemoveIsolatedImages, RemovesTheCameraThatJumpsAcrossTheWalkOnlyForPhotosInCaptureOrder) {
+  std::vector<Eigen::Vector3d> centres = Ring(40);
+  centres[12] = centres[32] + Eigen::Vector3d(0.05, 0.05, 0);
+  // Ids out of name order (COLMAP numbers images as it registers them): the order is the names'.
+  ColmapModel unordered = ModelOfCameras(centres);
+  EXPECT_TRUE(RemoveIsolatedImages(5, /*in_capture_order=*/false, &unordered).empty());
+  ColmapModel model;
+  for (const auto& [id, image] : ModelOfCameras(centres).images) {
+    ColmapImage renumbered = image;
+    renumbered.image_id = 1000 - id;
+    model.images[renumbered.image_id] = renumbered;
+  }
+  const std::vector<RemovedImage> removed = RemoveIsolatedImages(5, /*in_capture_order=*/true, &model);
+  ASSERT_EQ(removed.size(), 1u);
+  EXPECT_EQ(removed[0].name, "photo_012.jpg");
+  EXPECT_GT(removed[0].isolation, 5);
+  EXPECT_TRUE(removed[0].capture_order_jump);
+  EXPECT_EQ(model.images.size(), 39u);
 }
 
 }  // namespace

@@ -68,20 +68,24 @@ MatcherChoice ChooseMatcher(const std::vector<std::string>& photos, bool known_o
   if (options.requested != "auto") {
     choice.matcher = options.requested;
     choice.reason = "set by option";
+    choice.capture_order = known_order;
     return choice;
   }
   if (static_cast<int>(n) <= options.max_exhaustive) {
+    choice.capture_order = known_order;
     choice.matcher = "exhaustive";
     choice.reason = StrCat(n, " photos (<= ", options.max_exhaustive, "): every pair is matched");
     return choice;
   }
   if (known_order) {
+    choice.capture_order = true;
     choice.matcher = "sequential";
     choice.reason = StrCat(n, " frames of a video, in capture order: each with its successors, plus loop detection");
     return choice;
   }
   choice.order_score = CaptureOrderScore(photos);
   if (choice.order_score <= options.max_ordered_score) {
+    choice.capture_order = true;
     choice.matcher = "sequential";
     choice.reason = StrCat(n, " photos in capture order (consecutive photos ", FixedDecimals(1.0 / choice.order_score, 2),
                            "x more alike than distant ones): each with its successors, plus loop detection");

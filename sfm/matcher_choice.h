@@ -19,6 +19,7 @@ struct MatcherChoice {
   std::string matcher;   // exhaustive | sequential | vocab_tree
   std::string reason;
   double order_score = -1;  // consecutive / distant thumbnail distance; < 0: not measured
+  bool capture_order = false;  // the photos are a video's frames or measured to be in capture order
 };
 
 struct MatcherChoiceOptions {

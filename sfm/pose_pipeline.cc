@@ -222,7 +222,7 @@ std::vector<fs::path> RegisteredPhotos(const ColmapModel& model, const std::vect
 // `kept`, and says which.
 void LeaveOutIsolatedCameras(double max_isolation, ColmapModel* model, std::vector<fs::path>* kept,
                              PosePipelineReport* report) {
-  report->isolated = RemoveIsolatedImages(max_isolation, model);
+  report->isolated = RemoveIsolatedImages(max_isolation, report->matcher.capture_order, model);
   const std::vector<RemovedImage>& removed = report->isolated;
   if (removed.empty()) return;
   std::set<std::string> names;
@@ -234,10 +234,11 @@ void LeaveOutIsolatedCameras(double max_isolation, ColmapModel* model, std::vect
   kept->erase(std::remove_if(kept->begin(), kept->end(),
                              [&](const fs::path& photo) { return names.count(photo.filename().string()) > 0; }),
               kept->end());
-  Warn(report, StrCat(removed.size(), " photo(s) left out: COLMAP put their camera more than ", max_isolation,
-                      " times the typical spacing between neighbouring cameras from every other camera (a "
-                      "misregistration; --max-camera-isolation 0 keeps them):",
-                      list));
+  Warn(report,
+       StrCat(removed.size(), " photo(s) left out: COLMAP put their camera more than ", max_isolation,
+              " times the typical spacing between neighbouring cameras from every other camera",
+              report->matcher.capture_order ? ", or from both the photos before and after it in capture order" : "",
+              " (a misregistration; --max-camera-isolation 0 keeps them):", list));
 }
 
 LensCamera SceneLens(const ColmapModel& model, const std::string& source) {
@@ -277,7 +278,8 @@ void WriteReportJson(const fs::path& path, const PosePipelineReport& report, con
   summary["undistortion_zoom"] = report.images.zoom;
   summary["training_images"] = report.images.training_factor == 1 ? "images" : StrCat("images_", report.images.training_factor);
   for (const RemovedImage& camera : report.isolated) {
-    summary["isolated_left_out"].push_back({{"name", camera.name}, {"isolation", camera.isolation}});
+    summary["isolated_left_out"].push_back(
+        {{"name", camera.name}, {"isolation", camera.isolation}, {"capture_order_jump", camera.capture_order_jump}});
   }
   summary["max_camera_isolation"] = options.max_camera_isolation;
   summary["warnings"] = report.warnings;

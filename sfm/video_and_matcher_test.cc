@@ -58,16 +58,19 @@ TEST(MatcherChoice, FollowsTheCountAndTheOrderOfThePhotos) {
   const MatcherChoice in_order = ChooseMatcher(ordered, false, options);
   EXPECT_EQ(in_order.matcher, "sequential") << in_order.reason;
   EXPECT_LT(in_order.order_score, options.max_ordered_score);
+  EXPECT_TRUE(in_order.capture_order);
   std::vector<std::string> shuffled = ordered;
   std::shuffle(shuffled.begin(), shuffled.end(), std::mt19937(4));
   const MatcherChoice no_order = ChooseMatcher(shuffled, false, options);
   EXPECT_EQ(no_order.matcher, "vocab_tree") << no_order.reason;
   EXPECT_GT(no_order.order_score, options.max_ordered_score);
   EXPECT_NE(no_order.reason.find("no capture order"), std::string::npos);
+  EXPECT_FALSE(no_order.capture_order);
   // Few photos: every pair; a video's frames: in order by construction; an explicit request wins.
   EXPECT_EQ(ChooseMatcher(std::vector<std::string>(shuffled.begin(), shuffled.begin() + 40), false, options).matcher,
             "exhaustive");
   EXPECT_EQ(ChooseMatcher(shuffled, true, options).matcher, "sequential");
+  EXPECT_TRUE(ChooseMatcher(shuffled, true, options).capture_order);  // a video's frames
   options.requested = "exhaustive";
   EXPECT_EQ(ChooseMatcher(shuffled, false, options).reason, "set by option");
   options.requested = "bogus";
