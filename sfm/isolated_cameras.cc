@@ -46,8 +46,11 @@ std::vector<IsolatedCamera> FindCaptureOrderJumps(const std::vector<Eigen::Vecto
   const double median = sorted[sorted.size() / 2];
   if (!(median > 0)) return jumps;  // photos from (nearly) one spot
   for (size_t i = 1; i + 1 < n; ++i) {
-    const double jump = std::min(steps[i - 1], steps[i]) / median;
-    if (jump > max_jump) jumps.push_back({i, jump});
+    const double shorter = std::min(steps[i - 1], steps[i]);
+    // A spike: the walk resumes next to where it left off. Photos taken while the camera moved
+    // fast (a video that pauses, then pans) have long steps too, but the walk goes on from them.
+    const double gap = (centres_in_order[i + 1] - centres_in_order[i - 1]).norm();
+    if (shorter > max_jump * median && gap < 0.5 * shorter) jumps.push_back({i, shorter / median});
   }
   std::sort(jumps.begin(), jumps.end(),
             [](const IsolatedCamera& a, const IsolatedCamera& b) { return a.isolation > b.isolation; });

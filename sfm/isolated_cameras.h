@@ -30,7 +30,8 @@ std::vector<IsolatedCamera> FindIsolatedCameras(const std::vector<Eigen::Vector3
 
 // Cameras that jump away from both their neighbours in capture order: the steps to the previous and
 // to the next camera are both more than max_jump times the median step between consecutive cameras
-// (`isolation`: the smaller step over that median). A walk or a video moves a step per photo, so such
+// (`isolation`: the smaller step over that median), and the previous and next cameras are less than
+// half the shorter step apart (the walk resumes where it left off). A walk or a video moves a step per photo, so such
 // a spike is a misregistration even where it lands near other cameras of the walk (bonsai, COLMAP's
 // run of 2026-12-23: DSCF5845 15.6x both its steps, the next largest 1.5x, but only 1.9x the
 // nearest-neighbour spacing). A single jump (a second sweep begun elsewhere) is not a spike. The first

@@ -72,6 +72,11 @@ TEST(FindCaptureOrderJumps, KeepsEvenWalksASecondSweepAndTheEnds) {
   std::vector<Eigen::Vector3d> two = Ring(30);
   for (const Eigen::Vector3d& c : Ring(30)) two.push_back(c + Eigen::Vector3d(0, 0, 10));
   EXPECT_TRUE(FindCaptureOrderJumps(two, 5).empty());
+  // A video that holds still, then moves fast: long steps, but each photo's walk goes on.
+  std::vector<Eigen::Vector3d> pan;
+  for (int i = 0; i < 40; ++i) pan.emplace_back(0.001 * i, 0, 0);
+  for (int i = 1; i <= 20; ++i) pan.emplace_back(0.04 + 0.5 * i, 0.01 * (i % 2), 0);
+  EXPECT_TRUE(FindCaptureOrderJumps(pan, 5).empty());
   // The last camera far away has one neighbour in capture order (FindIsolatedCameras' case).
   std::vector<Eigen::Vector3d> far_end = Ring(60);
   far_end.back() = Eigen::Vector3d(0, 0, 30);
