@@ -5,8 +5,19 @@
 #include <map>
 
 #include "datasets/camera_conventions.h"
+#include "util/median.h"
 
 namespace nerf {
+namespace {
+
+// IsolatedCameras or RemovedImages, most isolated first.
+template <typename Camera>
+void MostIsolatedFirst(std::vector<Camera>* cameras) {
+  std::sort(cameras->begin(), cameras->end(),
+            [](const Camera& a, const Camera& b) { return a.isolation > b.isolation; });
+}
+
+}  // namespace
 
 std::vector<IsolatedCamera> FindIsolatedCameras(const std::vector<Eigen::Vector3d>& centres, double max_isolation) {
   std::vector<IsolatedCamera> isolated;
@@ -21,16 +32,13 @@ std::vector<IsolatedCamera> FindIsolatedCameras(const std::vector<Eigen::Vector3
       nearest[j] = std::min(nearest[j], d);
     }
   }
-  std::vector<double> sorted = nearest;
-  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-  const double median = sorted[n / 2];
+  const double median = UpperMedian(nearest);
   if (!(median > 0)) return isolated;  // photos from (nearly) one spot: no spacing to compare with
   for (size_t i = 0; i < n; ++i) {
     const double isolation = nearest[i] / median;
     if (isolation > max_isolation) isolated.push_back({i, isolation});
   }
-  std::sort(isolated.begin(), isolated.end(),
-            [](const IsolatedCamera& a, const IsolatedCamera& b) { return a.isolation > b.isolation; });
+  MostIsolatedFirst(&isolated);
   return isolated;
 }
 
@@ -41,9 +49,7 @@ std::vector<IsolatedCamera> FindCaptureOrderJumps(const std::vector<Eigen::Vecto
   if (max_jump <= 0 || n < kMinCamerasForIsolation) return jumps;
   std::vector<double> steps(n - 1);
   for (size_t i = 0; i + 1 < n; ++i) steps[i] = (centres_in_order[i + 1] - centres_in_order[i]).norm();
-  std::vector<double> sorted = steps;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = UpperMedian(steps);
   if (!(median > 0)) return jumps;  // photos from (nearly) one spot
   for (size_t i = 1; i + 1 < n; ++i) {
     const double shorter = std::min(steps[i - 1], steps[i]);
@@ -52,8 +58,7 @@ std::vector<IsolatedCamera> FindCaptureOrderJumps(const std::vector<Eigen::Vecto
     const double gap = (centres_in_order[i + 1] - centres_in_order[i - 1]).norm();
     if (shorter > max_jump * median && gap < 0.5 * shorter) jumps.push_back({i, shorter / median});
   }
-  std::sort(jumps.begin(), jumps.end(),
-            [](const IsolatedCamera& a, const IsolatedCamera& b) { return a.isolation > b.isolation; });
+  MostIsolatedFirst(&jumps);
   return jumps;
 }
 
@@ -86,8 +91,7 @@ std::vector<RemovedImage> RemoveIsolatedImages(double max_isolation, bool in_cap
     removed.push_back(image);
     model->images.erase(ids[index]);
   }
-  std::sort(removed.begin(), removed.end(),
-            [](const RemovedImage& a, const RemovedImage& b) { return a.isolation > b.isolation; });
+  MostIsolatedFirst(&removed);
   return removed;
 }
 

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "util/error.h"
+#include "util/median.h"
 
 namespace nerf {
 namespace {
@@ -31,11 +32,6 @@ cv::Mat Thumbnail(const std::string& path) {
   return small;
 }
 
-double Median(std::vector<double> values) {
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
-
 }  // namespace
 
 void MatcherChoiceOptions::Check() const {
@@ -56,8 +52,8 @@ double CaptureOrderScore(const std::vector<std::string>& photos) {
   std::vector<double> consecutive, distant;
   for (size_t i = 0; i + 1 < n; ++i) consecutive.push_back(cv::norm(thumbnails[i] - thumbnails[i + 1]));
   for (size_t i = 0; i < n; ++i) distant.push_back(cv::norm(thumbnails[i] - thumbnails[(i + n / 2) % n]));
-  const double far = Median(distant);
-  return far > 0 ? Median(consecutive) / far : 1.0;
+  const double far = UpperMedian(distant);
+  return far > 0 ? UpperMedian(consecutive) / far : 1.0;
 }
 
 MatcherChoice ChooseMatcher(const std::vector<std::string>& photos, bool known_order,

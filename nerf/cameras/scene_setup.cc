@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "util/error.h"
+#include "util/median.h"
 
 namespace nerf {
 
@@ -138,9 +139,7 @@ void NormaliseUnbounded(std::vector<Eigen::Matrix4d>* poses, PreparedScene* prep
     const Eigen::Vector3d centre = normalised_from_world_rotation * (pose.block<3, 1>(0, 3) - focus);
     distances.push_back(centre.lpNorm<Eigen::Infinity>());
   }
-  std::vector<double> sorted = distances;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = UpperMedian(distances);
   double farthest = 0;
   int outliers = 0;
   for (double d : distances) {
