@@ -21,6 +21,7 @@
 #include "datasets/scene_loader.h"
 #include "nerf/models/fast/fast_model.h"
 #include "nerf/networks/dense_kernels.h"
+#include "nerf/optim/adam.h"
 #include "pipeline/config.h"
 #include "util/huge_page_malloc.h"
 
@@ -49,10 +50,17 @@ std::vector<nerf::RooflineRow> TrainingRoofline(const nerf::FastModel& model, in
   // lookups run between a uniform random probe over the whole table (the floor, printed) and the
   // same probe on a cache-resident table (the limit in the table).
   const double gather = nerf::GatherProbeRate(kCachedTableBytes), scatter = nerf::ScatterProbeRate(kCachedTableBytes);
-  // Adam reads every gradient and updates parameter, m and v where the gradient is not 0 (the last
-  // step's count stands for every step's).
+  // Adam reads every gradient, and reads and writes parameter, m and v of every block (Adam::kBlock
+  // entries) but the tables' blocks whose gradients are all 0 (the last step's count stands for
+  // every step's).
   const nerf::FloatBuffer& grads = model.last_gradient();
-  const double updated = static_cast<double>(std::count_if(grads.begin(), grads.end(), [](float g) { return g != 0.0f; }));
+  const size_t grid_params = layout.grid().n_params();
+  size_t updated = grads.size() - grid_params;
+  for (size_t begin = 0; begin < grid_params; begin += nerf::Adam::kBlock) {
+    const size_t end = std::min(grid_params, begin + nerf::Adam::kBlock);
+    if (std::any_of(grads.begin() + begin, grads.begin() + end, [](float g) { return g != 0.0f; }))
+      updated += end - begin;
+  }
   const double adam_bytes = steps * (4.0 * grads.size() + 24.0 * updated);
   const double stream = nerf::StreamProbeBytesPerSecond(16 * grads.size());
   const double visibility_flops = evaluated * nerf::DenseForwardFlops(density);

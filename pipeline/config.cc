@@ -216,13 +216,22 @@ std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string
     if (!synthetic) return {};
     // Lego, 30 minutes: at the defaults (2^19 entries, one colour layer) the held-out and the
     // training PSNR are both flat from minute 14, a field out of capacity; 2^20 entries with two
-    // colour layers ended 0.35-0.41 dB higher, 2^21 no higher (docs/EVIDENCE.md). Forward-facing
-    // and 360 captures keep the defaults they were tuned with on fern and bonsai; the larger field
-    // was not measured there.
+    // colour layers ended 0.35-0.41 dB higher, 2^21 no higher. With that field, the learning rate
+    // of nerfacc's instant-ngp example (held at its start for half the budget, then three drops of
+    // 0.33x) ended 0.57-0.65 dB above the step decay (10x per 20k steps, which is 10x down by minute
+    // 17): 34.93 and 35.01 against 34.36 dB (docs/EVIDENCE.md). Forward-facing and 360 captures keep the defaults
+    // they were tuned with on fern and bonsai; the larger field was not measured on fern, and was
+    // behind on bonsai.
     return {{"fast blender",
              "a Blender scene (a synthetic object): a larger hash table and a second colour layer, which "
-             "lego's many views fill where the defaults go flat",
-             {{"fast", {{"grid", {{"log2_table_size", 20}}}, {"colour_hidden_layers", 2}}}}}};
+             "lego's many views fill where the defaults go flat, and the learning rate held until half the "
+             "budget, then 0.33x at 1/2, 3/4 and 9/10 of it",
+             {{"fast",
+               {{"grid", {{"log2_table_size", 20}}},
+                {"colour_hidden_layers", 2},
+                {"lrate_decay", 0},
+                {"budget_decay", 0.036},
+                {"budget_decay_shape", "steps"}}}}}};
   }
   if (model != "nerf") return {};
   // configs/lego.txt and configs/fern.txt of nerf-pytorch: shared values, then the differences.

@@ -129,8 +129,9 @@ TEST(ScenePresets, SeedModelGetsNerfPytorchSettingsPerFormatRecordedWithTheirRea
   EXPECT_INPUT_ERROR(ApplyConfigJson(json::parse(R"({"presets": 3})"), "c.json", &back), "c.json.presets");
 }
 
-// Blender scenes train the fast model on a larger field; LLFF folders keep the defaults, and a flag
-// or config file still overrides the preset (it is applied first, as BuildConfig does).
+// Blender scenes train the fast model on a larger field with the budget's stepped learning rate;
+// LLFF folders keep the defaults, and a flag or config file still overrides the preset (it is
+// applied first, as BuildConfig does).
 TEST(ScenePresets, FastModelOnBlenderScenesGetsTheLargerFieldUnlessOverridden) {
   const std::vector<AppliedPreset> presets = ScenePresets(SceneKind::kSynthetic, "fast");
   ASSERT_EQ(presets.size(), 1u);
@@ -140,6 +141,9 @@ TEST(ScenePresets, FastModelOnBlenderScenesGetsTheLargerFieldUnlessOverridden) {
   ApplyPreset(presets[0], &lego);
   EXPECT_EQ(lego.fast.field.grid.log2_table_size, 20);
   EXPECT_EQ(lego.fast.field.colour_hidden_layers, 2);
+  EXPECT_EQ(lego.fast.lrate_decay, 0);  // no step decay: the budget's three drops instead
+  EXPECT_EQ(lego.fast.budget_decay, 0.036);
+  EXPECT_EQ(lego.fast.budget_decay_shape, "steps");
   EXPECT_EQ(lego.fast.field.grid.levels, PipelineConfig().fast.field.grid.levels);  // the rest as before
   ApplyOptionText("fast.grid.log2_table_size", "18", "--set", &lego);
   EXPECT_EQ(lego.fast.field.grid.log2_table_size, 18);

@@ -69,7 +69,6 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   // entries to be left alone: a branch per entry would keep the loop scalar, and then Adam runs far
   // below the memory bandwidth it needs (bench/fast_profile's roofline). Sparse blocks whose
   // gradients are all 0 are skipped whole.
-  constexpr size_t kBlock = 64;
   using Block = Eigen::Array<float, kBlock, 1>;
   const size_t n_blocks = (n + kBlock - 1) / kBlock;
 #pragma omp parallel for schedule(static, 64)

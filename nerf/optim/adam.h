@@ -24,6 +24,10 @@ double DecayedLearningRate(double base_lr, double decay_ksteps, int64_t step);
 
 class Adam {
  public:
+  // Adam updates in blocks of kBlock entries; a block in the sparse range is skipped only when all
+  // of its gradients are 0, and otherwise read and written whole.
+  static constexpr size_t kBlock = 64;
+
   Adam(size_t n_params, const AdamOptions& options = AdamOptions());
 
   // One update: params -= lr * m_hat / (sqrt(v_hat) + eps).

@@ -44,7 +44,7 @@ struct FastModelConfig {
   double error_sampling = 0;
   double error_sampling_correction = 0.6;
   double learning_rate = 1e-2;
-  // Box scenes: thousands of steps over which the learning rate falls 10x.
+  // Box scenes: thousands of steps over which the learning rate falls 10x (0: no step decay).
   double lrate_decay = 20;
   // NDC (forward-facing) scenes: faster, so the field settles before it overfits a capture's few
   // views. Fern, 15 minutes (~35k steps): at 20 its held-out PSNR peaked at 9 minutes and fell
@@ -53,11 +53,16 @@ struct FastModelConfig {
   // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
   double lrate_decay_360 = 0;
-  // The learning rate also falls exponentially over the run's budget, to this fraction of its start
-  // at the end (1: off). Box and NDC scenes: off, their step decay alone scored higher on lego and
-  // fern (docs/EVIDENCE.md). Contracted (360) scenes: their only decay; 0.3 led 0.1 on bonsai.
+  // The learning rate also falls over the run's budget, to this fraction of its start at the end
+  // (1: off). Box and NDC scenes: off, their step decay alone scored higher on lego and fern than
+  // with an exponential anneal on top (docs/EVIDENCE.md); Blender scenes replace both with three
+  // drops (preset `fast blender`, pipeline/config.cc). Contracted (360) scenes: their only decay;
+  // 0.3 led 0.1 on bonsai.
   double budget_decay = 1;
   double budget_decay_360 = 0.3;
+  // How the budget's anneal falls: "exponential" (budget_decay^progress), or "steps": three equal
+  // drops at 1/2, 3/4 and 9/10 of the budget (the instant-ngp schedule of nerfacc's examples).
+  std::string budget_decay_shape = "exponential";
   double adam_beta1 = 0.9, adam_beta2 = 0.99, adam_epsilon = 1e-15;
   // Early ray termination when rendering (and the samples training keeps): what is left of the light
   // past this transmittance changes PSNR by hundredths of a dB (instant-ngp stops at 1e-4;
@@ -176,16 +181,18 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Number("error_sampling_correction", &c->error_sampling_correction, 0, 1,
            "exponent of the error-drawn rays' loss weights (1: importance sampling, 0: none)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
-  v.Number("lrate_decay", &c->lrate_decay, 1e-6, 1e9,
-           "box scenes: thousands of steps over which the learning rate falls 10x");
-  v.Number("lrate_decay_ndc", &c->lrate_decay_ndc, 1e-6, 1e9,
-           "NDC scenes: thousands of steps over which the learning rate falls 10x");
+  v.Number("lrate_decay", &c->lrate_decay, 0, 1e9,
+           "box scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
+  v.Number("lrate_decay_ndc", &c->lrate_decay_ndc, 0, 1e9,
+           "NDC scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
            "360 scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
            "box and NDC scenes: the learning rate also falls over the budget to this fraction at its end (1: off)");
   v.Number("budget_decay_360", &c->budget_decay_360, 1e-6, 1,
            "360 scenes: the learning rate falls over the budget to this fraction at its end (1: off)");
+  v.Choice("budget_decay_shape", &c->budget_decay_shape, {"exponential", "steps"},
+           "how the budget's anneal falls: exponentially, or in three drops at 1/2, 3/4 and 9/10 of the budget");
   v.Number("adam_beta1", &c->adam_beta1, 0, 0.99999, "Adam's first-moment decay");
   v.Number("adam_beta2", &c->adam_beta2, 0, 0.99999, "Adam's second-moment decay");
   v.Number("adam_epsilon", &c->adam_epsilon, 1e-30, 1, "Adam's epsilon");
@@ -220,7 +227,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
 
 // Adam's learning rate at `step` of a field that has run `progress` (0-1) of its budget:
 // learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_ndc in
-// NDC spaces, and lrate_decay_360 (0: no step decay) and budget_decay_360 in contracted spaces.
+// NDC spaces, and lrate_decay_360 and budget_decay_360 in contracted spaces (a decay of 0: no step
+// decay). With budget_decay_shape "steps", progress in the exponent becomes the share of the drops
+// at 1/2, 3/4 and 9/10 of the budget that the run has passed (0, 1/3, 2/3 or 1).
 double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
 
 // FastLearningRate's schedule in `space` and the options that set it, for the setup report.

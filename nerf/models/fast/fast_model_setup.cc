@@ -63,7 +63,10 @@ double FastLearningRate(const FastModelConfig& config, const RaySpace& space, in
   const double decay_ksteps = config.lrate_decay_for(space);
   const double stepped =
       decay_ksteps > 0 ? DecayedLearningRate(config.learning_rate, decay_ksteps, step) : config.learning_rate;
-  return stepped * std::pow(config.budget_decay_for(space), progress);
+  const double anneal_exponent = config.budget_decay_shape == "steps"
+                                     ? ((progress >= 0.5) + (progress >= 0.75) + (progress >= 0.9)) / 3.0
+                                     : progress;
+  return stepped * std::pow(config.budget_decay_for(space), anneal_exponent);
 }
 
 SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace& space) {
@@ -74,8 +77,10 @@ SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace
   const std::string step_decay =
       decay_ksteps > 0 ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", decay_suffix, ")")
                        : StrCat("no step decay (fast.lrate_decay", decay_suffix, " 0)");
-  const std::string budget = anneal < 1 ? StrCat("x", anneal, " over the budget (fast.budget_decay", anneal_suffix, ")")
-                                        : StrCat("no anneal over the budget (fast.budget_decay", anneal_suffix, " 1)");
+  const std::string shape = config.budget_decay_shape == "steps" ? " in drops at 1/2, 3/4, 9/10 of it" : "";
+  const std::string budget =
+      anneal < 1 ? StrCat("x", anneal, " over the budget", shape, " (fast.budget_decay", anneal_suffix, ")")
+                 : StrCat("no anneal over the budget (fast.budget_decay", anneal_suffix, " 1)");
   const std::string value = decay_ksteps > 0 && anneal < 1 ? "step decay + anneal"
                             : decay_ksteps > 0             ? "step decay"
                             : anneal < 1                   ? "anneal only"

@@ -108,6 +108,34 @@ TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWithNdcAnd360ScenesOnTheirO
   EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 0, 1.0), 0.0001);
 }
 
+// The budget's anneal in steps: three equal drops at 1/2, 3/4 and 9/10 of the budget that reach
+// budget_decay at its end, times the step decay where there is one.
+TEST(FastLearningRate, StepsShapeDropsAtHalfThreeQuartersAndNineTenthsOfTheBudget) {
+  FastModelConfig config;
+  config.learning_rate = 0.01;
+  config.lrate_decay = 0;  // no step decay
+  config.budget_decay = 0.001;
+  config.budget_decay_shape = "steps";
+  RaySpace box;
+  const auto expect_rate = [&](int64_t step, double progress, double expected) {
+    EXPECT_NEAR(FastLearningRate(config, box, step, progress), expected, 1e-12 * expected)
+        << "step " << step << ", progress " << progress;
+  };
+  expect_rate(30000, 0.0, 0.01);
+  expect_rate(30000, 0.49, 0.01);
+  expect_rate(30000, 0.5, 0.001);
+  expect_rate(30000, 0.74, 0.001);
+  expect_rate(30000, 0.75, 1e-4);
+  expect_rate(30000, 0.9, 1e-5);
+  expect_rate(30000, 1.0, 1e-5);
+  config.lrate_decay = 20;
+  expect_rate(20000, 0.5, 1e-4);
+  const SetupChoice choice = FastLearningRateChoice(config, box);
+  EXPECT_NE(choice.reason.find("x0.001 over the budget in drops at 1/2, 3/4, 9/10 of it (fast.budget_decay)"),
+            std::string::npos)
+      << choice.reason;
+}
+
 // The setup report names the option that sets each space's schedule, so a user can change it.
 TEST(FastLearningRateChoice, NamesEachSpacesOwnOptions) {
   const FastModelConfig config;
