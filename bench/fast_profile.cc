@@ -112,9 +112,7 @@ int main(int argc, char** argv) {
   // The field `nerf train` trains on this scene: the defaults and the scene's presets (a Blender
   // scene's larger field), before the environment's overrides.
   nerf::PipelineConfig pipeline_config;
-  const nerf::SceneKind format_kind = nerf::DetectSceneFormat(argv[1]) == nerf::SceneFormat::kBlender
-                                          ? nerf::SceneKind::kSynthetic
-                                          : nerf::SceneKind::kForwardFacing;
+  const nerf::SceneKind format_kind = nerf::PresetSceneKind(nerf::DetectSceneFormat(argv[1]));
   for (const nerf::AppliedPreset& preset : nerf::ScenePresets(format_kind, "fast")) {
     nerf::ApplyPreset(preset, &pipeline_config);
     std::printf("preset %s: %s\n", preset.name.c_str(), preset.values.dump().c_str());

@@ -248,6 +248,10 @@ std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string
            {{"nerf", values}}}};
 }
 
+SceneKind PresetSceneKind(SceneFormat format) {
+  return format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing;
+}
+
 AppliedPreset BudgetPreset(double default_minutes, const std::string& why) {
   return {"budget", StrCat("neither minutes nor steps was given: ", why), {{"minutes", default_minutes}}};
 }

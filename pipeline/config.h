@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "datasets/scene_loader.h"
 #include "nerf/cameras/scene_setup.h"
 #include "nerf/core/options.h"
 #include "nerf/models/fast/fast_model.h"
@@ -102,10 +103,12 @@ void ApplyOptionText(const std::string& key, const std::string& text, const std:
                      PipelineConfig* config);
 
 // The presets a new run applies before its config file and flags (which override them), by the data
-// format (`format_kind`: kSynthetic for Blender folders, kForwardFacing for LLFF folders, whose kind
-// is known only once loaded): the seed model's nerf-pytorch settings, and the fast model's larger
-// field for Blender scenes.
+// format (`format_kind`: PresetSceneKind of the folder's format): the seed model's nerf-pytorch
+// settings, and the fast model's larger field and stepped learning rate for Blender scenes.
 std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string& model);
+// The kind a folder's data format stands for in ScenePresets, before the scene is loaded: kSynthetic
+// for Blender folders, kForwardFacing for LLFF folders (whose kind is known only once loaded).
+SceneKind PresetSceneKind(SceneFormat format);
 // The budget a new run gets when neither the config file nor the flags set minutes or steps.
 AppliedPreset BudgetPreset(double default_minutes, const std::string& why);
 // Sets the preset's values in `config` (through ApplyConfigJson) and records it.

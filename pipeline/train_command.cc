@@ -190,8 +190,7 @@ PipelineConfig RunConfig(const TrainArgs& args, const std::string& last_path, co
                          Checkpoint* resumed) {
   if (!args.resume) {
     // The data format picks the seed model's defaults (nerf-pytorch's fern or lego config).
-    const SceneFormat format = DetectSceneFormat(args.data_dir);
-    return BuildConfig(args, format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing);
+    return BuildConfig(args, PresetSceneKind(DetectSceneFormat(args.data_dir)));
   }
   CheckInput(fs::exists(last_path), last_path, "no checkpoint to resume from");
   *resumed = LoadCheckpoint(last_path);
