@@ -68,10 +68,12 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   // In blocks of kBlock entries, each updated with SIMD arithmetic and a blend that keeps the
   // entries to be left alone: a branch per entry would keep the loop scalar, and then Adam runs far
   // below the memory bandwidth it needs (bench/fast_profile's roofline). Sparse blocks whose
-  // gradients are all 0 are skipped whole.
+  // gradients are all 0 are skipped whole. Each thread takes runs of 2048 blocks (512 KiB of each
+  // array): with runs of 64 blocks (16 KiB) the two threads' interleaved streams ran no faster
+  // than one thread, at half the streaming rate (lego's 22 M entries; bench/fast_profile).
   using Block = Eigen::Array<float, kBlock, 1>;
   const size_t n_blocks = (n + kBlock - 1) / kBlock;
-#pragma omp parallel for schedule(static, 64)
+#pragma omp parallel for schedule(dynamic, 2048)
   for (size_t block = 0; block < n_blocks; ++block) {
     const size_t begin = block * kBlock, end = std::min(n, begin + kBlock);
     const bool sparse = begin < sparse_end_ && end > sparse_begin_;

@@ -1,6 +1,7 @@
 #include "nerf/optim/adam.h"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <vector>
@@ -81,6 +82,36 @@ TEST(Adam, SparseRangeLeavesZeroGradientEntriesAloneAndUpdatesTheRest) {
   EXPECT_EQ(params[260], initial[260]);
   EXPECT_EQ(adam.first_moment()[300], 0.0f);
   EXPECT_NE(adam.first_moment()[0], 0.0f);
+}
+
+TEST(Adam, UpdatesAreTheSameOnOneThreadAndOnTwo) {
+  // Threads take runs of blocks; each entry's update reads only its own values, so how the runs fall
+  // on threads must not change a bit. Several runs of blocks, a sparse range with weight decay that
+  // starts and ends inside blocks, whole zero blocks in it and a short last block.
+  const size_t n = 3 * 2048 * Adam::kBlock + 100, sparse_begin = 1000, sparse_end = n - 50;
+  std::vector<float> grads(n), initial(n);
+  for (size_t i = 0; i < n; ++i) {
+    const bool zero_block = (i / Adam::kBlock) % 3 == 1 && i >= sparse_begin && i < sparse_end;
+    grads[i] = zero_block || i % 7 == 0 ? 0.0f : 0.1f * std::sin(0.37f * i);
+    initial[i] = 0.01f * static_cast<float>(i % 17) - 0.05f;
+  }
+  std::vector<std::vector<float>> params, first_moments, second_moments;
+  const int threads_before = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    Adam adam(n);
+    adam.set_sparse_range(sparse_begin, sparse_end, 0.1f);
+    std::vector<float> p = initial;
+    for (int step = 0; step < 3; ++step) adam.Step(1e-2, grads.data(), p.data());
+    params.push_back(p);
+    first_moments.emplace_back(adam.first_moment().begin(), adam.first_moment().end());
+    second_moments.emplace_back(adam.second_moment().begin(), adam.second_moment().end());
+  }
+  omp_set_num_threads(threads_before);
+  EXPECT_NE(params[0], initial);
+  EXPECT_EQ(params[0], params[1]);
+  EXPECT_EQ(first_moments[0], first_moments[1]);
+  EXPECT_EQ(second_moments[0], second_moments[1]);
 }
 
 TEST(Adam, SparseL2MovesEachMinimumToWhereTheRegularisedLossHasIt) {
