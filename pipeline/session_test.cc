@@ -85,7 +85,7 @@ TEST(ParseCheckpointMetadata, KeepsTheBatchOfEarlierNdcCheckpoints) {
 
 TEST(ParseCheckpointMetadata, KeepsTheLearningRateDecayOfEarlierNdcCheckpoints) {
   nlohmann::json config = ConfigToJson(PipelineConfig{});
-  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.lrate_decay_ndc, 15);
+  EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "new.ckpt").config.fast.lrate_decay_ndc, 10);
   config["fast"].erase("lrate_decay_ndc");
   config["fast"]["lrate_decay"] = 20;
   EXPECT_EQ(ParseCheckpointMetadata(WithConfig(config), "old.ckpt").config.fast.lrate_decay_ndc, 20);

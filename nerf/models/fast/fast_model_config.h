@@ -48,8 +48,9 @@ struct FastModelConfig {
   double lrate_decay = 20;
   // NDC (forward-facing) scenes: faster, so the field settles before it overfits a capture's few
   // views. Fern, 15 minutes (~35k steps): at 20 its held-out PSNR peaked at 9 minutes and fell
-  // after, at 15 it held to 12 minutes and ended higher; 30 scored lower (docs/EVIDENCE.md).
-  double lrate_decay_ndc = 15;
+  // after; 15 held to 12 minutes and ended higher, 10 higher still from minute 4 on; 30 scored
+  // lower, and 7 went flat at 6 minutes below 10 (docs/EVIDENCE.md).
+  double lrate_decay_ndc = 10;
   // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
   double lrate_decay_360 = 0;

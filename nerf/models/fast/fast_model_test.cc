@@ -148,7 +148,7 @@ TEST(FastLearningRateChoice, NamesEachSpacesOwnOptions) {
       << box_choice.reason;
   const SetupChoice ndc_choice = FastLearningRateChoice(config, ndc);
   EXPECT_EQ(ndc_choice.value, "step decay");
-  EXPECT_NE(ndc_choice.reason.find("10x down per 15k steps (fast.lrate_decay_ndc)"), std::string::npos)
+  EXPECT_NE(ndc_choice.reason.find("10x down per 10k steps (fast.lrate_decay_ndc)"), std::string::npos)
       << ndc_choice.reason;
   EXPECT_NE(ndc_choice.reason.find("(fast.budget_decay 1)"), std::string::npos) << ndc_choice.reason;
   const SetupChoice contracted_choice = FastLearningRateChoice(config, contracted);
