@@ -48,8 +48,9 @@ struct FastModelConfig {
   double lrate_decay = 20;
   // NDC (forward-facing) scenes: faster, so the field settles before it overfits a capture's few
   // views. Fern, 15 minutes (~35k steps): at 20 its held-out PSNR peaked at 9 minutes and fell
-  // after; 15 held to 12 minutes and ended higher, 10 higher still from minute 4 on; 30 scored
-  // lower, and 7 went flat at 6 minutes below 10 (docs/EVIDENCE.md).
+  // after; 15 held to 12 minutes and ended higher; 10 reaches that plateau about 3 minutes sooner
+  // (at 7 minutes, `nerf run`'s budget, 27.50-27.52 dB against 27.35-27.40) and ended level with 15's
+  // best runs; 30 scored lower, and 7 settled lower (docs/EVIDENCE.md).
   double lrate_decay_ndc = 10;
   // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
   // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
