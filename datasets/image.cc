@@ -148,6 +148,7 @@ void WriteImage(const std::string& path, const Image& image) {
 
 void WriteImageFloat(const std::string& path, const Image& image) {
   OIIO::ImageSpec spec(image.width, image.height, image.channels, OIIO::TypeDesc::FLOAT);
+  spec.attribute("DateTime", "");  // no time stamp: the same pixels give the same file
   WriteFileAtomically(path, [&](const std::string& temp_path) {
     auto out = OIIO::ImageOutput::create(path);
     if (!out || !out->open(temp_path, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) ||

@@ -50,7 +50,7 @@ ImageSize ReadImageSize(const std::string& path);
 
 // Writes 8-bit (PNG/JPEG) atomically; the format follows the extension.
 void WriteImage(const std::string& path, const Image& image);
-// Writes 32-bit floats as they are, unclamped (EXR, TIFF), atomically.
+// Writes 32-bit floats as they are, unclamped (EXR, TIFF), atomically, with no time stamp.
 void WriteImageFloat(const std::string& path, const Image& image);
 
 // Area-averaged downscale of an image file so that it becomes out_width x out_height, keeping its

@@ -20,6 +20,13 @@ Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen:
   return unscale * scene.normalized_from_world.inverse() * normalised_from_cam * scale;
 }
 
+Eigen::Matrix4d NormalisedPoseFromWorld(const PreparedScene& scene, const Eigen::Matrix4d& world_from_cam) {
+  Eigen::Matrix4d scale = Eigen::Matrix4d::Identity(), unscale = Eigen::Matrix4d::Identity();
+  scale.block<3, 3>(0, 0) *= scene.scale;
+  unscale.block<3, 3>(0, 0) /= scene.scale;
+  return scene.normalized_from_world * scale * world_from_cam * unscale;
+}
+
 std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model) {
   std::vector<Eigen::Matrix4d> poses;
   double focal_scale = 1;

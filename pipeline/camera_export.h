@@ -15,6 +15,8 @@ namespace nerf {
 // The inverse of the scene setup's normalisation: a pose of the prepared (normalised) scene in
 // the loaded scene's world frame.
 Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen::Matrix4d& normalised_from_cam);
+// The normalisation itself: a pose in the loaded scene's world frame in the prepared scene's frame.
+Eigen::Matrix4d NormalisedPoseFromWorld(const PreparedScene& scene, const Eigen::Matrix4d& world_from_cam);
 
 // Writes OUT/cameras/ when the model refined its cameras; returns the folder, or "" when it did not.
 // Every view is written (the held-out ones as given), in the scene's view order, with the learned

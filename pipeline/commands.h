@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "datasets/scene.h"
+#include "nerf/cameras/path_choice.h"
 #include "sfm/pose_pipeline.h"
 
 namespace nerf {
@@ -55,12 +56,26 @@ struct EvalArgs {
 int RunEval(const EvalArgs& args);
 
 struct RenderArgs {
+  // path: auto, capture, spiral, orbit, circle, test, or a camera_path .json file
+  // (pipeline/camera_path_file.h).
   std::string checkpoint, data_dir, path = "auto", out_dir;
-  int frames = 120;
-  double scale = 1.0;
-  bool png = false;
+  int frames = 120;         // frames of a generated path (a path file has its own)
+  double scale = 1.0;       // resolution relative to training (or to the path file's size)
+  int fps = 30;
+  bool png = false;         // also write OUT/frames/ (pipeline/frame_files.h)
   bool allow_other_scene = false;
+  std::string write_path;    // write the path to this camera_path.json and render nothing
+  std::string frames_range;  // "A:B": render frames A..B-1 of the path into OUT/frames/, no video
+  std::string assemble_dir;  // encode the frames in this folder into OUT's videos; renders nothing
 };
+struct RenderOutcome {
+  PathChoice path;  // the path rendered and why
+  int frames = 0, width = 0, height = 0;
+  double seconds_per_frame = 0;
+};
+// Renders the path (or writes it, or a shard of it) and says what it rendered.
+RenderOutcome RenderVideo(const RenderArgs& args);
+// RenderVideo, or the assembly of rendered frames into videos.
 int RunRender(const RenderArgs& args);
 
 struct PosesArgs {
@@ -78,6 +93,7 @@ struct RunArgs {
   ConfigOverrides overrides;  // without a budget, DefaultRunMinutes of the scene's kind
   int frames = 120;
   double video_scale = 1.0;   // video resolution relative to training
+  std::string video_path = "auto";  // RenderArgs::path
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
 

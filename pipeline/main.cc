@@ -87,6 +87,10 @@ CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {
   cmd->add_option("--frames", run->frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
   cmd->add_option("--video-scale", run->video_scale, "video resolution relative to training (default 1)")
       ->check(CLI::Range(0.05, 4.0));
+  cmd->add_option("--path", run->video_path,
+                  "the video's camera path, as nerf render's --path (default auto: the choice and its reason are "
+                  "printed and in the report)")
+      ->check(CLI::IsMember({"auto", "capture", "spiral", "orbit", "circle"}));
   AddConfigOptions(cmd, &run->overrides, true);
   AddPoseOptions(cmd, &run->poses);
   return cmd;
@@ -133,19 +137,52 @@ CLI::App* AddOptionsCommand(CLI::App* app, bool* markdown) {
 }
 
 CLI::App* AddRenderCommand(CLI::App* app, nerf::RenderArgs* render) {
-  auto* cmd = app->add_subcommand("render", "render a camera path to MP4 (RGB and disparity)");
-  cmd->add_option("--checkpoint", render->checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  auto* cmd = app->add_subcommand(
+      "render", "render a camera path to MP4 (RGB and disparity), or shards of it as frames, or assemble frames");
+  cmd->add_option("--checkpoint", render->checkpoint, "checkpoint file (not needed with --assemble)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--path", render->path,
-                  "auto (spiral for forward-facing, orbit for 360 captures, circle for synthetic), spiral, "
-                  "orbit, circle, test")
-      ->check(CLI::IsMember({"auto", "spiral", "orbit", "circle", "test"}));
-  cmd->add_option("-o,--out", render->out_dir, "output folder")->required();
-  cmd->add_option("--frames", render->frames, "frames on the path (default 120)")->check(CLI::Range(1, 10000));
-  cmd->add_option("--scale", render->scale, "resolution relative to training (default 1)");
-  cmd->add_flag("--png", render->png, "also write PNG frames");
+                  "auto (spiral for forward-facing scenes, circle for synthetic ones; for 360 captures the orbit "
+                  "where it stays near the cameras, else capture), capture (along the training cameras in capture "
+                  "order), spiral, orbit, circle, test, or a camera_path.json file (nerfstudio's format)")
+      ->check([](const std::string& value) -> std::string {
+        for (const char* name : {"auto", "capture", "spiral", "orbit", "circle", "test"}) {
+          if (value == name) return "";
+        }
+        if (value.size() > 5 && value.substr(value.size() - 5) == ".json") return CLI::ExistingFile(value);
+        return "expected auto, capture, spiral, orbit, circle, test or a camera_path .json file, got '" + value + "'";
+      });
+  cmd->add_option("-o,--out", render->out_dir, "output folder (not needed with --write-path)");
+  cmd->add_option("--frames", render->frames, "frames on a generated path (default 120; a path file has its own)")
+      ->check(CLI::Range(1, 10000));
+  cmd->add_option("--scale", render->scale,
+                  "resolution relative to training, or to a path file's size, up to 4 (default 1)")
+      ->check(CLI::Range(0.05, 4.0));
+  cmd->add_option("--fps", render->fps, "frames per second of the videos (default 30)")->check(CLI::Range(1, 240));
+  cmd->add_flag("--png", render->png, "also write every frame to OUT/frames/ (rgb_NNNNN.png, disparity_NNNNN.tif)");
+  cmd->add_option("--write-path", render->write_path,
+                  "write the camera path to this camera_path.json (nerfstudio's format) and render nothing");
+  cmd->add_option("--frames-range", render->frames_range,
+                  "A:B: render frames A to B-1 of the path into OUT/frames/ and no video (a shard for a render farm)");
+  cmd->add_option("--assemble", render->assemble_dir,
+                  "encode the frames in this folder (from --frames-range shards or --png) into OUT's videos");
   cmd->add_option("--data", render->data_dir, "scene folder (default: the one trained on)");
   cmd->add_flag("--allow-other-scene", render->allow_other_scene,
                 "render with the cameras of a scene other than the one trained on");
+  cmd->callback([cmd, render] {
+    if (!render->assemble_dir.empty()) {
+      for (const char* flag : {"--checkpoint", "--path", "--write-path", "--frames-range", "--frames", "--scale", "--png"}) {
+        if (cmd->count(flag)) throw CLI::ValidationError("--assemble", std::string("encodes frames already rendered: ") + flag + " does not apply");
+      }
+      if (render->out_dir.empty()) throw CLI::RequiredError("-o,--out");
+      return;
+    }
+    if (render->checkpoint.empty()) throw CLI::RequiredError("--checkpoint");
+    if (render->write_path.empty() && render->out_dir.empty()) throw CLI::RequiredError("-o,--out");
+    if (!render->write_path.empty() && !render->frames_range.empty()) {
+      throw CLI::ValidationError("--write-path", "writes the path and renders nothing: --frames-range does not apply");
+    }
+  });
   return cmd;
 }
 

@@ -55,13 +55,14 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   render.out_dir = args.out_dir;
   render.frames = args.frames;
   render.scale = args.video_scale;
+  render.path = args.video_path;
   const auto video_start = Clock::now();
-  const int rendered = RunRender(render);
-  if (rendered != 0) return rendered;
+  const RenderOutcome video = RenderVideo(render);
   const double video_seconds = std::chrono::duration<double>(Clock::now() - video_start).count();
 
   // The run's page: the training's, with the poses stages before and the video after.
   ReportPage page = TrainingReportPage(train_dir, args.out_dir);
+  page.setup.push_back({"video path", video.path.name, video.path.reason});
   std::vector<StageTime> stages;
   const fs::path poses_report = fs::path(scene_dir) / "colmap" / "report.json";
   if (fs::exists(poses_report)) {

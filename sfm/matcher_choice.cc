@@ -87,8 +87,14 @@ MatcherChoice ChooseMatcher(const std::vector<std::string>& photos, bool known_o
                            "x more alike than distant ones): each with its successors, plus loop detection");
   } else {
     choice.matcher = "vocab_tree";
-    choice.reason = StrCat(n, " photos in no capture order (consecutive photos no more alike than distant ones, ",
-                           "score ", FixedDecimals(choice.order_score, 2), "): each with its most similar photos by vocabulary tree");
+    // The score is the consecutive photos' difference over distant ones': capture order needs them
+    // at least 1 / max_ordered_score times more alike.
+    choice.reason = StrCat(n, " photos in no capture order (consecutive photos ",
+                           choice.order_score < 1 ? StrCat("only ", FixedDecimals(1.0 / choice.order_score, 2), "x")
+                                                  : std::string("no"),
+                           " more alike than distant ones, under the ", FixedDecimals(1.0 / options.max_ordered_score, 2),
+                           "x of capture order; score ", FixedDecimals(choice.order_score, 2),
+                           "): each with its most similar photos by vocabulary tree");
   }
   return choice;
 }

@@ -7,3 +7,5 @@ target_include_directories(cli_run_test PRIVATE ${OpenCV_INCLUDE_DIRS})
 nerf_add_test(cli_reliability_test SOURCES cli_reliability_test.cc
               LIBS nerf_models nerf_datasets nerf_util nlohmann_json::nlohmann_json)
 add_dependencies(cli_reliability_test nerf)
+nerf_add_test(cli_render_test SOURCES cli_render_test.cc LIBS nerf_util nlohmann_json::nlohmann_json)
+add_dependencies(cli_render_test nerf)

@@ -185,15 +185,15 @@ TEST(CliLego, SeedModelSplitsAndRenderPaths) {
     EXPECT_EQ(json["views"].size(), split == "test" ? 25u : 100u);
     EXPECT_TRUE(std::isfinite(json["psnr"].get<double>()));
   }
-  for (const std::string path : {"auto", "spiral", "circle", "orbit", "test"}) {
+  for (const std::string path : {"auto", "capture", "spiral", "circle", "orbit", "test"}) {
     const fs::path out = dir / ("render_" + path);
     const CommandResult render = RunCommand(NerfBinary() + " render --checkpoint " + checkpoint + " --path " + path +
                                             " --frames 3 --png -o " + out.string());
     ASSERT_EQ(render.exit_code, 0) << path << "\n" << render.output;
     const int frames = path == "test" ? 25 : 3;
     auto frame = [&](int i) {
-      char name[16];
-      std::snprintf(name, sizeof(name), "%03d.png", i);
+      char name[32];
+      std::snprintf(name, sizeof(name), "rgb_%05d.png", i);
       return out / "frames" / name;
     };
     EXPECT_TRUE(fs::exists(out / "video_rgb.mp4")) << path;

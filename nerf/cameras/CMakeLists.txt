@@ -1,4 +1,4 @@
-add_library(nerf_cameras rays.cc scene_setup.cc ray_batch.cc error_map.cc camera_path.cc camera_refinement.cc)
+add_library(nerf_cameras rays.cc scene_setup.cc ray_batch.cc error_map.cc camera_path.cc path_choice.cc camera_refinement.cc)
 target_link_libraries(nerf_cameras PUBLIC nerf_optim nerf_encodings)
 
 nerf_add_test(nerf_cameras_test

@@ -1,8 +1,11 @@
 #include "nerf/cameras/camera_path.h"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+
+#include "util/median.h"
 
 namespace nerf {
 
@@ -123,6 +126,99 @@ std::vector<Eigen::Matrix4d> OrbitPath(const PreparedScene& scene, int n_frames)
     }
     const Eigen::Vector3d centre = focus + height * up + p.x() * e1 + p.y() * e2;
     path.push_back(ViewMatrix(centre - focus, up, centre));
+  }
+  return path;
+}
+
+std::vector<Eigen::Matrix4d> TrainingCameraPoses(const PreparedScene& scene) {
+  std::vector<Eigen::Matrix4d> poses;
+  for (int v : scene.ViewsInSplit(Split::kTrain)) poses.push_back(scene.views[v].world_from_cam);
+  return poses;
+}
+
+namespace {
+
+// A camera of the capture path's key sequence: its centre and its rotation as a quaternion.
+struct KeyCamera {
+  Eigen::Vector3d centre;
+  Eigen::Vector4d rotation;  // quaternion (x, y, z, w), sign-aligned with its predecessor
+};
+
+std::vector<KeyCamera> SmoothedKeyCameras(const std::vector<Eigen::Matrix4d>& poses, double sigma) {
+  std::vector<KeyCamera> raw(poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    raw[i].centre = poses[i].block<3, 1>(0, 3);
+    raw[i].rotation = Eigen::Quaterniond(Eigen::Matrix3d(poses[i].block<3, 3>(0, 0))).normalized().coeffs();
+    if (i > 0 && raw[i].rotation.dot(raw[i - 1].rotation) < 0) raw[i].rotation = -raw[i].rotation;
+  }
+  const int reach = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<KeyCamera> smoothed(raw.size());
+  for (int i = 0; i < static_cast<int>(raw.size()); ++i) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    Eigen::Vector4d rotation = Eigen::Vector4d::Zero();
+    double total = 0;
+    for (int j = std::max(0, i - reach); j <= std::min<int>(raw.size() - 1, i + reach); ++j) {
+      const double w = std::exp(-0.5 * (j - i) * (j - i) / (sigma * sigma));
+      centre += w * raw[j].centre;
+      rotation += w * raw[j].rotation;
+      total += w;
+    }
+    smoothed[i].centre = centre / total;
+    smoothed[i].rotation = rotation.normalized();
+  }
+  return smoothed;
+}
+
+// Uniform Catmull-Rom between b and c (u in [0, 1]), a and d their outer neighbours.
+template <typename Vector>
+Vector CatmullRom(const Vector& a, const Vector& b, const Vector& c, const Vector& d, double u) {
+  const double u2 = u * u, u3 = u2 * u;
+  return 0.5 * ((2 * b) + (c - a) * u + (2 * a - 5 * b + 4 * c - d) * u2 + (3 * b - a - 3 * c + d) * u3);
+}
+
+double RotationAngle(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  return 2 * std::acos(std::min(1.0, std::abs(a.dot(b))));
+}
+
+}  // namespace
+
+std::vector<Eigen::Matrix4d> CapturePath(const PreparedScene& scene, int n_frames) {
+  const std::vector<Eigen::Matrix4d> poses = TrainingCameraPoses(scene);
+  if (poses.size() < 2) return std::vector<Eigen::Matrix4d>(n_frames, poses.empty() ? Eigen::Matrix4d::Identity() : poses[0]);
+  const double sigma = std::max(1.0, static_cast<double>(poses.size()) / n_frames);
+  const std::vector<KeyCamera> keys = SmoothedKeyCameras(poses, sigma);
+  const size_t n = keys.size();
+  // Each step's length: translation plus rotation, the rotation in units of the median step.
+  std::vector<double> moves(n - 1), turns(n - 1);
+  for (size_t i = 0; i + 1 < n; ++i) {
+    moves[i] = (keys[i + 1].centre - keys[i].centre).norm();
+    turns[i] = RotationAngle(keys[i].rotation, keys[i + 1].rotation);
+  }
+  const double median_move = UpperMedian(moves), median_turn = UpperMedian(turns);
+  const double turn_weight = median_turn > 1e-12 ? median_move / median_turn : 0.0;
+  std::vector<double> start(n, 0.0);  // the time at which the path reaches key i
+  for (size_t i = 0; i + 1 < n; ++i) start[i + 1] = start[i] + std::sqrt(moves[i] + turn_weight * turns[i]);
+  const double total = start[n - 1];
+  if (!(total > 0)) return std::vector<Eigen::Matrix4d>(n_frames, poses[0]);
+  auto key = [&](int i) { return keys[std::clamp<int>(i, 0, n - 1)]; };
+  std::vector<Eigen::Matrix4d> path;
+  size_t segment = 0;
+  for (int f = 0; f < n_frames; ++f) {
+    const double t = n_frames == 1 ? 0.0 : total * f / (n_frames - 1);
+    while (segment + 2 < n && start[segment + 1] <= t) ++segment;
+    const double length = start[segment + 1] - start[segment];
+    const double u = length > 0 ? std::clamp((t - start[segment]) / length, 0.0, 1.0) : 0.0;
+    const int i = static_cast<int>(segment);
+    // Beyond the ends the sequence continues straight (a mirrored point), so it does not bend back.
+    const KeyCamera a = i == 0 ? KeyCamera{2 * keys[0].centre - keys[1].centre, keys[0].rotation} : key(i - 1);
+    const KeyCamera b = key(i), c = key(i + 1);
+    const KeyCamera d = i + 2 >= static_cast<int>(n) ? KeyCamera{2 * c.centre - b.centre, c.rotation} : key(i + 2);
+    const Eigen::Vector3d centre = CatmullRom(a.centre, b.centre, c.centre, d.centre, u);
+    const Eigen::Vector4d q = CatmullRom(a.rotation, b.rotation, c.rotation, d.rotation, u).normalized();
+    Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+    pose.block<3, 3>(0, 0) = Eigen::Quaterniond(q(3), q(0), q(1), q(2)).toRotationMatrix();
+    pose.block<3, 1>(0, 3) = centre;
+    path.push_back(pose);
   }
   return path;
 }

@@ -9,6 +9,8 @@
 // it) to the camera centres seen from above, at their mean height, looking at it, upright for the
 // up direction of CameraUpDirection, in the direction the cameras went round; a circle of their
 // mean horizontal distance where no ellipse fits.
+// Capture (any capture in order): along the training cameras in the scene's view order (capture
+// order: file names sorted, or video frames), see CapturePath.
 #ifndef NERF_CAMERAS_CAMERA_PATH_H_
 #define NERF_CAMERAS_CAMERA_PATH_H_
 
@@ -23,6 +25,19 @@ std::vector<Eigen::Matrix4d> SpiralPath(const PreparedScene& scene, int n_frames
                                         double rotations = 2, double zrate = 0.5);
 std::vector<Eigen::Matrix4d> CirclePath(const PreparedScene& scene, int n_frames = 120);
 std::vector<Eigen::Matrix4d> OrbitPath(const PreparedScene& scene, int n_frames = 120);
+
+// A smooth path along the training cameras in capture order, looking where they looked (roll
+// included). Their centres and rotations are first smoothed along the sequence (a Gaussian of one
+// camera, or of the cameras per frame where there are more cameras than frames) so hand-held jitter
+// does not shake the video, then joined by a Catmull-Rom spline (positions, and sign-aligned
+// quaternions renormalised). Each step between two cameras takes a time proportional to the square
+// root of its length (translation plus rotation, the rotation weighed so that a median turn counts as
+// much as a median step): the path slows where the cameras bunch, without stalling where a video held
+// still. Frames are spaced evenly in that time, from the first camera to the last.
+std::vector<Eigen::Matrix4d> CapturePath(const PreparedScene& scene, int n_frames = 120);
+
+// The training cameras' poses in the scene's view order.
+std::vector<Eigen::Matrix4d> TrainingCameraPoses(const PreparedScene& scene);
 
 }  // namespace nerf
 
