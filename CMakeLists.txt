@@ -27,6 +27,7 @@ nerf_require_package(CLI11 libcli11-dev CONFIG)
 nerf_require_package(OpenMP "libgomp1 (part of build-essential)")
 nerf_require_package(Threads "libc6-dev (part of build-essential)")
 nerf_require_package(GTest libgtest-dev)
+nerf_require_package(Open3D libopen3d-dev CONFIG)
 nerf_require_program(COLMAP_EXECUTABLE colmap colmap)
 nerf_require_program(FFMPEG_EXECUTABLE ffmpeg ffmpeg)
 

@@ -1,9 +1,9 @@
 add_library(nerf_pipeline config.cc session.cc image_metrics.cc heldout_eval.cc report.cc report_page.cc run_summary.cc video.cc progress.cc
-                          camera_path_file.cc frame_files.cc
+                          camera_path_file.cc frame_files.cc scene_geometry.cc export_command.cc viewer_page.cc mesh_raster.cc
                           camera_export.cc options_command.cc train_command.cc eval_command.cc render_command.cc poses_command.cc run_command.cc)
 target_include_directories(nerf_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(nerf_pipeline PUBLIC nerf_models nerf_sfm nlohmann_json::nlohmann_json
-                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs Open3D::Open3D)
 target_include_directories(nerf_pipeline PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # The executable lands at build/nerf.

@@ -27,10 +27,8 @@ Eigen::Matrix4d NormalisedPoseFromWorld(const PreparedScene& scene, const Eigen:
   return scene.normalized_from_world * scale * world_from_cam * unscale;
 }
 
-std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model) {
-  std::vector<Eigen::Matrix4d> poses;
-  double focal_scale = 1;
-  if (!model.RefinedCameras(&poses, &focal_scale)) return "";
+void WriteCameras(const std::string& folder, const LoadedScene& loaded, const std::vector<Eigen::Matrix4d>& poses,
+                  double focal_scale) {
   const PreparedScene& prepared = loaded.prepared;
   const PinholeCamera& camera = prepared.views.front().camera;
   SceneIntrinsics intrinsics;
@@ -50,11 +48,18 @@ std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& l
                                                                intrinsics.height, intrinsics.width, intrinsics.fx));
     exported.poses_bounds.bounds.emplace_back(view.near, view.far);
   }
-  const fs::path folder = fs::path(out_dir) / "cameras";
   fs::create_directories(folder);
-  WriteLlffPosesBounds((folder / "poses_bounds.npy").string(), exported.poses_bounds);
-  WriteStringAtomically((folder / "transforms.json").string(), TransformsJson(intrinsics, exported, paths, ""));
-  return folder.string();
+  WriteLlffPosesBounds((fs::path(folder) / "poses_bounds.npy").string(), exported.poses_bounds);
+  WriteStringAtomically((fs::path(folder) / "transforms.json").string(), TransformsJson(intrinsics, exported, paths, ""));
+}
+
+std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model) {
+  std::vector<Eigen::Matrix4d> poses;
+  double focal_scale = 1;
+  if (!model.RefinedCameras(&poses, &focal_scale)) return "";
+  const std::string folder = (fs::path(out_dir) / "cameras").string();
+  WriteCameras(folder, loaded, poses, focal_scale);
+  return folder;
 }
 
 }  // namespace nerf

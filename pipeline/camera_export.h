@@ -18,6 +18,12 @@ Eigen::Matrix4d WorldPoseFromNormalised(const PreparedScene& scene, const Eigen:
 // The normalisation itself: a pose in the loaded scene's world frame in the prepared scene's frame.
 Eigen::Matrix4d NormalisedPoseFromWorld(const PreparedScene& scene, const Eigen::Matrix4d& world_from_cam);
 
+// Writes every view's camera (`poses` in the prepared scene's frame, in its view order; the focal
+// length scaled by `focal_scale`) to folder/poses_bounds.npy and folder/transforms.json, in the
+// input's world frame; frame paths are the images' absolute paths.
+void WriteCameras(const std::string& folder, const LoadedScene& loaded, const std::vector<Eigen::Matrix4d>& poses,
+                  double focal_scale);
+
 // Writes OUT/cameras/ when the model refined its cameras; returns the folder, or "" when it did not.
 // Every view is written (the held-out ones as given), in the scene's view order, with the learned
 // focal scale; frame paths are the images' absolute paths.

@@ -9,6 +9,7 @@
 
 #include "datasets/scene.h"
 #include "nerf/cameras/path_choice.h"
+#include "pipeline/scene_geometry.h"
 #include "sfm/pose_pipeline.h"
 
 namespace nerf {
@@ -77,6 +78,28 @@ struct RenderOutcome {
 RenderOutcome RenderVideo(const RenderArgs& args);
 // RenderVideo, or the assembly of rendered frames into videos.
 int RunRender(const RenderArgs& args);
+
+struct ExportArgs {
+  std::string what;  // mesh, points, cameras, viewer or all
+  std::string checkpoint, data_dir, out;  // out: a file (mesh, points) or a folder (cameras, viewer, all)
+  std::string viewer_mesh, viewer_points;  // viewer: the files to show
+  GeometryExportOptions geometry;
+};
+int RunExport(const ExportArgs& args);
+
+// `nerf export all` and `nerf run`'s last stage: OUT/export/mesh.ply, OUT/export/points.ply,
+// OUT/export/cameras/ and OUT/viewer/index.html.
+struct ExportedScene {
+  GeometryExportResult mesh, points;  // their seconds leave out rendering the views (render_seconds)
+  double render_seconds = 0;
+  std::string cameras_dir, viewer;
+};
+ExportedScene ExportEverything(const TrainableModel& model, const LoadedScene& loaded, const PipelineConfig& config,
+                               const std::string& out_dir, const GeometryExportOptions& options);
+// ExportEverything for a checkpoint, on the scene it was trained on.
+ExportedScene ExportCheckpoint(const std::string& checkpoint, const std::string& out_dir,
+                               const GeometryExportOptions& options);
+void PrintExported(const ExportedScene& exported);
 
 struct PosesArgs {
   std::string images_dir, scene_dir;

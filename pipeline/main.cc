@@ -186,6 +186,29 @@ CLI::App* AddRenderCommand(CLI::App* app, nerf::RenderArgs* render) {
   return cmd;
 }
 
+CLI::App* AddExportCommand(CLI::App* app, nerf::ExportArgs* exported) {
+  auto* cmd = app->add_subcommand("export", "3D results in the input's world frame: mesh, point cloud or cameras");
+  cmd->add_option("what", exported->what,
+                  "mesh (.ply, .obj, .glb), points (.ply), cameras (a folder), viewer (a folder: the page showing "
+                  "--mesh and --points-file), or all (OUT/export/ with the three, and OUT/viewer/)")
+      ->required()
+      ->check(CLI::IsMember({"mesh", "points", "cameras", "viewer", "all"}));
+  cmd->add_option("--checkpoint", exported->checkpoint, "checkpoint file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("-o,--out", exported->out, "the file to write (cameras: the folder)")->required();
+  cmd->add_option("--data", exported->data_dir, "scene folder (default: the one trained on)");
+  cmd->add_option("--resolution", exported->geometry.resolution,
+                  "mesh: voxels across the subject, 32 to 2048 (default 512)");
+  cmd->add_option("--triangles", exported->geometry.triangles,
+                  "mesh: at most this many triangles, decimated, 1000 to 20000000 (default 1000000)");
+  cmd->add_option("--points", exported->geometry.points, "points: at most this many, 1000 to 50000000 (default 1000000)");
+  cmd->add_option("--mesh", exported->viewer_mesh, "viewer: the mesh to show (.ply)")->check(CLI::ExistingFile);
+  cmd->add_option("--points-file", exported->viewer_points, "viewer: the point cloud to show (.ply)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--with-background", exported->geometry.with_background,
+                "360 captures: keep the background beyond the unit cube around the subject");
+  return cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -198,11 +221,13 @@ int main(int argc, char** argv) {
   nerf::TrainArgs train;
   nerf::EvalArgs eval;
   nerf::RenderArgs render;
+  nerf::ExportArgs exported;
   CLI::App* run_cmd = AddRunCommand(&app, &run);
   CLI::App* poses_cmd = AddPosesCommand(&app, &poses);
   CLI::App* train_cmd = AddTrainCommand(&app, &train);
   CLI::App* eval_cmd = AddEvalCommand(&app, &eval);
   CLI::App* render_cmd = AddRenderCommand(&app, &render);
+  CLI::App* export_cmd = AddExportCommand(&app, &exported);
   bool markdown = false;
   CLI::App* options_cmd = AddOptionsCommand(&app, &markdown);
   CLI11_PARSE(app, argc, argv);
@@ -212,6 +237,7 @@ int main(int argc, char** argv) {
     if (*train_cmd) return nerf::RunTrain(train, process_start);
     if (*eval_cmd) return nerf::RunEval(eval);
     if (*render_cmd) return nerf::RunRender(render);
+    if (*export_cmd) return nerf::RunExport(exported);
     if (*options_cmd) return nerf::RunOptions(markdown);
   } catch (const nerf::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

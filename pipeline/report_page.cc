@@ -98,6 +98,12 @@ void WriteReportPage(const std::string& path, const ReportPage& page) {
            << Escape(page.disparity_video) << "</a></p>\n";
     }
   }
+  if (!page.viewer.empty()) {
+    html << "<h2>3D results</h2>\n<p><a href=\"" << Escape(page.viewer) << "\">3D viewer</a> (mesh, points and the "
+         << "training cameras; opens without a network). Files, in the input's world frame: <a href=\""
+         << Escape(page.mesh) << "\">mesh</a>, <a href=\"" << Escape(page.points) << "\">point cloud</a>, <a href=\""
+         << Escape(page.cameras) << "\">cameras (transforms.json)</a>.</p>\n";
+  }
   html << "<h2>Scene setup</h2>\n<table>\n<tr><th>choice</th><th>value</th><th>why</th></tr>\n";
   for (const SetupChoice& choice : page.setup) {
     html << "<tr><td>" << Escape(choice.name) << "</td><td>" << Escape(choice.value) << "</td><td>"
@@ -106,7 +112,8 @@ void WriteReportPage(const std::string& path, const ReportPage& page) {
   html << "</table>\n";
   if (!page.curve_plot.empty()) {
     html << "<h2>Error against run time</h2>\n<img src=\"" << Escape(page.curve_plot) << "\" alt=\"PSNR and SSIM against time\">\n"
-         << "<p class=\"note\">" << Escape(page.curve_description) << " Data: <a href=\"metrics.csv\">metrics.csv</a>.</p>\n";
+         << "<p class=\"note\">" << Escape(page.curve_description) << " Data: <a href=\"" << Escape(page.curve_data)
+         << "\">metrics.csv</a>.</p>\n";
   }
   if (!page.progression.empty()) {
     html << "<h2>Progression (render | photo)</h2>\n";

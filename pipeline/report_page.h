@@ -31,6 +31,7 @@ struct ReportPage {
   std::string scene_summary;               // kind, format, resolution, views
   std::string curve_plot;                  // relative paths of pictures (empty: left out)
   std::string curve_description;           // how the curve was measured
+  std::string curve_data;                  // relative path of its CSV
   std::vector<std::pair<std::string, std::string>> progression;  // (caption, picture)
   std::vector<HeldOutView> held_out;
   double held_out_psnr = -1, held_out_ssim = -1;
@@ -39,6 +40,8 @@ struct ReportPage {
   double peak_memory_gib = 0;
   std::string video;                       // relative path of the H.264 MP4 (empty: none)
   std::string disparity_video;
+  // 3D results (relative paths; empty: none): the viewer page and the files it shows.
+  std::string viewer, mesh, points, cameras;
 };
 
 // Writes the page atomically to `path`.

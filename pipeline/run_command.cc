@@ -27,13 +27,13 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   const std::string scene_dir = (fs::path(args.out_dir) / "scene").string();
   const std::string train_dir = (fs::path(args.out_dir) / "train").string();
 
-  std::printf("== 1/3 poses (COLMAP) ==\n");
+  std::printf("== 1/4 poses (COLMAP) ==\n");
   PosesArgs poses = args.poses;
   poses.images_dir = args.images_dir;
   poses.scene_dir = scene_dir;
   RunPoses(poses);
 
-  std::printf("== 2/3 training ==\n");
+  std::printf("== 2/4 training ==\n");
   TrainArgs train;
   train.data_dir = scene_dir;
   train.out_dir = train_dir;
@@ -49,7 +49,7 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   const int trained = RunTrain(train, Clock::now());
   if (trained != 0) return trained;
 
-  std::printf("== 3/3 video ==\n");
+  std::printf("== 3/4 video ==\n");
   RenderArgs render;
   render.checkpoint = (fs::path(train_dir) / "final.ckpt").string();
   render.out_dir = args.out_dir;
@@ -59,6 +59,12 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   const auto video_start = Clock::now();
   const RenderOutcome video = RenderVideo(render);
   const double video_seconds = std::chrono::duration<double>(Clock::now() - video_start).count();
+
+  std::printf("== 4/4 3D export ==\n");
+  const auto export_start = Clock::now();
+  const ExportedScene exported = ExportCheckpoint(render.checkpoint, args.out_dir, GeometryExportOptions());
+  PrintExported(exported);
+  const double export_seconds = std::chrono::duration<double>(Clock::now() - export_start).count();
 
   // The run's page: the training's, with the poses stages before and the video after.
   ReportPage page = TrainingReportPage(train_dir, args.out_dir);
@@ -84,10 +90,15 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   }
   for (const StageTime& stage : page.stages) stages.push_back({"training run: " + stage.name, stage.seconds});
   stages.push_back({"video", video_seconds});
+  stages.push_back({"3D export", export_seconds});
   page.stages = stages;
   page.peak_memory_gib = PeakMemoryGiB();
   page.video = "video_rgb.mp4";
   page.disparity_video = "video_disparity.mp4";
+  page.viewer = "viewer/index.html";
+  page.mesh = "export/mesh.ply";
+  page.points = "export/points.ply";
+  page.cameras = "export/cameras/transforms.json";
   const std::string page_path = (fs::path(args.out_dir) / "index.html").string();
   WriteReportPage(page_path, page);
   const double minutes = std::chrono::duration<double>(Clock::now() - process_start).count() / 60.0;

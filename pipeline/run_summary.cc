@@ -48,6 +48,7 @@ ReportPage TrainingReportPage(const std::string& train_dir, const std::string& p
                           choice["reason"].get<std::string>()});
   }
   page.curve_plot = link("psnr_vs_time.png");
+  page.curve_data = link("metrics.csv");
   page.curve_description = summary.value("curve", std::string());
   if (summary.contains("progression")) {
     for (const json& entry : summary["progression"]) {

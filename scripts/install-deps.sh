@@ -16,6 +16,8 @@ PACKAGES=(
   libcli11-dev         # command-line parsing
   ffmpeg               # MP4 (H.264) encoding of rendered frames
   chromium             # headless browser for the report page's test
+  libopen3d-dev        # Open3D: TSDF fusion, marching cubes, mesh decimation, PLY/OBJ/GLB, ray casting
+  libjs-three          # three.js for the 3D viewer page (copied beside it, no network)
 )
 
 missing=()

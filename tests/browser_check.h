@@ -32,6 +32,7 @@ inline std::string ChromiumCommand(const std::filesystem::path& profile) {
   return ChromiumBinary() +
          " --headless=new --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking"
          " --disable-component-update --disable-sync --disable-dev-shm-usage --autoplay-policy=no-user-gesture-required"
+         " --enable-unsafe-swiftshader"
          " --user-data-dir=" + profile.string() + " --virtual-time-budget=15000";
 }
 

@@ -1,0 +1,133 @@
+// How good an exported mesh is, against a scene's held-out photos and the field it came from:
+//   mesh_quality MESH CHECKPOINT [DATA] [OUT_PNG]
+// For every held-out view, the mesh is drawn from the view's camera by a z-buffer over its triangles
+// (Open3D 0.16's RaycastingScene, as Debian builds it, returns no hit for any ray: see
+// docs/EVIDENCE.md):
+// - silhouette IoU against the photo's alpha mask (> 0.5; RGBA scenes only),
+// - median |mesh depth - field depth| where both see a surface (the field's depth is its expected
+//   depth over its opacity, where that is >= 0.5), as a percentage of the scene's size (the largest
+//   side of the sampling box, or the NDC-free depth range) ,
+// - PSNR of the mesh's vertex colours (interpolated, the background where it misses) against the
+//   photo with its background applied.
+// Prints one line per view and the means; writes photo | mesh | field of the first view to OUT_PNG.
+#include <open3d/Open3D.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+
+#include "nerf/cameras/rays.h"
+#include "nerf/models/fast/fast_model_config.h"
+#include "pipeline/mesh_raster.h"
+#include "pipeline/session.h"
+#include "util/median.h"
+
+using namespace nerf;
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: mesh_quality MESH CHECKPOINT [DATA] [OUT_PNG]\n");
+    return 2;
+  }
+  const Checkpoint checkpoint = LoadCheckpoint(argv[2]);
+  const CheckpointInfo info = ParseCheckpointMetadata(checkpoint, argv[2]);
+  const std::string data_dir = argc > 3 && std::string(argv[3]) != "-" ? argv[3] : info.data_dir;
+  const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/true);
+  const PreparedScene& scene = loaded.prepared;
+  if (scene.space.ndc) {
+    std::fprintf(stderr, "mesh_quality: NDC scenes are compared by their depth maps only (not yet)\n");
+    return 2;
+  }
+  std::unique_ptr<TrainableModel> model = MakeCheckpointModel(info, &scene);
+  model->LoadState(checkpoint);
+  model->PrepareForRendering();
+
+  open3d::geometry::TriangleMesh mesh;
+  if (!open3d::io::ReadTriangleMesh(argv[1], mesh) || mesh.triangles_.empty()) {
+    std::fprintf(stderr, "%s: cannot read a mesh\n", argv[1]);
+    return 1;
+  }
+  // Into the prepared scene's frame: x = N (scale x_world).
+  for (Eigen::Vector3d& v : mesh.vertices_)
+    v = (scene.normalized_from_world * (scene.scale * v).homogeneous()).head<3>();
+  const bool coloured = mesh.HasVertexColors();
+  double size = 2.0;
+  if (!scene.space.contracted) {
+    const SamplingBox box = MakeSamplingBox(scene, info.config.fast);
+    size = (box.max - box.min).maxCoeff();
+  }
+
+  double sum_iou = 0, sum_psnr = 0;
+  std::vector<double> all_depth_errors;
+  int n = 0;
+  for (int v : scene.ViewsInSplit(Split::kTest)) {
+    const PreparedView& view = scene.views[v];
+    const PinholeCamera& camera = view.camera;
+    const int w = camera.width, h = camera.height;
+    const MeshRaster raster = DrawMesh(mesh.vertices_, mesh.triangles_, camera, view.world_from_cam);
+    const float* t_hit = raster.depth.data();
+    const uint32_t* primitive = raster.triangle.data();
+    const float* uvs = raster.weights.data();
+    const RenderedImage field = model->Render(camera, view.world_from_cam);
+    int both = 0, either = 0, hit_count = 0;
+    std::vector<double> depth_errors;
+    Image mesh_image(w, h, 3);
+    double sq = 0;
+    const float background = scene.white_background ? 1.0f : 0.0f;
+    for (size_t p = 0; p < static_cast<size_t>(w) * h; ++p) {
+      const bool hit = std::isfinite(t_hit[p]);
+      hit_count += hit;
+      if (!view.alpha.empty()) {
+        const bool inside = view.alpha[p] > 0.5f;
+        both += hit && inside;
+        either += hit || inside;
+      }
+      if (hit && field.opacity[p] >= 0.5f) {  // both z-depths (the rays' directions have z = -1)
+        depth_errors.push_back(std::abs(t_hit[p] - field.depth[p] / field.opacity[p]));
+      }
+      for (int c = 0; c < 3; ++c) {
+        float value = background;
+        if (hit && coloured) {
+          const Eigen::Vector3i& tri = mesh.triangles_[primitive[p]];
+          const double u = uvs[2 * p], vv = uvs[2 * p + 1];
+          value = static_cast<float>((1 - u - vv) * mesh.vertex_colors_[tri[0]][c] +
+                                     u * mesh.vertex_colors_[tri[1]][c] + vv * mesh.vertex_colors_[tri[2]][c]);
+        }
+        mesh_image.pixels[3 * p + c] = value;
+        const double d = value - view.rgb.pixels[3 * p + c];
+        sq += d * d;
+      }
+    }
+    const double psnr = Psnr(sq / (3.0 * w * h));
+    const double iou = either > 0 ? static_cast<double>(both) / either : std::nan("");
+    const double depth = depth_errors.empty() ? std::nan("") : UpperMedian(depth_errors);
+    all_depth_errors.insert(all_depth_errors.end(), depth_errors.begin(), depth_errors.end());
+    std::printf("%s: %d mesh hits, IoU %.4f, median |depth - field| %.3f %% of the scene's size, colour PSNR %.2f dB\n",
+                view.name.c_str(), hit_count, iou, 100 * depth / size, psnr);
+    if (n == 0 && argc > 4) {
+      cv::Mat strip(h, 3 * w, CV_8UC3);
+      for (int j = 0; j < h; ++j) {
+        for (int i = 0; i < w; ++i) {
+          const size_t p = static_cast<size_t>(j) * w + i;
+          const float* sources[3] = {&view.rgb.pixels[3 * p], &mesh_image.pixels[3 * p], &field.rgb.pixels[3 * p]};
+          for (int k = 0; k < 3; ++k) {
+            for (int c = 0; c < 3; ++c) {
+              strip.at<cv::Vec3b>(j, k * w + i)[2 - c] =
+                  static_cast<unsigned char>(std::clamp(sources[k][c], 0.0f, 1.0f) * 255 + 0.5f);
+            }
+          }
+        }
+      }
+      cv::imwrite(argv[4], strip);
+    }
+    sum_iou += iou;
+    sum_psnr += psnr;
+    ++n;
+  }
+  std::printf(
+      "mean over %d views: IoU %.4f, median |depth - field| %.3f %% of the scene's size (%.4g), colour PSNR %.2f dB\n",
+      n, sum_iou / n, all_depth_errors.empty() ? std::nan("") : 100 * UpperMedian(all_depth_errors) / size, size,
+      sum_psnr / n);
+  return 0;
+}

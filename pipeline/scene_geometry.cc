@@ -1,0 +1,265 @@
+#include "pipeline/scene_geometry.h"
+
+#include <open3d/Open3D.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "nerf/cameras/rays.h"
+#include "pipeline/camera_export.h"
+#include "pipeline/progress.h"
+#include "util/error.h"
+
+namespace nerf {
+namespace fs = std::filesystem;
+
+void GeometryExportOptions::Check() const {
+  CheckInput(resolution >= 32 && resolution <= 2048, "--resolution",
+             "expected voxels across the subject in [32, 2048], got ", resolution);
+  CheckInput(triangles >= 1000 && triangles <= 20000000, "--triangles", "expected a count in [1000, 20000000], got ",
+             triangles);
+  CheckInput(points >= 1000 && points <= 50000000, "--points", "expected a count in [1000, 50000000], got ", points);
+  CheckInput(max_view_pixels >= 1000, "max_view_pixels", "expected at least 1000");
+}
+
+namespace {
+
+// A point of NDC space back in the normalised world (nerf-pytorch's ndc_rays, inverted).
+Eigen::Vector3d FromNdc(const RaySpace& space, const Eigen::Vector3d& p) {
+  const double z = 2 * space.ndc_near / (p.z() - 1);
+  return {-p.x() * z * (0.5 * space.ndc_width) / space.ndc_fx, -p.y() * z * (0.5 * space.ndc_height) / space.ndc_fy, z};
+}
+
+bool Keep(const SubjectRegion& subject, const PreparedScene& scene, const Eigen::Vector3d& p, double z) {
+  if (subject.bounded) return (p.array() >= subject.min.array()).all() && (p.array() <= subject.max.array()).all();
+  return z >= 0.9 * scene.min_bound && z <= scene.max_bound;
+}
+
+LiftedView LiftView(const TrainableModel& model, const PreparedScene& scene, const PreparedView& view,
+                    const SubjectRegion& subject, int max_view_pixels) {
+  LiftedView lifted;
+  // Downscaled by an integer to at most max_view_pixels.
+  const int factor = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(view.camera.width) *
+                                                                      view.camera.height / max_view_pixels))));
+  PinholeCamera camera = view.camera;
+  camera.width = view.camera.width / factor;
+  camera.height = view.camera.height / factor;
+  camera.fx /= factor;
+  camera.fy /= factor;
+  camera.cx /= factor;
+  camera.cy /= factor;
+  lifted.camera = camera;
+  lifted.world_from_cam = view.world_from_cam;
+  const RenderedImage image = model.Render(camera, view.world_from_cam);
+  const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
+  lifted.z_depth.assign(pixels, 0.0f);
+  lifted.rgb8.assign(3 * pixels, 0);
+  const Eigen::Matrix3d cam_from_world_rotation = view.world_from_cam.block<3, 3>(0, 0).transpose();
+  const Eigen::Vector3d centre = view.world_from_cam.block<3, 1>(0, 3);
+  for (int j = 0; j < camera.height; ++j) {
+    for (int i = 0; i < camera.width; ++i) {
+      const size_t p = static_cast<size_t>(j) * camera.width + i;
+      for (int c = 0; c < 3; ++c) {
+        lifted.rgb8[3 * p + c] =
+            static_cast<unsigned char>(std::clamp(image.rgb.pixels[3 * p + c], 0.0f, 1.0f) * 255 + 0.5f);
+      }
+      if (image.opacity[p] < 0.5f) continue;
+      const double t = image.depth[p] / image.opacity[p];
+      const Ray<double> ray = CameraRay(camera, view.world_from_cam, i, j, scene.space);
+      Eigen::Vector3d point(ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
+                            ray.origin[2] + t * ray.direction[2]);
+      if (scene.space.ndc) point = FromNdc(scene.space, point);
+      const double z = -(cam_from_world_rotation * (point - centre)).z();
+      if (!(z > 0) || !point.allFinite() || !Keep(subject, scene, point, z)) continue;
+      lifted.z_depth[p] = static_cast<float>(z);
+      lifted.points.push_back(point);
+      lifted.colours.push_back(
+          Eigen::Vector3d(image.rgb.pixels[3 * p], image.rgb.pixels[3 * p + 1], image.rgb.pixels[3 * p + 2])
+              .cwiseMax(0.0)
+              .cwiseMin(1.0));
+    }
+  }
+  return lifted;
+}
+
+}  // namespace
+
+std::vector<LiftedView> LiftTrainingViews(const TrainableModel& model, const PreparedScene& scene,
+                                          const SubjectRegion& subject, int max_view_pixels) {
+  model.PrepareForRendering();
+  const std::vector<int> views = scene.ViewsInSplit(Split::kTrain);
+  std::vector<LiftedView> lifted;
+  Progress progress("export: render training views", views.size(), "views");
+  for (size_t k = 0; k < views.size(); ++k) {
+    lifted.push_back(LiftView(model, scene, scene.views[views[k]], subject, max_view_pixels));
+    progress.Update(k + 1);
+  }
+  progress.Finish();
+  return lifted;
+}
+
+namespace {
+
+// x_world = N^-1 x_normalised / scale (pipeline/camera_export.h), for points.
+Eigen::Vector3d WorldPoint(const PreparedScene& scene, const Eigen::Vector3d& normalised) {
+  const Eigen::Vector4d p = scene.normalized_from_world.inverse() * normalised.homogeneous();
+  return p.head<3>() / scene.scale;
+}
+
+Eigen::Vector3d WorldDirection(const PreparedScene& scene, const Eigen::Vector3d& normalised) {
+  return (scene.normalized_from_world.block<3, 3>(0, 0).inverse() * normalised).normalized();
+}
+
+// Writes through a temporary file of the same extension beside `path` (Open3D picks the format by it).
+template <typename Write>
+void WriteGeometryAtomically(const std::string& path, const Write& write) {
+  const fs::path target(path);
+  const fs::path temp = target.parent_path() / ("." + target.stem().string() + ".tmp" + target.extension().string());
+  if (!target.parent_path().empty()) fs::create_directories(target.parent_path());
+  if (!write(temp.string())) {
+    std::error_code ignored;
+    fs::remove(temp, ignored);
+    throw InputError(StrCat(path, ": cannot write it (Open3D failed; is the folder writable and the disk not full?)"));
+  }
+  fs::rename(temp, target);
+}
+
+double Seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+GeometryExportResult ExportPoints(const std::vector<LiftedView>& views, const LoadedScene& loaded,
+                                  const SubjectRegion& subject, const std::string& path,
+                                  const GeometryExportOptions& options) {
+  options.Check();
+  CheckInput(fs::path(path).extension() == ".ply", path, "point clouds are written as binary PLY: give a .ply path");
+  const auto start = std::chrono::steady_clock::now();
+  const PreparedScene& scene = loaded.prepared;
+  open3d::geometry::PointCloud cloud;
+  std::vector<Eigen::Vector3d> seen_from;
+  size_t total = 0;
+  for (const LiftedView& view : views) total += view.points.size();
+  CheckInput(total > 0, path, "the field is empty in ", subject.description, ": no point to export");
+  // Thin evenly at random (fixed seed: the same checkpoint gives the same cloud).
+  const double keep = std::min(1.0, 1.5 * options.points / static_cast<double>(total));
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  for (const LiftedView& view : views) {
+    for (size_t k = 0; k < view.points.size(); ++k) {
+      if (keep < 1 && uniform(random) >= keep) continue;
+      cloud.points_.push_back(view.points[k]);
+      cloud.colors_.push_back(view.colours[k]);
+      seen_from.push_back(view.world_from_cam.block<3, 1>(0, 3));
+    }
+  }
+  auto [inliers, kept] = cloud.RemoveStatisticalOutliers(20, 2.0);
+  if (kept.size() > static_cast<size_t>(options.points)) {
+    std::shuffle(kept.begin(), kept.end(), random);
+    kept.resize(options.points);
+    std::sort(kept.begin(), kept.end());
+    inliers = cloud.SelectByIndex(kept);
+  }
+  inliers->EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(16));
+  for (size_t k = 0; k < kept.size(); ++k) {
+    Eigen::Vector3d& normal = inliers->normals_[k];
+    if (normal.dot(seen_from[kept[k]] - inliers->points_[k]) < 0) normal = -normal;
+    inliers->points_[k] = WorldPoint(scene, inliers->points_[k]);
+    normal = WorldDirection(scene, normal);
+  }
+  WriteGeometryAtomically(path, [&](const std::string& temp) {
+    open3d::io::WritePointCloudOption write;
+    write.write_ascii = open3d::io::WritePointCloudOption::IsAscii::Binary;
+    return open3d::io::WritePointCloud(temp, *inliers, write);
+  });
+  GeometryExportResult result;
+  result.path = path;
+  result.points = inliers->points_.size();
+  result.views = static_cast<int>(views.size());
+  result.subject = subject.description;
+  result.seconds = Seconds(start);
+  return result;
+}
+
+GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const LoadedScene& loaded,
+                                const SubjectRegion& subject, const std::string& path,
+                                const GeometryExportOptions& options) {
+  options.Check();
+  const std::string extension = fs::path(path).extension().string();
+  CheckInput(extension == ".ply" || extension == ".obj" || extension == ".glb", path,
+             "meshes are written as .ply, .obj or .glb: give one of those extensions");
+  const auto start = std::chrono::steady_clock::now();
+  const PreparedScene& scene = loaded.prepared;
+  // The subject's extent: its region, or where a forward-facing scene's points lie (2nd to 98th
+  // percentile per axis, so that a few far points do not coarsen the voxels).
+  Eigen::Vector3d lo = subject.min, hi = subject.max;
+  if (!subject.bounded) {
+    std::vector<double> axis[3];
+    for (const LiftedView& view : views) {
+      for (size_t k = 0; k < view.points.size(); k += 7) {
+        for (int a = 0; a < 3; ++a) axis[a].push_back(view.points[k][a]);
+      }
+    }
+    CheckInput(!axis[0].empty(), path, "the field is empty between the scene's depth bounds: no surface to export");
+    for (int a = 0; a < 3; ++a) {
+      std::sort(axis[a].begin(), axis[a].end());
+      lo[a] = axis[a][axis[a].size() / 50];
+      hi[a] = axis[a][axis[a].size() * 49 / 50];
+    }
+  }
+  const double extent = (hi - lo).maxCoeff();
+  CheckInput(extent > 0, path, "the subject has no extent: no surface to export");
+  const double voxel = extent / options.resolution;
+  open3d::pipelines::integration::ScalableTSDFVolume volume(voxel, 4 * voxel,
+                                                            open3d::pipelines::integration::TSDFVolumeColorType::RGB8);
+  Progress progress("export: fuse depth maps", views.size(), "views");
+  for (size_t v = 0; v < views.size(); ++v) {
+    const LiftedView& view = views[v];
+    const int w = view.camera.width, h = view.camera.height;
+    open3d::geometry::Image colour, depth;
+    colour.Prepare(w, h, 3, 1);
+    depth.Prepare(w, h, 1, 4);
+    std::copy(view.rgb8.begin(), view.rgb8.end(), colour.data_.begin());
+    std::memcpy(depth.data_.data(), view.z_depth.data(), view.z_depth.size() * sizeof(float));
+    const auto rgbd = open3d::geometry::RGBDImage::CreateFromColorAndDepth(colour, depth, 1.0, 1e30, false);
+    // Open3D's cameras: x right, y down, looking down +z, pixel centres at integers.
+    const open3d::camera::PinholeCameraIntrinsic intrinsic(w, h, view.camera.fx, view.camera.fy, view.camera.cx - 0.5,
+                                                           view.camera.cy - 0.5);
+    Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+    flip(1, 1) = flip(2, 2) = -1;
+    volume.Integrate(*rgbd, intrinsic, flip * view.world_from_cam.inverse());
+    progress.Update(v + 1);
+  }
+  progress.Finish();
+  std::shared_ptr<open3d::geometry::TriangleMesh> mesh = volume.ExtractTriangleMesh();
+  CheckInput(!mesh->triangles_.empty(), path, "no surface in ", subject.description);
+  if (subject.bounded) {
+    mesh = mesh->Crop(open3d::geometry::AxisAlignedBoundingBox(subject.min, subject.max));
+  }
+  mesh->RemoveDegenerateTriangles();
+  mesh->RemoveUnreferencedVertices();
+  if (mesh->triangles_.size() > static_cast<size_t>(options.triangles)) {
+    mesh = mesh->SimplifyQuadricDecimation(options.triangles, std::numeric_limits<double>::infinity(), 1.0);
+  }
+  for (Eigen::Vector3d& vertex : mesh->vertices_) vertex = WorldPoint(scene, vertex);
+  mesh->ComputeVertexNormals();
+  WriteGeometryAtomically(path, [&](const std::string& temp) {
+    return open3d::io::WriteTriangleMesh(temp, *mesh, /*write_ascii=*/false, /*compressed=*/false,
+                                         /*write_vertex_normals=*/true, /*write_vertex_colors=*/true,
+                                         /*write_triangle_uvs=*/false);
+  });
+  GeometryExportResult result;
+  result.path = path;
+  result.vertices = mesh->vertices_.size();
+  result.triangles = mesh->triangles_.size();
+  result.views = static_cast<int>(views.size());
+  result.subject = subject.description;
+  result.seconds = Seconds(start);
+  return result;
+}
+
+}  // namespace nerf

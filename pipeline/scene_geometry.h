@@ -1,0 +1,75 @@
+// 3D results of a trained model, in the input's world frame (the frame of the scene folder's
+// poses_bounds.npy / transforms.json, of OUT/cameras/ and of camera_path.json), through Open3D.
+//
+// Both come from the field as the training cameras see it: each training view is rendered (colour,
+// depth, opacity) and its pixels that the field makes opaque (opacity >= 0.5) are lifted to points
+// at their depth (NDC depth taken back to the world for forward-facing scenes). Only what the space
+// holds as the subject is kept: a box scene's box; a 360 capture's unit cube around the subject
+// (its contracted background only with `with_background`); a forward-facing scene's points between
+// its near and far bounds.
+// - Points: those points with their rendered colours, thinned to at most `points`, statistical
+//   outliers removed (Open3D: 20 neighbours, 2 standard deviations), normals from their neighbours
+//   turned towards the camera that saw each point.
+// - Mesh: the views' depth maps fused into a truncated signed distance volume (Open3D's
+//   ScalableTSDFVolume: voxels `resolution` across the subject's extent, truncation 4 voxels), its
+//   surface by marching cubes, coloured by the views that see each voxel, cropped to the subject,
+//   decimated (quadric) to at most `triangles`.
+#ifndef PIPELINE_SCENE_GEOMETRY_H_
+#define PIPELINE_SCENE_GEOMETRY_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "nerf/models/model.h"
+#include "pipeline/session.h"
+
+namespace nerf {
+
+struct GeometryExportOptions {
+  int resolution = 512;          // mesh: voxels across the subject's extent, in [32, 2048]
+  int triangles = 1000000;       // mesh: at most this many triangles, in [1000, 20000000]
+  int points = 1000000;          // points: at most this many, in [1000, 50000000]
+  int max_view_pixels = 250000;  // views are rendered at most this large (downscaled by an integer)
+  bool with_background = false;  // 360 captures: keep the contracted background beyond the unit cube
+  void Check() const;            // throws InputError naming the flag and its range
+};
+
+// What is kept as the subject, in the prepared scene's (normalised) frame.
+struct SubjectRegion {
+  bool bounded = false;  // false: a forward-facing scene, kept between its depth bounds
+  Eigen::Vector3d min = Eigen::Vector3d::Zero(), max = Eigen::Vector3d::Zero();
+  std::string description;
+};
+
+struct GeometryExportResult {
+  std::string path;
+  size_t vertices = 0, triangles = 0, points = 0;
+  int views = 0;
+  double seconds = 0;
+  std::string subject;  // what was kept, e.g. "the box [-1.5, 1.5]^3"
+};
+
+// The training views rendered and lifted to points (see above), in the prepared scene's frame.
+struct LiftedView {
+  PinholeCamera camera;                          // the rendered (possibly downscaled) camera
+  Eigen::Matrix4d world_from_cam;                // prepared scene's frame
+  std::vector<Eigen::Vector3d> points, colours;  // the kept pixels' points and rendered colours
+  std::vector<float> z_depth;                    // per pixel: the kept point's depth along the view, else 0
+  std::vector<unsigned char> rgb8;               // per pixel: the rendered colour
+};
+std::vector<LiftedView> LiftTrainingViews(const TrainableModel& model, const PreparedScene& scene,
+                                          const SubjectRegion& subject, int max_view_pixels);
+
+// Writes a mesh (.ply, .obj or .glb, by the extension) atomically.
+GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const LoadedScene& loaded,
+                                const SubjectRegion& subject, const std::string& path,
+                                const GeometryExportOptions& options);
+// Writes a binary PLY point cloud with colours and normals atomically.
+GeometryExportResult ExportPoints(const std::vector<LiftedView>& views, const LoadedScene& loaded,
+                                  const SubjectRegion& subject, const std::string& path,
+                                  const GeometryExportOptions& options);
+
+}  // namespace nerf
+
+#endif  // PIPELINE_SCENE_GEOMETRY_H_
