@@ -1,15 +1,20 @@
 // How good an exported mesh is, against a scene's held-out photos and the field it came from:
-//   mesh_quality MESH CHECKPOINT [DATA] [OUT_PNG]
+//   mesh_quality MESH CHECKPOINT [DATA] [OUT_PNG] [VIEWER_PNG] [VIEWER_PNG]
 // For every held-out view, the mesh is drawn from the view's camera by a z-buffer over its triangles
 // (Open3D 0.16's RaycastingScene, as Debian builds it, returns no hit for any ray: see
 // docs/EVIDENCE.md):
 // - silhouette IoU against the photo's alpha mask (> 0.5; RGBA scenes only),
 // - median |mesh depth - field depth| where both see a surface (the field's depth is its expected
-//   depth over its opacity, where that is >= 0.5), as a percentage of the scene's size (the largest
-//   side of the sampling box, or the NDC-free depth range) ,
+//   depth over its opacity, where that is >= 0.5; NDC depth taken back to the world), as a percentage
+//   of the scene's size (the unit cube's side for 360 captures, the sampling box's largest side, or
+//   a forward-facing scene's depth range),
 // - PSNR of the mesh's vertex colours (interpolated, the background where it misses) against the
 //   photo with its background applied.
 // Prints one line per view and the means; writes photo | mesh | field of the first view to OUT_PNG.
+// VIEWER_PNG: a screenshot of the viewer page (#silhouette, the window the first training camera's
+// size): its silhouette against the field's opacity (>= 0.5) from that camera, as IoU.
+// VIEWER_PNG: a screenshot of the viewer page (#silhouette, the window the first training camera's
+// size): its silhouette against the field's opacity (>= 0.5) from that camera, as IoU.
 #include <open3d/Open3D.h>
 
 #include <cmath>
@@ -20,6 +25,7 @@
 #include "nerf/cameras/rays.h"
 #include "nerf/models/fast/fast_model_config.h"
 #include "pipeline/mesh_raster.h"
+#include "pipeline/scene_geometry.h"
 #include "pipeline/session.h"
 #include "util/median.h"
 
@@ -35,10 +41,6 @@ int main(int argc, char** argv) {
   const std::string data_dir = argc > 3 && std::string(argv[3]) != "-" ? argv[3] : info.data_dir;
   const LoadedScene loaded = LoadSceneForTraining(data_dir, info.config, /*load_images=*/true);
   const PreparedScene& scene = loaded.prepared;
-  if (scene.space.ndc) {
-    std::fprintf(stderr, "mesh_quality: NDC scenes are compared by their depth maps only (not yet)\n");
-    return 2;
-  }
   std::unique_ptr<TrainableModel> model = MakeCheckpointModel(info, &scene);
   model->LoadState(checkpoint);
   model->PrepareForRendering();
@@ -52,8 +54,11 @@ int main(int argc, char** argv) {
   for (Eigen::Vector3d& v : mesh.vertices_)
     v = (scene.normalized_from_world * (scene.scale * v).homogeneous()).head<3>();
   const bool coloured = mesh.HasVertexColors();
+  // The scene's size: the unit cube's side (360), the box's largest side, or (NDC) its depth range.
   double size = 2.0;
-  if (!scene.space.contracted) {
+  if (scene.space.ndc) {
+    size = scene.max_bound - 0.9 * scene.min_bound;
+  } else if (!scene.space.contracted) {
     const SamplingBox box = MakeSamplingBox(scene, info.config.fast);
     size = (box.max - box.min).maxCoeff();
   }
@@ -83,8 +88,12 @@ int main(int argc, char** argv) {
         both += hit && inside;
         either += hit || inside;
       }
-      if (hit && field.opacity[p] >= 0.5f) {  // both z-depths (the rays' directions have z = -1)
-        depth_errors.push_back(std::abs(t_hit[p] - field.depth[p] / field.opacity[p]));
+      if (hit && field.opacity[p] >= 0.5f) {  // both as z-depths along the camera's axis
+        const Eigen::Vector3d point =
+            PointAtRayDepth(scene, camera, view.world_from_cam, p % w, p / w, field.depth[p] / field.opacity[p]);
+        const double z =
+            -(view.world_from_cam.block<3, 3>(0, 0).transpose() * (point - view.world_from_cam.block<3, 1>(0, 3))).z();
+        depth_errors.push_back(std::abs(t_hit[p] - z));
       }
       for (int c = 0; c < 3; ++c) {
         float value = background;
@@ -124,6 +133,28 @@ int main(int argc, char** argv) {
     sum_iou += iou;
     sum_psnr += psnr;
     ++n;
+  }
+  if (argc > 5) {
+    const cv::Mat shot = cv::imread(argv[5], cv::IMREAD_COLOR);
+    const PreparedView& first = scene.views[scene.ViewsInSplit(Split::kTrain)[0]];
+    if (shot.cols != first.camera.width || shot.rows != first.camera.height) {
+      std::fprintf(stderr, "%s: %dx%d, the first training camera %dx%d\n", argv[5], shot.cols, shot.rows,
+                   first.camera.width, first.camera.height);
+      return 1;
+    }
+    const RenderedImage field = model->Render(first.camera, first.world_from_cam);
+    int both = 0, either = 0;
+    for (int y = 0; y < shot.rows; ++y) {
+      for (int x = 0; x < shot.cols; ++x) {
+        const cv::Vec3b bgr = shot.at<cv::Vec3b>(y, x);
+        const bool viewer = !(bgr[0] > 200 && bgr[1] < 60 && bgr[2] > 200);  // not the key colour 0xff00ff
+        const bool opaque = field.opacity[static_cast<size_t>(y) * shot.cols + x] >= 0.5f;
+        both += viewer && opaque;
+        either += viewer || opaque;
+      }
+    }
+    std::printf("viewer silhouette from %s against the field's opacity: IoU %.4f\n", first.name.c_str(),
+                either ? static_cast<double>(both) / either : 0.0);
   }
   std::printf(
       "mean over %d views: IoU %.4f, median |depth - field| %.3f %% of the scene's size (%.4g), colour PSNR %.2f dB\n",

@@ -117,6 +117,7 @@ struct RunArgs {
   int frames = 120;
   double video_scale = 1.0;   // video resolution relative to training
   std::string video_path = "auto";  // RenderArgs::path
+  GeometryExportOptions geometry;     // the 3D export's
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
 

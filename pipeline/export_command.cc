@@ -79,7 +79,7 @@ ExportedScene ExportEverything(const TrainableModel& model, const LoadedScene& l
   const SubjectRegion subject = SubjectOf(loaded.prepared, config, options.with_background);
   options.Check();
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<LiftedView> views = LiftTrainingViews(model, loaded.prepared, subject, options.max_view_pixels);
+  const std::vector<LiftedView> views = LiftTrainingViews(model, loaded.prepared, subject, options);
   exported.render_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   exported.mesh = ExportMesh(views, loaded, subject, (folder / "mesh.ply").string(), options);
   exported.points = ExportPoints(views, loaded, subject, (folder / "points.ply").string(), options);
@@ -170,9 +170,8 @@ int RunExport(const ExportArgs& args) {
   auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   if (args.what == "mesh") {
     args.geometry.Check();
-    const GeometryExportResult result =
-        ExportMesh(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry.max_view_pixels), loaded, subject,
-                   args.out, args.geometry);
+    const GeometryExportResult result = ExportMesh(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry),
+                                                   loaded, subject, args.out, args.geometry);
     std::printf("Mesh: %zu vertices, %zu triangles of %s, fused from %d training views in %.1f s: %s\n",
                 result.vertices, result.triangles, result.subject.c_str(), result.views, seconds(),
                 result.path.c_str());
@@ -180,9 +179,8 @@ int RunExport(const ExportArgs& args) {
   }
   if (args.what == "points") {
     args.geometry.Check();
-    const GeometryExportResult result =
-        ExportPoints(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry.max_view_pixels), loaded,
-                     subject, args.out, args.geometry);
+    const GeometryExportResult result = ExportPoints(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry),
+                                                     loaded, subject, args.out, args.geometry);
     std::printf("Point cloud: %zu points of %s, from %d training views in %.1f s: %s\n", result.points,
                 result.subject.c_str(), result.views, seconds(), result.path.c_str());
     return 0;

@@ -87,6 +87,12 @@ CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {
   cmd->add_option("--frames", run->frames, "video frames (default 120)")->check(CLI::Range(1, 10000));
   cmd->add_option("--video-scale", run->video_scale, "video resolution relative to training (default 1)")
       ->check(CLI::Range(0.05, 4.0));
+  cmd->add_option("--mesh-resolution", run->geometry.resolution,
+                  "3D export: voxels across the subject, 32 to 2048 (default 512; nerf export mesh --resolution)")
+      ->check(CLI::Range(32, 2048));
+  cmd->add_option("--export-views", run->geometry.max_views,
+                  "3D export: at most this many training views, evenly spread (default 0: all)")
+      ->check(CLI::Range(0, 1000000));
   cmd->add_option("--path", run->video_path,
                   "the video's camera path, as nerf render's --path (default auto: the choice and its reason are "
                   "printed and in the report)")
@@ -201,6 +207,9 @@ CLI::App* AddExportCommand(CLI::App* app, nerf::ExportArgs* exported) {
   cmd->add_option("--triangles", exported->geometry.triangles,
                   "mesh: at most this many triangles, decimated, 1000 to 20000000 (default 1000000)");
   cmd->add_option("--points", exported->geometry.points, "points: at most this many, 1000 to 50000000 (default 1000000)");
+  cmd->add_option("--views", exported->geometry.max_views,
+                  "at most this many training views, evenly spread, to render for the geometry (default 0: all)")
+      ->check(CLI::Range(0, 1000000));
   cmd->add_option("--mesh", exported->viewer_mesh, "viewer: the mesh to show (.ply)")->check(CLI::ExistingFile);
   cmd->add_option("--points-file", exported->viewer_points, "viewer: the point cloud to show (.ply)")
       ->check(CLI::ExistingFile);

@@ -62,7 +62,7 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
 
   std::printf("== 4/4 3D export ==\n");
   const auto export_start = Clock::now();
-  const ExportedScene exported = ExportCheckpoint(render.checkpoint, args.out_dir, GeometryExportOptions());
+  const ExportedScene exported = ExportCheckpoint(render.checkpoint, args.out_dir, args.geometry);
   PrintExported(exported);
   const double export_seconds = std::chrono::duration<double>(Clock::now() - export_start).count();
 

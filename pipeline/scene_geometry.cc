@@ -23,6 +23,7 @@ void GeometryExportOptions::Check() const {
              triangles);
   CheckInput(points >= 1000 && points <= 50000000, "--points", "expected a count in [1000, 50000000], got ", points);
   CheckInput(max_view_pixels >= 1000, "max_view_pixels", "expected at least 1000");
+  CheckInput(max_views >= 0, "--views", "expected a count of training views (0: all), got ", max_views);
 }
 
 namespace {
@@ -67,11 +68,8 @@ LiftedView LiftView(const TrainableModel& model, const PreparedScene& scene, con
             static_cast<unsigned char>(std::clamp(image.rgb.pixels[3 * p + c], 0.0f, 1.0f) * 255 + 0.5f);
       }
       if (image.opacity[p] < 0.5f) continue;
-      const double t = image.depth[p] / image.opacity[p];
-      const Ray<double> ray = CameraRay(camera, view.world_from_cam, i, j, scene.space);
-      Eigen::Vector3d point(ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
-                            ray.origin[2] + t * ray.direction[2]);
-      if (scene.space.ndc) point = FromNdc(scene.space, point);
+      const Eigen::Vector3d point =
+          PointAtRayDepth(scene, camera, view.world_from_cam, i, j, image.depth[p] / image.opacity[p]);
       const double z = -(cam_from_world_rotation * (point - centre)).z();
       if (!(z > 0) || !point.allFinite() || !Keep(subject, scene, point, z)) continue;
       lifted.z_depth[p] = static_cast<float>(z);
@@ -87,14 +85,27 @@ LiftedView LiftView(const TrainableModel& model, const PreparedScene& scene, con
 
 }  // namespace
 
+Eigen::Vector3d PointAtRayDepth(const PreparedScene& scene, const PinholeCamera& camera,
+                                const Eigen::Matrix4d& world_from_cam, int i, int j, double t) {
+  const Ray<double> ray = CameraRay(camera, world_from_cam, i, j, scene.space);
+  const Eigen::Vector3d point(ray.origin[0] + t * ray.direction[0], ray.origin[1] + t * ray.direction[1],
+                              ray.origin[2] + t * ray.direction[2]);
+  return scene.space.ndc ? FromNdc(scene.space, point) : point;
+}
+
 std::vector<LiftedView> LiftTrainingViews(const TrainableModel& model, const PreparedScene& scene,
-                                          const SubjectRegion& subject, int max_view_pixels) {
+                                          const SubjectRegion& subject, const GeometryExportOptions& options) {
   model.PrepareForRendering();
-  const std::vector<int> views = scene.ViewsInSplit(Split::kTrain);
+  const std::vector<int> training = scene.ViewsInSplit(Split::kTrain);
+  std::vector<int> views = training;
+  if (options.max_views > 0 && static_cast<int>(training.size()) > options.max_views) {
+    views.clear();
+    for (int k = 0; k < options.max_views; ++k) views.push_back(training[k * training.size() / options.max_views]);
+  }
   std::vector<LiftedView> lifted;
   Progress progress("export: render training views", views.size(), "views");
   for (size_t k = 0; k < views.size(); ++k) {
-    lifted.push_back(LiftView(model, scene, scene.views[views[k]], subject, max_view_pixels));
+    lifted.push_back(LiftView(model, scene, scene.views[views[k]], subject, options.max_view_pixels));
     progress.Update(k + 1);
   }
   progress.Finish();

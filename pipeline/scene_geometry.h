@@ -31,6 +31,7 @@ struct GeometryExportOptions {
   int triangles = 1000000;       // mesh: at most this many triangles, in [1000, 20000000]
   int points = 1000000;          // points: at most this many, in [1000, 50000000]
   int max_view_pixels = 250000;  // views are rendered at most this large (downscaled by an integer)
+  int max_views = 0;             // at most this many training views, evenly spread over them (0: all)
   bool with_background = false;  // 360 captures: keep the contracted background beyond the unit cube
   void Check() const;            // throws InputError naming the flag and its range
 };
@@ -50,6 +51,11 @@ struct GeometryExportResult {
   std::string subject;  // what was kept, e.g. "the box [-1.5, 1.5]^3"
 };
 
+// The point of the prepared scene's frame at ray depth `t` (a rendered depth over its opacity) of
+// pixel (i, j): along the pinhole ray, or along the NDC ray and back out of NDC.
+Eigen::Vector3d PointAtRayDepth(const PreparedScene& scene, const PinholeCamera& camera,
+                                const Eigen::Matrix4d& world_from_cam, int i, int j, double t);
+
 // The training views rendered and lifted to points (see above), in the prepared scene's frame.
 struct LiftedView {
   PinholeCamera camera;                          // the rendered (possibly downscaled) camera
@@ -59,7 +65,7 @@ struct LiftedView {
   std::vector<unsigned char> rgb8;               // per pixel: the rendered colour
 };
 std::vector<LiftedView> LiftTrainingViews(const TrainableModel& model, const PreparedScene& scene,
-                                          const SubjectRegion& subject, int max_view_pixels);
+                                          const SubjectRegion& subject, const GeometryExportOptions& options);
 
 // Writes a mesh (.ply, .obj or .glb, by the extension) atomically.
 GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const LoadedScene& loaded,

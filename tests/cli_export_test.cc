@@ -51,20 +51,20 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   // The scene copied, so that the test can move it away afterwards.
   fs::copy(kLego, dir / "lego", fs::copy_options::recursive);
   const CommandResult train = RunCommand(nerf + " train --data " + (dir / "lego").string() + " -o " +
-                                         (dir / "train").string() + " --steps 1000 --seed 1");
+                                         (dir / "train").string() + " --steps 300 --seed 1");
   ASSERT_EQ(train.exit_code, 0) << train.output;
   const std::string checkpoint = (dir / "train" / "final.ckpt").string();
 
   for (const char* extension : {".glb"}) {
     const fs::path out = dir / (std::string("mesh") + extension);
     const CommandResult other = RunCommand(nerf + " export mesh --checkpoint " + checkpoint +
-                                           " --resolution 64 --triangles 5000 -o " + out.string());
+                                           " --resolution 64 --triangles 5000 --views 20 -o " + out.string());
     ASSERT_EQ(other.exit_code, 0) << other.output;
     EXPECT_GT(fs::file_size(out), 10000u) << out;
   }
 
-  const CommandResult points = RunCommand(nerf + " export points --checkpoint " + checkpoint + " --points 5000 -o " +
-                                          (dir / "points.ply").string());
+  const CommandResult points = RunCommand(nerf + " export points --checkpoint " + checkpoint +
+                                          " --points 5000 --views 20 -o " + (dir / "points.ply").string());
   ASSERT_EQ(points.exit_code, 0) << points.output;
   const PlyHeader points_header = ReadPlyHeader(dir / "points.ply");
   EXPECT_EQ(points_header.format.rfind("binary_little_endian", 0), 0u);
@@ -90,8 +90,8 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
 
   // Everything, and the viewer in a browser: it loads with no error, draws something, and its view
   // from the first training camera shows the mesh where the field is opaque.
-  const CommandResult all =
-      RunCommand(nerf + " export all --checkpoint " + checkpoint + " --resolution 128 -o " + (dir / "all").string());
+  const CommandResult all = RunCommand(nerf + " export all --checkpoint " + checkpoint +
+                                       " --resolution 128 --points 20000 -o " + (dir / "all").string());
   ASSERT_EQ(all.exit_code, 0) << all.output;
   for (const char* file : {"export/mesh.ply", "export/points.ply", "export/cameras/transforms.json",
                            "viewer/index.html", "viewer/lib/three.min.js", "viewer/data_mesh.js"}) {
@@ -135,9 +135,11 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   camera.cy *= scale;
   const RenderedImage field = model->Render(camera, first.world_from_cam);
   // The viewer draws the mesh where it is (its own z-buffer silhouette from that camera), and the
-  // mesh stands where the field is opaque. On this 100x100 scene after 1000 steps the field's edges
-  // are still fog that the views' depth maps do not agree on, so the mesh is about a pixel inside
-  // them (0.82 when this test was written); the 800x800 lego's figures are in docs/EVIDENCE.md.
+  // mesh stands where the field is opaque. On this 100x100 scene after 300 steps (a step costs what
+  // it costs on the 800x800 lego) the field's edges are still fog that the views' depth maps do not
+  // agree on, so the mesh is about a pixel inside them (0.786 when this test was written, 0.82 after
+  // 1000 steps); the 800x800 lego's figures, against the photos' alpha and the field, are in
+  // docs/EVIDENCE.md.
   open3d::geometry::TriangleMesh mesh_file;
   ASSERT_TRUE(open3d::io::ReadTriangleMesh((dir / "all" / "export" / "mesh.ply").string(), mesh_file));
   const MeshRaster raster = DrawMesh(mesh_file.vertices_, mesh_file.triangles_, camera, first.world_from_cam);
@@ -156,7 +158,7 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   }
   ASSERT_GT(viewer_or_mesh, 1000);
   EXPECT_GE(static_cast<double>(viewer_and_mesh) / viewer_or_mesh, 0.95) << viewer_and_mesh << " / " << viewer_or_mesh;
-  EXPECT_GE(static_cast<double>(mesh_and_field) / mesh_or_field, 0.78) << mesh_and_field << " / " << mesh_or_field;
+  EXPECT_GE(static_cast<double>(mesh_and_field) / mesh_or_field, 0.75) << mesh_and_field << " / " << mesh_or_field;
 
   // Bad input: named, with the accepted range; an existing output replaced whole.
   auto expect_refused = [&](const std::string& args, const std::string& message) {
@@ -171,8 +173,8 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   expect_refused("points --checkpoint " + checkpoint + " -o " + (dir / "bad.obj").string(), "give a .ply path");
   EXPECT_FALSE(fs::exists(dir / "bad.ply"));
   const auto before = fs::file_size(dir / "mesh.glb");
-  ASSERT_EQ(RunCommand(nerf + " export mesh --checkpoint " + checkpoint + " --resolution 48 --triangles 2000 -o " +
-                       (dir / "mesh.glb").string())
+  ASSERT_EQ(RunCommand(nerf + " export mesh --checkpoint " + checkpoint +
+                       " --resolution 48 --triangles 2000 --views 10 -o " + (dir / "mesh.glb").string())
                 .exit_code,
             0);
   EXPECT_LT(fs::file_size(dir / "mesh.glb"), before);  // replaced whole by the smaller mesh

@@ -18,7 +18,8 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
   const fs::path out = fs::temp_directory_path() / "nerf_cli_run_test";
   fs::remove_all(out);
   const CommandResult r = RunCommand(NerfBinary() + " run " + std::string(NERF_DATASETS_DIR) + "/fern/images -o " +
-                                     out.string() + " --minutes 1 --frames 6 --video-scale 1 --sift-size 640 --max-features 2048");
+                                     out.string() + " --minutes 1 --frames 6 --video-scale 1 --sift-size 640 --max-features 2048"
+                                     " --export-views 4 --mesh-resolution 128");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("Video: " + (out / "video_rgb.mp4").string()), std::string::npos) << r.output;
   const CommandResult probe = RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
@@ -26,6 +27,9 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
                                          (out / "video_rgb.mp4").string());
   EXPECT_EQ(probe.output, "504,378,6\n");  // images_2 of the 1008x756 photos: NeRF's LLFF resolution
   EXPECT_TRUE(fs::exists(out / "video_disparity.mp4"));
+  EXPECT_TRUE(fs::exists(out / "export" / "mesh.ply"));
+  EXPECT_TRUE(fs::exists(out / "export" / "points.ply"));
+  EXPECT_TRUE(fs::exists(out / "viewer" / "index.html"));
   EXPECT_TRUE(fs::exists(out / "scene" / "poses_bounds.npy"));
   EXPECT_TRUE(fs::exists(out / "scene" / "colmap" / "report.json"));
   EXPECT_TRUE(fs::exists(out / "train" / "report" / "psnr_vs_time.png"));
