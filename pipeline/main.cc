@@ -207,6 +207,9 @@ CLI::App* AddExportCommand(CLI::App* app, nerf::ExportArgs* exported) {
   cmd->add_option("--triangles", exported->geometry.triangles,
                   "mesh: at most this many triangles, decimated, 1000 to 20000000 (default 1000000)");
   cmd->add_option("--points", exported->geometry.points, "points: at most this many, 1000 to 50000000 (default 1000000)");
+  cmd->add_option("--view-pixels", exported->geometry.max_view_pixels,
+                  "render the views for the geometry at most this large, downscaled by an integer (default 250000)")
+      ->check(CLI::Range(1000, 100000000));
   cmd->add_option("--views", exported->geometry.max_views,
                   "at most this many training views, evenly spread, to render for the geometry (default 0: all)")
       ->check(CLI::Range(0, 1000000));

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <regex>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -49,6 +50,20 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
     EXPECT_NE(html.find(part), std::string::npos) << part;
   }
   EXPECT_EQ(html.find("http"), std::string::npos) << "the page links outside itself";
+  // Every link and source on both pages (the run's and the training's) names a file that is there.
+  for (const fs::path& linking : {page, out / "train" / "report" / "index.html"}) {
+    const std::string text = ReadFileToString(linking.string());
+    const std::regex reference(R"re((href|src)="([^"#]+)")re");
+    int links = 0;
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), reference); it != std::sregex_iterator(); ++it) {
+      EXPECT_TRUE(fs::exists(linking.parent_path() / (*it)[2].str())) << linking << " links " << (*it)[2];
+      ++links;
+    }
+    EXPECT_GT(links, 5) << linking;
+  }
+  for (const std::string& part : {"viewer/index.html", "export/mesh.ply", "export/points.ply"}) {
+    EXPECT_NE(html.find(part), std::string::npos) << part;
+  }
   ASSERT_FALSE(ChromiumBinary().empty()) << "Chromium is needed for this test: bash scripts/install-deps.sh";
   const BrowserResult browser = LoadInBrowser(page, out / "browser");
   ASSERT_TRUE(browser.ran) << browser.log;
