@@ -22,7 +22,8 @@ void GeometryExportOptions::Check() const {
   CheckInput(triangles >= 1000 && triangles <= 20000000, "--triangles", "expected a count in [1000, 20000000], got ",
              triangles);
   CheckInput(points >= 1000 && points <= 50000000, "--points", "expected a count in [1000, 50000000], got ", points);
-  CheckInput(max_view_pixels >= 1000, "max_view_pixels", "expected at least 1000");
+  CheckInput(max_view_pixels >= 1000, "--view-pixels", "expected at least 1000");
+  CheckInput(fusion_pixels >= 1000, "fusion_pixels", "expected at least 1000");
   CheckInput(max_views >= 0, "--views", "expected a count of training views (0: all), got ", max_views);
 }
 
@@ -138,6 +139,31 @@ void WriteGeometryAtomically(const std::string& path, const Write& write) {
   fs::rename(temp, target);
 }
 
+// Each vertex the mean rendered colour of the views that see it: it projects into the view where
+// the view kept a point, within `tolerance` of that point's depth. Vertices no view sees keep theirs.
+void ColourFromViews(const std::vector<LiftedView>& views, double tolerance, open3d::geometry::TriangleMesh* mesh) {
+  const int n = static_cast<int>(mesh->vertices_.size());
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < n; ++k) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int seen = 0;
+    for (const LiftedView& view : views) {
+      const Eigen::Vector3d c = view.world_from_cam.block<3, 3>(0, 0).transpose() *
+                                (mesh->vertices_[k] - view.world_from_cam.block<3, 1>(0, 3));
+      const double z = -c.z();
+      if (!(z > 0)) continue;
+      const int i = static_cast<int>(std::floor(view.camera.fx * c.x() / z + view.camera.cx));
+      const int j = static_cast<int>(std::floor(-view.camera.fy * c.y() / z + view.camera.cy));
+      if (i < 0 || j < 0 || i >= view.camera.width || j >= view.camera.height) continue;
+      const size_t p = static_cast<size_t>(j) * view.camera.width + i;
+      if (view.z_depth[p] <= 0 || std::abs(view.z_depth[p] - z) > tolerance) continue;
+      for (int ch = 0; ch < 3; ++ch) sum[ch] += view.rgb8[3 * p + ch] / 255.0;
+      ++seen;
+    }
+    if (seen > 0) mesh->vertex_colors_[k] = sum / seen;
+  }
+}
+
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -230,16 +256,28 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
   Progress progress("export: fuse depth maps", views.size(), "views");
   for (size_t v = 0; v < views.size(); ++v) {
     const LiftedView& view = views[v];
-    const int w = view.camera.width, h = view.camera.height;
+    // Every f-th pixel of every f-th row (the middle one of each f x f block), at most fusion_pixels.
+    const int f = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(view.camera.width) *
+                                                                   view.camera.height / options.fusion_pixels))));
+    const int o = f / 2;
+    const int w = view.camera.width / f, h = view.camera.height / f;
     open3d::geometry::Image colour, depth;
     colour.Prepare(w, h, 3, 1);
     depth.Prepare(w, h, 1, 4);
-    std::copy(view.rgb8.begin(), view.rgb8.end(), colour.data_.begin());
-    std::memcpy(depth.data_.data(), view.z_depth.data(), view.z_depth.size() * sizeof(float));
+    float* depth_data = reinterpret_cast<float*>(depth.data_.data());
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const size_t from = static_cast<size_t>(f * j + o) * view.camera.width + (f * i + o);
+        const size_t to = static_cast<size_t>(j) * w + i;
+        depth_data[to] = view.z_depth[from];
+        for (int c = 0; c < 3; ++c) colour.data_[3 * to + c] = view.rgb8[3 * from + c];
+      }
+    }
     const auto rgbd = open3d::geometry::RGBDImage::CreateFromColorAndDepth(colour, depth, 1.0, 1e30, false);
-    // Open3D's cameras: x right, y down, looking down +z, pixel centres at integers.
-    const open3d::camera::PinholeCameraIntrinsic intrinsic(w, h, view.camera.fx, view.camera.fy, view.camera.cx - 0.5,
-                                                           view.camera.cy - 0.5);
+    // Open3D's cameras: x right, y down, looking down +z, pixel centres at integers; pixel i of the
+    // fused image is pixel f i + o of the view.
+    const open3d::camera::PinholeCameraIntrinsic intrinsic(
+        w, h, view.camera.fx / f, view.camera.fy / f, (view.camera.cx - 0.5 - o) / f, (view.camera.cy - 0.5 - o) / f);
     Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
     flip(1, 1) = flip(2, 2) = -1;
     volume.Integrate(*rgbd, intrinsic, flip * view.world_from_cam.inverse());
@@ -256,6 +294,7 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
   if (mesh->triangles_.size() > static_cast<size_t>(options.triangles)) {
     mesh = mesh->SimplifyQuadricDecimation(options.triangles, std::numeric_limits<double>::infinity(), 1.0);
   }
+  ColourFromViews(views, 2 * voxel, mesh.get());
   for (Eigen::Vector3d& vertex : mesh->vertices_) vertex = WorldPoint(scene, vertex);
   mesh->ComputeVertexNormals();
   WriteGeometryAtomically(path, [&](const std::string& temp) {

@@ -12,8 +12,9 @@
 //   turned towards the camera that saw each point.
 // - Mesh: the views' depth maps fused into a truncated signed distance volume (Open3D's
 //   ScalableTSDFVolume: voxels `resolution` across the subject's extent, truncation 4 voxels), its
-//   surface by marching cubes, coloured by the views that see each voxel, cropped to the subject,
-//   decimated (quadric) to at most `triangles`.
+//   surface by marching cubes, cropped to the subject, decimated (quadric) to at most `triangles`,
+//   each vertex then coloured by the training views that see it (the mean of their rendered colours
+//   where the vertex lies within two voxels of the view's depth), at the views' full size.
 #ifndef PIPELINE_SCENE_GEOMETRY_H_
 #define PIPELINE_SCENE_GEOMETRY_H_
 
@@ -27,13 +28,14 @@
 namespace nerf {
 
 struct GeometryExportOptions {
-  int resolution = 512;          // mesh: voxels across the subject's extent, in [32, 2048]
-  int triangles = 1000000;       // mesh: at most this many triangles, in [1000, 20000000]
-  int points = 1000000;          // points: at most this many, in [1000, 50000000]
-  int max_view_pixels = 250000;  // views are rendered at most this large (downscaled by an integer)
-  int max_views = 0;             // at most this many training views, evenly spread over them (0: all)
-  bool with_background = false;  // 360 captures: keep the contracted background beyond the unit cube
-  void Check() const;            // throws InputError naming the flag and its range
+  int resolution = 512;           // mesh: voxels across the subject's extent, in [32, 2048]
+  int triangles = 1000000;        // mesh: at most this many triangles, in [1000, 20000000]
+  int points = 1000000;           // points: at most this many, in [1000, 50000000]
+  int max_view_pixels = 1000000;  // views are rendered at most this large (downscaled by an integer)
+  int fusion_pixels = 250000;     // mesh: their depth maps are fused at most this large
+  int max_views = 0;              // at most this many training views, evenly spread over them (0: all)
+  bool with_background = false;   // 360 captures: keep the contracted background beyond the unit cube
+  void Check() const;             // throws InputError naming the flag and its range
 };
 
 // What is kept as the subject, in the prepared scene's (normalised) frame.
