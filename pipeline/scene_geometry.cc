@@ -164,6 +164,65 @@ void ColourFromViews(const std::vector<LiftedView>& views, double tolerance, ope
   }
 }
 
+// The subject's largest side: its region's, or where a forward-facing scene's points lie (2nd to
+// 98th percentile per axis, so that a few far points do not coarsen the voxels).
+double SubjectExtent(const std::vector<LiftedView>& views, const SubjectRegion& subject, const std::string& path) {
+  Eigen::Vector3d lo = subject.min, hi = subject.max;
+  if (!subject.bounded) {
+    std::vector<double> axis[3];
+    for (const LiftedView& view : views) {
+      for (size_t k = 0; k < view.points.size(); k += 7) {
+        for (int a = 0; a < 3; ++a) axis[a].push_back(view.points[k][a]);
+      }
+    }
+    CheckInput(!axis[0].empty(), path, "the field is empty between the scene's depth bounds: no surface to export");
+    for (int a = 0; a < 3; ++a) {
+      std::sort(axis[a].begin(), axis[a].end());
+      lo[a] = axis[a][axis[a].size() / 50];
+      hi[a] = axis[a][axis[a].size() * 49 / 50];
+    }
+  }
+  const double extent = (hi - lo).maxCoeff();
+  CheckInput(extent > 0, path, "the subject has no extent: no surface to export");
+  return extent;
+}
+
+// Every view's depth map and colours into the volume, every f-th pixel of every f-th row (the
+// middle one of each f x f block) so that at most fusion_pixels go in per view.
+void FuseDepthMaps(const std::vector<LiftedView>& views, int fusion_pixels,
+                   open3d::pipelines::integration::ScalableTSDFVolume* volume) {
+  Progress progress("export: fuse depth maps", views.size(), "views");
+  for (size_t v = 0; v < views.size(); ++v) {
+    const LiftedView& view = views[v];
+    const int f = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(view.camera.width) *
+                                                                   view.camera.height / fusion_pixels))));
+    const int o = f / 2;
+    const int w = view.camera.width / f, h = view.camera.height / f;
+    open3d::geometry::Image colour, depth;
+    colour.Prepare(w, h, 3, 1);
+    depth.Prepare(w, h, 1, 4);
+    float* depth_data = reinterpret_cast<float*>(depth.data_.data());
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const size_t from = static_cast<size_t>(f * j + o) * view.camera.width + (f * i + o);
+        const size_t to = static_cast<size_t>(j) * w + i;
+        depth_data[to] = view.z_depth[from];
+        for (int c = 0; c < 3; ++c) colour.data_[3 * to + c] = view.rgb8[3 * from + c];
+      }
+    }
+    const auto rgbd = open3d::geometry::RGBDImage::CreateFromColorAndDepth(colour, depth, 1.0, 1e30, false);
+    // Open3D's cameras: x right, y down, looking down +z, pixel centres at integers; pixel i of the
+    // fused image is pixel f i + o of the view.
+    const open3d::camera::PinholeCameraIntrinsic intrinsic(
+        w, h, view.camera.fx / f, view.camera.fy / f, (view.camera.cx - 0.5 - o) / f, (view.camera.cy - 0.5 - o) / f);
+    Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+    flip(1, 1) = flip(2, 2) = -1;
+    volume->Integrate(*rgbd, intrinsic, flip * view.world_from_cam.inverse());
+    progress.Update(v + 1);
+  }
+  progress.Finish();
+}
+
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -231,59 +290,10 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
              "meshes are written as .ply, .obj or .glb: give one of those extensions");
   const auto start = std::chrono::steady_clock::now();
   const PreparedScene& scene = loaded.prepared;
-  // The subject's extent: its region, or where a forward-facing scene's points lie (2nd to 98th
-  // percentile per axis, so that a few far points do not coarsen the voxels).
-  Eigen::Vector3d lo = subject.min, hi = subject.max;
-  if (!subject.bounded) {
-    std::vector<double> axis[3];
-    for (const LiftedView& view : views) {
-      for (size_t k = 0; k < view.points.size(); k += 7) {
-        for (int a = 0; a < 3; ++a) axis[a].push_back(view.points[k][a]);
-      }
-    }
-    CheckInput(!axis[0].empty(), path, "the field is empty between the scene's depth bounds: no surface to export");
-    for (int a = 0; a < 3; ++a) {
-      std::sort(axis[a].begin(), axis[a].end());
-      lo[a] = axis[a][axis[a].size() / 50];
-      hi[a] = axis[a][axis[a].size() * 49 / 50];
-    }
-  }
-  const double extent = (hi - lo).maxCoeff();
-  CheckInput(extent > 0, path, "the subject has no extent: no surface to export");
-  const double voxel = extent / options.resolution;
+  const double voxel = SubjectExtent(views, subject, path) / options.resolution;
   open3d::pipelines::integration::ScalableTSDFVolume volume(voxel, 4 * voxel,
                                                             open3d::pipelines::integration::TSDFVolumeColorType::RGB8);
-  Progress progress("export: fuse depth maps", views.size(), "views");
-  for (size_t v = 0; v < views.size(); ++v) {
-    const LiftedView& view = views[v];
-    // Every f-th pixel of every f-th row (the middle one of each f x f block), at most fusion_pixels.
-    const int f = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(view.camera.width) *
-                                                                   view.camera.height / options.fusion_pixels))));
-    const int o = f / 2;
-    const int w = view.camera.width / f, h = view.camera.height / f;
-    open3d::geometry::Image colour, depth;
-    colour.Prepare(w, h, 3, 1);
-    depth.Prepare(w, h, 1, 4);
-    float* depth_data = reinterpret_cast<float*>(depth.data_.data());
-    for (int j = 0; j < h; ++j) {
-      for (int i = 0; i < w; ++i) {
-        const size_t from = static_cast<size_t>(f * j + o) * view.camera.width + (f * i + o);
-        const size_t to = static_cast<size_t>(j) * w + i;
-        depth_data[to] = view.z_depth[from];
-        for (int c = 0; c < 3; ++c) colour.data_[3 * to + c] = view.rgb8[3 * from + c];
-      }
-    }
-    const auto rgbd = open3d::geometry::RGBDImage::CreateFromColorAndDepth(colour, depth, 1.0, 1e30, false);
-    // Open3D's cameras: x right, y down, looking down +z, pixel centres at integers; pixel i of the
-    // fused image is pixel f i + o of the view.
-    const open3d::camera::PinholeCameraIntrinsic intrinsic(
-        w, h, view.camera.fx / f, view.camera.fy / f, (view.camera.cx - 0.5 - o) / f, (view.camera.cy - 0.5 - o) / f);
-    Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
-    flip(1, 1) = flip(2, 2) = -1;
-    volume.Integrate(*rgbd, intrinsic, flip * view.world_from_cam.inverse());
-    progress.Update(v + 1);
-  }
-  progress.Finish();
+  FuseDepthMaps(views, options.fusion_pixels, &volume);
   std::shared_ptr<open3d::geometry::TriangleMesh> mesh = volume.ExtractTriangleMesh();
   CheckInput(!mesh->triangles_.empty(), path, "no surface in ", subject.description);
   if (subject.bounded) {
