@@ -1,4 +1,4 @@
-// `nerf export mesh|points|cameras`: the 3D results of a checkpoint, in the input's world frame.
+// `nerf export mesh|points|cameras|viewer|all`: the 3D results of a checkpoint, in the input's world frame.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -41,13 +41,26 @@ SubjectRegion SubjectOf(const PreparedScene& scene, const PipelineConfig& config
   return subject;
 }
 
-// The training cameras in the input's world frame (refined where training refined them).
-std::vector<ViewerCamera> TrainingCamerasInWorld(const TrainableModel& model, const LoadedScene& loaded) {
+// Every view's pose in the prepared scene's frame and the focal scale: as training refined them,
+// or as given (*refined says which).
+std::vector<Eigen::Matrix4d> ModelCameras(const TrainableModel& model, const LoadedScene& loaded, double* focal_scale,
+                                          bool* refined = nullptr) {
   std::vector<Eigen::Matrix4d> poses;
-  double focal_scale = 1;
-  if (!model.RefinedCameras(&poses, &focal_scale)) {
+  *focal_scale = 1;
+  const bool from_model = model.RefinedCameras(&poses, focal_scale);
+  if (!from_model) {
+    poses.clear();
+    *focal_scale = 1;
     for (const PreparedView& view : loaded.prepared.views) poses.push_back(view.world_from_cam);
   }
+  if (refined) *refined = from_model;
+  return poses;
+}
+
+// The training cameras in the input's world frame (refined where training refined them).
+std::vector<ViewerCamera> TrainingCamerasInWorld(const TrainableModel& model, const LoadedScene& loaded) {
+  double focal_scale = 1;
+  const std::vector<Eigen::Matrix4d> poses = ModelCameras(model, loaded, &focal_scale);
   std::vector<ViewerCamera> cameras;
   for (int v : loaded.prepared.ViewsInSplit(Split::kTrain)) {
     ViewerCamera camera;
@@ -60,7 +73,7 @@ std::vector<ViewerCamera> TrainingCamerasInWorld(const TrainableModel& model, co
   return cameras;
 }
 
-// Frusta a twentieth of the cameras' spread deep (at least a hundredth of their distance from the first).
+// Frusta a twentieth of the cameras' spread deep.
 double FrustumDepth(const std::vector<ViewerCamera>& cameras) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const ViewerCamera& camera : cameras) {
@@ -83,11 +96,8 @@ ExportedScene ExportEverything(const TrainableModel& model, const LoadedScene& l
   exported.render_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   exported.mesh = ExportMesh(views, loaded, subject, (folder / "mesh.ply").string(), options);
   exported.points = ExportPoints(views, loaded, subject, (folder / "points.ply").string(), options);
-  std::vector<Eigen::Matrix4d> poses;
   double focal_scale = 1;
-  if (!model.RefinedCameras(&poses, &focal_scale)) {
-    for (const PreparedView& view : loaded.prepared.views) poses.push_back(view.world_from_cam);
-  }
+  const std::vector<Eigen::Matrix4d> poses = ModelCameras(model, loaded, &focal_scale);
   exported.cameras_dir = (folder / "cameras").string();
   WriteCameras(exported.cameras_dir, loaded, poses, focal_scale);
   ViewerContent viewer;
@@ -154,12 +164,9 @@ int RunExport(const ExportArgs& args) {
     return 0;
   }
   if (args.what == "cameras") {
-    std::vector<Eigen::Matrix4d> poses;
     double focal_scale = 1;
-    const bool refined = model->RefinedCameras(&poses, &focal_scale);
-    if (!refined) {
-      for (const PreparedView& view : loaded.prepared.views) poses.push_back(view.world_from_cam);
-    }
+    bool refined = false;
+    const std::vector<Eigen::Matrix4d> poses = ModelCameras(*model, loaded, &focal_scale, &refined);
     WriteCameras(args.out, loaded, poses, focal_scale);
     std::printf("Cameras (%zu views, %s, in the frame of %s): %s (poses_bounds.npy, transforms.json)\n", poses.size(),
                 refined ? "as training refined them" : "as given", data_dir.c_str(), args.out.c_str());
@@ -169,7 +176,6 @@ int RunExport(const ExportArgs& args) {
   const auto start = std::chrono::steady_clock::now();
   auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   if (args.what == "mesh") {
-    args.geometry.Check();
     const GeometryExportResult result = ExportMesh(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry),
                                                    loaded, subject, args.out, args.geometry);
     std::printf("Mesh: %zu vertices, %zu triangles of %s, fused from %d training views in %.1f s: %s\n",
@@ -178,7 +184,6 @@ int RunExport(const ExportArgs& args) {
     return 0;
   }
   if (args.what == "points") {
-    args.geometry.Check();
     const GeometryExportResult result = ExportPoints(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry),
                                                      loaded, subject, args.out, args.geometry);
     std::printf("Point cloud: %zu points of %s, from %d training views in %.1f s: %s\n", result.points,
