@@ -94,7 +94,7 @@ ExportedScene ExportEverything(const TrainableModel& model, const LoadedScene& l
   const auto start = std::chrono::steady_clock::now();
   const std::vector<LiftedView> views = LiftTrainingViews(model, loaded.prepared, subject, options);
   exported.render_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  exported.mesh = ExportMesh(views, loaded, subject, (folder / "mesh.ply").string(), options);
+  exported.mesh = ExportMesh(model, views, loaded, subject, (folder / "mesh.ply").string(), options);
   exported.points = ExportPoints(views, loaded, subject, (folder / "points.ply").string(), options);
   double focal_scale = 1;
   const std::vector<Eigen::Matrix4d> poses = ModelCameras(model, loaded, &focal_scale);
@@ -113,8 +113,8 @@ ExportedScene ExportEverything(const TrainableModel& model, const LoadedScene& l
 void PrintExported(const ExportedScene& exported) {
   std::printf("Rendered the %d training views of %s in %.1f s\n", exported.mesh.views, exported.mesh.subject.c_str(),
               exported.render_seconds);
-  std::printf("Mesh: %zu vertices, %zu triangles of %s, fused from %d training views in %.1f s: %s\n",
-              exported.mesh.vertices, exported.mesh.triangles, exported.mesh.subject.c_str(), exported.mesh.views,
+  std::printf("Mesh: %zu vertices, %zu triangles of %s, %s, in %.1f s: %s\n", exported.mesh.vertices,
+              exported.mesh.triangles, exported.mesh.subject.c_str(), exported.mesh.method.c_str(),
               exported.mesh.seconds, exported.mesh.path.c_str());
   std::printf("Point cloud: %zu points of %s in %.1f s: %s\n", exported.points.points, exported.points.subject.c_str(),
               exported.points.seconds, exported.points.path.c_str());
@@ -176,11 +176,11 @@ int RunExport(const ExportArgs& args) {
   const auto start = std::chrono::steady_clock::now();
   auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   if (args.what == "mesh") {
-    const GeometryExportResult result = ExportMesh(LiftTrainingViews(*model, loaded.prepared, subject, args.geometry),
-                                                   loaded, subject, args.out, args.geometry);
-    std::printf("Mesh: %zu vertices, %zu triangles of %s, fused from %d training views in %.1f s: %s\n",
-                result.vertices, result.triangles, result.subject.c_str(), result.views, seconds(),
-                result.path.c_str());
+    const GeometryExportResult result =
+        ExportMesh(*model, LiftTrainingViews(*model, loaded.prepared, subject, args.geometry), loaded, subject,
+                   args.out, args.geometry);
+    std::printf("Mesh: %zu vertices, %zu triangles of %s, %s, in %.1f s: %s\n", result.vertices, result.triangles,
+                result.subject.c_str(), result.method.c_str(), seconds(), result.path.c_str());
     return 0;
   }
   if (args.what == "points") {

@@ -88,10 +88,10 @@ CLI::App* AddRunCommand(CLI::App* app, nerf::RunArgs* run) {
   cmd->add_option("--video-scale", run->video_scale, "video resolution relative to training (default 1)")
       ->check(CLI::Range(0.05, 4.0));
   cmd->add_option("--mesh-resolution", run->geometry.resolution,
-                  "3D export: voxels across the subject, 32 to 2048 (default 512; nerf export mesh --resolution)")
+                  "3D export: voxels across the subject, 32 to 2048 (default 0: as fine as the triangle budget allows; nerf export mesh --resolution)")
       ->check(CLI::Range(32, 2048));
   cmd->add_option("--export-views", run->geometry.max_views,
-                  "3D export: at most this many training views, evenly spread (default 0: all)")
+                  "3D export: at most this many training views, evenly spread (default 50; 0: all)")
       ->check(CLI::Range(0, 1000000));
   cmd->add_option("--path", run->video_path,
                   "the video's camera path, as nerf render's --path (default auto: the choice and its reason are "
@@ -203,15 +203,16 @@ CLI::App* AddExportCommand(CLI::App* app, nerf::ExportArgs* exported) {
   cmd->add_option("-o,--out", exported->out, "the file to write (cameras: the folder)")->required();
   cmd->add_option("--data", exported->data_dir, "scene folder (default: the one trained on)");
   cmd->add_option("--resolution", exported->geometry.resolution,
-                  "mesh: voxels across the subject, 32 to 2048 (default 512)");
+                  "mesh: voxels across the subject, 32 to 2048 (default 0: a density surface as fine as --triangles "
+                  "allows, depth fusion 512)");
   cmd->add_option("--triangles", exported->geometry.triangles,
                   "mesh: at most this many triangles, decimated, 1000 to 20000000 (default 1000000)");
   cmd->add_option("--points", exported->geometry.points, "points: at most this many, 1000 to 50000000 (default 1000000)");
   cmd->add_option("--view-pixels", exported->geometry.max_view_pixels,
-                  "render the views for the geometry at most this large, downscaled by an integer (default 250000)")
+                  "render the views for the geometry at most this large, downscaled by an integer (default 1000000)")
       ->check(CLI::Range(1000, 100000000));
   cmd->add_option("--views", exported->geometry.max_views,
-                  "at most this many training views, evenly spread, to render for the geometry (default 0: all)")
+                  "at most this many training views, evenly spread, to render for the geometry (default 50; 0: all)")
       ->check(CLI::Range(0, 1000000));
   cmd->add_option("--mesh", exported->viewer_mesh, "viewer: the mesh to show (.ply)")->check(CLI::ExistingFile);
   cmd->add_option("--points-file", exported->viewer_points, "viewer: the point cloud to show (.ply)")

@@ -10,6 +10,7 @@
 
 #include "nerf/cameras/rays.h"
 #include "pipeline/camera_export.h"
+#include "pipeline/density_surface.h"
 #include "pipeline/progress.h"
 #include "util/error.h"
 
@@ -17,8 +18,8 @@ namespace nerf {
 namespace fs = std::filesystem;
 
 void GeometryExportOptions::Check() const {
-  CheckInput(resolution >= 32 && resolution <= 2048, "--resolution",
-             "expected voxels across the subject in [32, 2048], got ", resolution);
+  CheckInput(resolution == 0 || (resolution >= 32 && resolution <= 2048), "--resolution",
+             "expected voxels across the subject in [32, 2048] (0: as fine as --triangles allows), got ", resolution);
   CheckInput(triangles >= 1000 && triangles <= 20000000, "--triangles", "expected a count in [1000, 20000000], got ",
              triangles);
   CheckInput(points >= 1000 && points <= 50000000, "--points", "expected a count in [1000, 50000000], got ", points);
@@ -61,6 +62,9 @@ LiftedView LiftView(const TrainableModel& model, const PreparedScene& scene, con
   lifted.rgb8.assign(3 * pixels, 0);
   const Eigen::Matrix3d cam_from_world_rotation = view.world_from_cam.block<3, 3>(0, 0).transpose();
   const Eigen::Vector3d centre = view.world_from_cam.block<3, 1>(0, 3);
+  // Rows on every core, each row's points kept in order, then joined in row order.
+  std::vector<std::vector<Eigen::Vector3d>> row_points(camera.height), row_colours(camera.height);
+#pragma omp parallel for schedule(dynamic, 8)
   for (int j = 0; j < camera.height; ++j) {
     for (int i = 0; i < camera.width; ++i) {
       const size_t p = static_cast<size_t>(j) * camera.width + i;
@@ -74,12 +78,20 @@ LiftedView LiftView(const TrainableModel& model, const PreparedScene& scene, con
       const double z = -(cam_from_world_rotation * (point - centre)).z();
       if (!(z > 0) || !point.allFinite() || !Keep(subject, scene, point, z)) continue;
       lifted.z_depth[p] = static_cast<float>(z);
-      lifted.points.push_back(point);
-      lifted.colours.push_back(
+      row_points[j].push_back(point);
+      row_colours[j].push_back(
           Eigen::Vector3d(image.rgb.pixels[3 * p], image.rgb.pixels[3 * p + 1], image.rgb.pixels[3 * p + 2])
               .cwiseMax(0.0)
               .cwiseMin(1.0));
     }
+  }
+  size_t kept = 0;
+  for (const auto& row : row_points) kept += row.size();
+  lifted.points.reserve(kept);
+  lifted.colours.reserve(kept);
+  for (int j = 0; j < camera.height; ++j) {
+    lifted.points.insert(lifted.points.end(), row_points[j].begin(), row_points[j].end());
+    lifted.colours.insert(lifted.colours.end(), row_colours[j].begin(), row_colours[j].end());
   }
   return lifted;
 }
@@ -140,27 +152,43 @@ void WriteGeometryAtomically(const std::string& path, const Write& write) {
 }
 
 // Each vertex the mean rendered colour of the views that see it: it projects into the view where
-// the view kept a point, within `tolerance` of that point's depth. Vertices no view sees keep theirs.
+// the view kept a point, within `tolerance` of that point's depth. The colour is read between the
+// four nearest pixels (bilinear), and each view weighs by how squarely it sees the surface (the
+// squared cosine between the vertex normal and the ray; grazing views smear the colours along
+// the surface). Vertices no view sees keep theirs.
 void ColourFromViews(const std::vector<LiftedView>& views, double tolerance, open3d::geometry::TriangleMesh* mesh) {
+  mesh->ComputeVertexNormals();
   const int n = static_cast<int>(mesh->vertices_.size());
 #pragma omp parallel for schedule(static)
   for (int k = 0; k < n; ++k) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    int seen = 0;
+    double weights = 0;
     for (const LiftedView& view : views) {
-      const Eigen::Vector3d c = view.world_from_cam.block<3, 3>(0, 0).transpose() *
-                                (mesh->vertices_[k] - view.world_from_cam.block<3, 1>(0, 3));
+      const Eigen::Vector3d centre = view.world_from_cam.block<3, 1>(0, 3);
+      const Eigen::Vector3d c = view.world_from_cam.block<3, 3>(0, 0).transpose() * (mesh->vertices_[k] - centre);
       const double z = -c.z();
       if (!(z > 0)) continue;
-      const int i = static_cast<int>(std::floor(view.camera.fx * c.x() / z + view.camera.cx));
-      const int j = static_cast<int>(std::floor(-view.camera.fy * c.y() / z + view.camera.cy));
-      if (i < 0 || j < 0 || i >= view.camera.width || j >= view.camera.height) continue;
+      // Pixel centres at integers + 0.5.
+      const double x = view.camera.fx * c.x() / z + view.camera.cx - 0.5;
+      const double y = -view.camera.fy * c.y() / z + view.camera.cy - 0.5;
+      const int i = static_cast<int>(std::floor(x)), j = static_cast<int>(std::floor(y));
+      if (i < 0 || j < 0 || i + 1 >= view.camera.width || j + 1 >= view.camera.height) continue;
       const size_t p = static_cast<size_t>(j) * view.camera.width + i;
-      if (view.z_depth[p] <= 0 || std::abs(view.z_depth[p] - z) > tolerance) continue;
-      for (int ch = 0; ch < 3; ++ch) sum[ch] += view.rgb8[3 * p + ch] / 255.0;
-      ++seen;
+      const size_t nearest = static_cast<size_t>(j + (y - j >= 0.5)) * view.camera.width + i + (x - i >= 0.5);
+      if (view.z_depth[nearest] <= 0 || std::abs(view.z_depth[nearest] - z) > tolerance) continue;
+      const double fx = x - i, fy = y - j;
+      const size_t corners[4] = {p, p + 1, p + view.camera.width, p + view.camera.width + 1};
+      const double corner_weights[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy};
+      Eigen::Vector3d colour = Eigen::Vector3d::Zero();
+      for (int q = 0; q < 4; ++q) {
+        for (int ch = 0; ch < 3; ++ch) colour[ch] += corner_weights[q] * view.rgb8[3 * corners[q] + ch] / 255.0;
+      }
+      const double cosine = std::abs(mesh->vertex_normals_[k].dot((centre - mesh->vertices_[k]).normalized()));
+      const double w = std::max(0.0025, cosine * cosine);
+      sum += w * colour;
+      weights += w;
     }
-    if (seen > 0) mesh->vertex_colors_[k] = sum / seen;
+    if (weights > 0) mesh->vertex_colors_[k] = sum / weights;
   }
 }
 
@@ -223,6 +251,26 @@ void FuseDepthMaps(const std::vector<LiftedView>& views, int fusion_pixels,
   progress.Finish();
 }
 
+// The density surface at the level ChooseSurfaceLevel picks (at kLevelResolution or the resolution
+// asked for, whichever is coarser), options.resolution
+// voxels across or as fine as options.triangles allow (triangles grow with the square of the
+// resolution; 5 % is kept in hand for the probe's error); false for a model that gives no densities.
+bool DensityMesh(const TrainableModel& model, const std::vector<LiftedView>& views, const SubjectRegion& subject,
+                 double extent, const GeometryExportOptions& options, DensitySurface* surface, int* resolution,
+                 SurfaceLevelChoice* level) {
+  const int level_resolution = options.resolution == 0 ? kLevelResolution : std::min(kLevelResolution, options.resolution);
+  if (!ChooseSurfaceLevel(model, views, subject, extent / level_resolution, level)) return false;
+  *resolution = options.resolution;
+  if (*resolution == 0) {
+    SurfaceFromDensity(model, subject, extent / kProbeResolution, level->level, surface);
+    const double probe_triangles = std::max<size_t>(1, surface->mesh->triangles_.size());
+    *resolution = std::clamp(static_cast<int>(kProbeResolution * std::sqrt(0.95 * options.triangles / probe_triangles)),
+                             32, 2048);
+    if (*resolution == kProbeResolution) return true;
+  }
+  return SurfaceFromDensity(model, subject, extent / *resolution, level->level, surface);
+}
+
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -281,8 +329,8 @@ GeometryExportResult ExportPoints(const std::vector<LiftedView>& views, const Lo
   return result;
 }
 
-GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const LoadedScene& loaded,
-                                const SubjectRegion& subject, const std::string& path,
+GeometryExportResult ExportMesh(const TrainableModel& model, const std::vector<LiftedView>& views,
+                                const LoadedScene& loaded, const SubjectRegion& subject, const std::string& path,
                                 const GeometryExportOptions& options) {
   options.Check();
   const std::string extension = fs::path(path).extension().string();
@@ -290,11 +338,28 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
              "meshes are written as .ply, .obj or .glb: give one of those extensions");
   const auto start = std::chrono::steady_clock::now();
   const PreparedScene& scene = loaded.prepared;
-  const double voxel = SubjectExtent(views, subject, path) / options.resolution;
-  open3d::pipelines::integration::ScalableTSDFVolume volume(voxel, 4 * voxel,
-                                                            open3d::pipelines::integration::TSDFVolumeColorType::RGB8);
-  FuseDepthMaps(views, options.fusion_pixels, &volume);
-  std::shared_ptr<open3d::geometry::TriangleMesh> mesh = volume.ExtractTriangleMesh();
+  const double extent = SubjectExtent(views, subject, path);
+  GeometryExportResult result;
+  DensitySurface surface;
+  std::shared_ptr<open3d::geometry::TriangleMesh> mesh;
+  SurfaceLevelChoice level;
+  const bool from_density =
+      subject.bounded && DensityMesh(model, views, subject, extent, options, &surface, &result.resolution, &level);
+  if (!from_density) result.resolution = options.resolution == 0 ? kFusionResolution : options.resolution;
+  const double voxel = extent / result.resolution;
+  if (from_density) {
+    mesh = surface.mesh;
+    char level_text[64];
+    std::snprintf(level_text, sizeof(level_text), "%.4g (silhouette IoU %.3f)", level.level, level.iou);
+    result.method = StrCat("from the field's density at level ", level_text, ", ", result.resolution, " voxels across");
+  } else {
+    open3d::pipelines::integration::ScalableTSDFVolume volume(
+        voxel, 4 * voxel, open3d::pipelines::integration::TSDFVolumeColorType::RGB8);
+    FuseDepthMaps(views, options.fusion_pixels, &volume);
+    mesh = volume.ExtractTriangleMesh();
+    result.method = StrCat("fused from the depth maps of ", views.size(), " training views, ", result.resolution,
+                           " voxels across");
+  }
   CheckInput(!mesh->triangles_.empty(), path, "no surface in ", subject.description);
   if (subject.bounded) {
     mesh = mesh->Crop(open3d::geometry::AxisAlignedBoundingBox(subject.min, subject.max));
@@ -304,6 +369,7 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
   if (mesh->triangles_.size() > static_cast<size_t>(options.triangles)) {
     mesh = mesh->SimplifyQuadricDecimation(options.triangles, std::numeric_limits<double>::infinity(), 1.0);
   }
+  if (!mesh->HasVertexColors()) mesh->vertex_colors_.assign(mesh->vertices_.size(), Eigen::Vector3d::Constant(0.5));
   ColourFromViews(views, 2 * voxel, mesh.get());
   for (Eigen::Vector3d& vertex : mesh->vertices_) vertex = WorldPoint(scene, vertex);
   mesh->ComputeVertexNormals();
@@ -312,7 +378,6 @@ GeometryExportResult ExportMesh(const std::vector<LiftedView>& views, const Load
                                          /*write_vertex_normals=*/true, /*write_vertex_colors=*/true,
                                          /*write_triangle_uvs=*/false);
   });
-  GeometryExportResult result;
   result.path = path;
   result.vertices = mesh->vertices_.size();
   result.triangles = mesh->triangles_.size();

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -58,8 +59,17 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   for (const char* extension : {".glb"}) {
     const fs::path out = dir / (std::string("mesh") + extension);
     const CommandResult other = RunCommand(nerf + " export mesh --checkpoint " + checkpoint +
-                                           " --resolution 64 --triangles 5000 --views 20 -o " + out.string());
+                                           " --triangles 5000 --views 20 -o " + out.string());
     ASSERT_EQ(other.exit_code, 0) << other.output;
+    // The voxels as fine as the triangle budget allows.
+    std::smatch mesh_line;
+    ASSERT_TRUE(std::regex_search(other.output, mesh_line,
+                                  std::regex("Mesh: \\d+ vertices, (\\d+) triangles of the scene's box, from the "
+                                             "field's density at level [0-9.e+-]+ \\(silhouette IoU [0-9.]+\\), (\\d+) voxels across")))
+        << other.output;
+    EXPECT_LE(std::stoi(mesh_line[1]), 5000);
+    EXPECT_GT(std::stoi(mesh_line[1]), 2500);
+    EXPECT_GE(std::stoi(mesh_line[2]), 32);
     EXPECT_GT(fs::file_size(out), 10000u) << out;
   }
 
@@ -136,14 +146,14 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   const RenderedImage field = model->Render(camera, first.world_from_cam);
   // The viewer draws the mesh where it is (its own z-buffer silhouette from that camera), and the
   // mesh stands where the field is opaque. On this 100x100 scene after 300 steps (a step costs what
-  // it costs on the 800x800 lego) the field's edges are still fog that the views' depth maps do not
-  // agree on, so the mesh is about a pixel inside them (0.786 when this test was written, 0.82 after
-  // 1000 steps); the 800x800 lego's figures, against the photos' alpha and the field, are in
-  // docs/EVIDENCE.md.
+  // it costs on the 800x800 lego) the field's edges are still fog, which the level chosen by the
+  // training views' silhouettes follows (pipeline/density_surface.h); the 800x800 lego's figures,
+  // against the photos' alpha and the field, are in docs/EVIDENCE.md.
   open3d::geometry::TriangleMesh mesh_file;
   ASSERT_TRUE(open3d::io::ReadTriangleMesh((dir / "all" / "export" / "mesh.ply").string(), mesh_file));
   const MeshRaster raster = DrawMesh(mesh_file.vertices_, mesh_file.triangles_, camera, first.world_from_cam);
   int viewer_and_mesh = 0, viewer_or_mesh = 0, mesh_and_field = 0, mesh_or_field = 0;
+  int viewer_and_field = 0, viewer_or_field = 0;
   for (int y = 0; y < 400; ++y) {
     for (int x = 0; x < 400; ++x) {
       const cv::Vec3b bgr = silhouette.at<cv::Vec3b>(y, x);
@@ -154,11 +164,18 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
       viewer_or_mesh += viewer_here || mesh_here;
       mesh_and_field += mesh_here && field_here;
       mesh_or_field += mesh_here || field_here;
+      viewer_and_field += viewer_here && field_here;
+      viewer_or_field += viewer_here || field_here;
     }
   }
   ASSERT_GT(viewer_or_mesh, 1000);
   EXPECT_GE(static_cast<double>(viewer_and_mesh) / viewer_or_mesh, 0.95) << viewer_and_mesh << " / " << viewer_or_mesh;
-  EXPECT_GE(static_cast<double>(mesh_and_field) / mesh_or_field, 0.75) << mesh_and_field << " / " << mesh_or_field;
+  EXPECT_GE(static_cast<double>(mesh_and_field) / mesh_or_field, 0.9) << mesh_and_field << " / " << mesh_or_field;
+  EXPECT_GE(static_cast<double>(viewer_and_field) / viewer_or_field, 0.9)
+      << viewer_and_field << " / " << viewer_or_field;
+  std::printf("first camera, IoU: viewer-mesh %.4f, mesh-field %.4f, viewer-field %.4f\n",
+              static_cast<double>(viewer_and_mesh) / viewer_or_mesh, static_cast<double>(mesh_and_field) / mesh_or_field,
+              static_cast<double>(viewer_and_field) / viewer_or_field);
 
   // Bad input: named, with the accepted range; an existing output replaced whole.
   auto expect_refused = [&](const std::string& args, const std::string& message) {
@@ -167,7 +184,7 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
     EXPECT_NE(result.output.find(message), std::string::npos) << args << "\n" << result.output;
   };
   expect_refused("mesh --checkpoint " + checkpoint + " --resolution 10 -o " + (dir / "bad.ply").string(),
-                 "--resolution: expected voxels across the subject in [32, 2048], got 10");
+                 "--resolution: expected voxels across the subject in [32, 2048] (0: as fine as --triangles allows), got 10");
   expect_refused("mesh --checkpoint " + checkpoint + " --triangles 5 -o " + (dir / "bad.ply").string(),
                  "--triangles: expected a count in [1000, 20000000], got 5");
   expect_refused("points --checkpoint " + checkpoint + " -o " + (dir / "bad.obj").string(), "give a .ply path");

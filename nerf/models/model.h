@@ -34,6 +34,11 @@ class TrainableModel {
   // of training, `nerf eval`, `nerf render` and a run's final evaluation call it, the estimates
   // while training (a few pixels each) do not.
   virtual bool PrepareForRendering() const { return false; }
+  // The field's volume density (per unit length of the prepared scene's frame) at n points of that
+  // frame (3n floats, x y z each; a contracted space contracts them), as rendering sees it: zero
+  // where the sampler leaves space out. False for a model that cannot evaluate its field at points
+  // (the seed model: `nerf export` then meshes its rendered depth maps).
+  virtual bool VolumeDensityAt(const float* /*points*/, size_t /*n*/, float* /*density*/) const { return false; }
   // Parameters and optimiser state (config_json is the caller's).
   virtual void SaveState(Checkpoint* checkpoint) const = 0;
   virtual void LoadState(const Checkpoint& checkpoint) = 0;

@@ -78,6 +78,7 @@ class FastModel : public TrainableModel {
   // true when it baked one now. SaveState keeps a baked grid in the checkpoint (its render cache)
   // and LoadState restores it, so a trained model is baked once.
   bool PrepareForRendering() const override;
+  bool VolumeDensityAt(const float* points, size_t n, float* density) const override;
   // The grid rendering marches: the one PrepareForRendering baked, until the field next changes;
   // otherwise the training grid.
   const OccupancyGrid& RenderOccupancy() const;

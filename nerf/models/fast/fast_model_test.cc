@@ -161,3 +161,46 @@ TEST(FastLearningRateChoice, NamesEachSpacesOwnOptions) {
 
 }  // namespace
 }  // namespace nerf
+
+namespace nerf {
+namespace {
+
+// The density at points of the scene's frame is the field's at their box coordinates where the
+// occupancy grid lets rendering sample, and zero in empty cells and outside the box.
+TEST(FastModel, VolumeDensityIsTheFieldsWhereRenderingSamples) {
+  const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small"), {});
+  FastModel model(TinyFastModelConfig(), &scene);
+  for (int step = 0; step < 40; ++step) model.Step();
+  const SamplingBox& box = model.box();
+  const OccupancyGrid& grid = model.RenderOccupancy();
+  const int resolution = grid.config().resolution;
+  FastField<float> field(model.layout());
+  FastField<float>::Context ctx;
+  int occupied = 0, empty = 0;
+  for (int c = 0; c < resolution * resolution * resolution; c += 997) {
+    const int x = c / (resolution * resolution), y = c / resolution % resolution, z = c % resolution;
+    const float unit[3] = {(x + 0.5f) / resolution, (y + 0.5f) / resolution, (z + 0.5f) / resolution};
+    float point[3];
+    for (int a = 0; a < 3; ++a) point[a] = box.min[a] + unit[a] * (box.max[a] - box.min[a]);
+    float density = -1;
+    ASSERT_TRUE(model.VolumeDensityAt(point, 1, &density));
+    if (grid.OccupiedCell(x, y, z)) {
+      float raw[4];
+      field.Forward(model.params().data(), unit, nullptr, 1, &ctx, raw, FieldPass::kInference);
+      EXPECT_NEAR(density, raw[3], 1e-4f * std::max(1.0f, raw[3]));
+      ++occupied;
+    } else {
+      EXPECT_EQ(density, 0.0f);
+      ++empty;
+    }
+  }
+  EXPECT_GT(occupied, 0);
+  EXPECT_GT(empty, 0);
+  const float outside[3] = {box.max[0] + 0.1f, 0, 0};
+  float density = -1;
+  ASSERT_TRUE(model.VolumeDensityAt(outside, 1, &density));
+  EXPECT_EQ(density, 0.0f);
+}
+
+}  // namespace
+}  // namespace nerf

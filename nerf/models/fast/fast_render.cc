@@ -304,6 +304,48 @@ bool FastModel::PrepareForRendering() const {
   return true;
 }
 
+bool FastModel::VolumeDensityAt(const float* points, size_t n, float* density) const {
+  const OccupancyGrid& grid = RenderOccupancy();
+  const int resolution = grid.config().resolution;
+  const size_t chunk = 4096;
+  const int64_t n_chunks = static_cast<int64_t>((n + chunk - 1) / chunk);
+#pragma omp parallel
+  {
+    FastField<float>::Context ctx;
+    std::vector<float> raw, unit;
+    std::vector<size_t> inside;
+#pragma omp for schedule(dynamic)
+    for (int64_t c = 0; c < n_chunks; ++c) {
+      const size_t first = c * chunk, count = std::min(chunk, n - first);
+      unit.clear();
+      inside.clear();
+      for (size_t k = first; k < first + count; ++k) {
+        density[k] = 0;
+        float p[3] = {points[3 * k], points[3 * k + 1], points[3 * k + 2]}, u[3];
+        if (box_.contracted) {
+          const float x[3] = {p[0], p[1], p[2]};
+          ContractPoint()(x, p);
+        }
+        bool in_box = true;
+        int cell[3];
+        for (int a = 0; a < 3; ++a) {
+          u[a] = (p[a] - box_.min[a]) / (box_.max[a] - box_.min[a]);
+          in_box = in_box && u[a] >= 0 && u[a] < 1;
+          cell[a] = std::min(resolution - 1, static_cast<int>(u[a] * resolution));
+        }
+        if (!in_box || !grid.OccupiedCell(cell[0], cell[1], cell[2])) continue;
+        unit.insert(unit.end(), u, u + 3);
+        inside.push_back(k);
+      }
+      if (inside.empty()) continue;
+      std::vector<float> inside_density(inside.size());
+      DensitiesAt(unit.data(), inside.size(), &ctx, &raw, inside_density.data());
+      for (size_t k = 0; k < inside.size(); ++k) density[inside[k]] = inside_density[k];
+    }
+  }
+  return true;
+}
+
 const OccupancyGrid& FastModel::RenderOccupancy() const {
   std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
   return render_occupancy_ ? *render_occupancy_ : occupancy_;
