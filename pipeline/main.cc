@@ -1,5 +1,6 @@
 // `nerf`: photos in, novel-view video out. Thin over the libraries: parse, check, call, exit code.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -226,6 +227,9 @@ CLI::App* AddExportCommand(CLI::App* app, nerf::ExportArgs* exported) {
 
 int main(int argc, char** argv) {
   nerf::ReexecWithHugePageMalloc(argv);  // same process (exec keeps it), a few ms
+  // Past a file size limit (ulimit -f) a write then fails with EFBIG, which the writers report
+  // naming the file, instead of the signal killing the process halfway through it.
+  std::signal(SIGXFSZ, SIG_IGN);
   const auto process_start = nerf::Clock::now();
   CLI::App app{"nerf: a CPU NeRF. Photos in, novel-view video out."};
   app.require_subcommand(1);

@@ -11,6 +11,7 @@
 #include "pipeline/session.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/folder_lock.h"
 
 namespace nerf {
 namespace fs = std::filesystem;
@@ -24,6 +25,7 @@ double DefaultRunMinutes(SceneKind kind) {
 
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   EnsureWritableFolder(args.out_dir);
+  const FolderLock lock(args.out_dir, "nerf run");
   const std::string scene_dir = (fs::path(args.out_dir) / "scene").string();
   const std::string train_dir = (fs::path(args.out_dir) / "train").string();
 

@@ -61,13 +61,49 @@ std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& 
   return meta.dump(2);
 }
 
+namespace {
+
+// FNV-1a over the training views' names, intrinsics and poses in the prepared frame (to 1e-6): the
+// same for the same scene whatever its held-out views, different for other photos, other cameras
+// or another frame.
+std::string TrainingCamerasDigest(const PreparedScene& p) {
+  uint64_t hash = 1469598103934665603ull;
+  auto add = [&hash](const std::string& text) {
+    for (unsigned char c : text) hash = (hash ^ c) * 1099511628211ull;
+  };
+  for (int v : p.ViewsInSplit(Split::kTrain)) {
+    const PreparedView& view = p.views[v];
+    add(StrCat(view.name, " ", view.camera.width, "x", view.camera.height));
+    char number[32];
+    for (double x : {view.camera.fx, view.camera.fy, view.camera.cx, view.camera.cy}) {
+      std::snprintf(number, sizeof(number), " %.6g", x);
+      add(number);
+    }
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        std::snprintf(number, sizeof(number), " %.6f", view.world_from_cam(r, c));
+        add(number);
+      }
+    }
+  }
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+}  // namespace
+
+// What identifies a scene is its training views; the held-out ones may differ (a Blender scene's
+// test split with more views). Checkpoints from before "training_cameras" held "views", the count
+// of all views, which is no longer compared.
 json SceneSignature(const LoadedScene& loaded) {
   const PreparedScene& p = loaded.prepared;
   return {{"kind", SceneKindName(p.kind)},
           {"format", loaded.format == SceneFormat::kLlff ? "llff" : "blender"},
           {"width", p.views.front().camera.width},
           {"height", p.views.front().camera.height},
-          {"views", p.views.size()}};
+          {"training_views", p.ViewsInSplit(Split::kTrain).size()},
+          {"training_cameras", TrainingCamerasDigest(p)}};
 }
 
 void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string& checkpoint_path,

@@ -17,6 +17,7 @@
 #include "pipeline/session.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/folder_lock.h"
 
 namespace nerf {
 namespace fs = std::filesystem;
@@ -340,6 +341,7 @@ class TrainingRun {
     LoadedScene loaded = LoadSceneForTraining(args_.data_dir, config_, /*load_images=*/true);
     // The output folder is made only once the inputs have loaded: a failed start leaves nothing.
     EnsureWritableFolder(args_.out_dir);
+    lock_ = std::make_unique<FolderLock>(args_.out_dir, "nerf train");
     ReportSetup(loaded, config_, args_.out_dir);
     // config.json always describes the newest checkpoint in the folder: a new run writes it now (its
     // checkpoints follow), a resumed one with its first checkpoint.
@@ -412,6 +414,7 @@ class TrainingRun {
   Checkpoint resumed_;
   const PipelineConfig config_;
   std::string config_text_;
+  std::unique_ptr<FolderLock> lock_;  // taken by Load, before anything is written; before loaded_
   LoadedScene loaded_;
   std::unique_ptr<TrainableModel> model_;
   const double load_seconds_;

@@ -8,5 +8,5 @@ target_link_libraries(nerf_sfm PUBLIC nerf_datasets Eigen3::Eigen opencv_core
 nerf_add_test(sfm_test SOURCES colmap_model_test.cc undistortion_test.cc isolated_cameras_test.cc
               LIBS nerf_sfm opencv_imgproc)
 nerf_add_test(sfm_synthetic_test SOURCES pose_pipeline_test.cc video_and_matcher_test.cc
-              LIBS nerf_sfm nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs)
+              LIBS nerf_sfm nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs OpenImageIO::OpenImageIO)
 nerf_add_test(sfm_fern_test SOURCES fern_accuracy_test.cc LIBS nerf_sfm LABELS slow)

@@ -46,6 +46,12 @@ std::vector<fs::path> ListPhotos(const std::string& images_dir, PosePipelineRepo
   std::vector<fs::path> photos;
   for (const auto& entry : fs::directory_iterator(images_dir)) {
     if (!entry.is_regular_file()) continue;
+    // macOS leaves "._NAME" files (its resource forks) beside copied photos, with the photo's
+    // extension and no image in them; other hidden files are no photos either.
+    if (entry.path().filename().string().rfind('.', 0) == 0) {
+      Warn(report, StrCat("skipping ", entry.path().string(), " (a hidden file)"));
+      continue;
+    }
     if (HasImageExtension(entry.path().string())) {
       photos.push_back(entry.path());
     } else {

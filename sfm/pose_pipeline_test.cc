@@ -2,6 +2,7 @@
 // poses recovered by COLMAP, compared after a similarity alignment. Plus the failures it must name.
 #include "sfm/pose_pipeline.h"
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -45,10 +46,16 @@ TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
                RenderPlanes(truth[k], width, height, focal));
   }
   std::ofstream(dir / "photos" / "notes.txt") << "not an image";
+  // What macOS leaves beside a copied photo: its resource fork, named like the photo.
+  std::ofstream(dir / "photos" / "._view_00.png") << "Mac OS X        \x00\x05\x16\x07";
   PosePipelineOptions options;
   const PosePipelineReport report = RecoverPoses((dir / "photos").string(), (dir / "scene").string(), options);
   EXPECT_EQ(report.n_registered, truth.size());
-  ASSERT_EQ(report.warnings.size(), 1u);  // the .txt file
+  ASSERT_EQ(report.warnings.size(), 2u);  // the .txt file and the hidden one
+  const std::string hidden = "._view_00.png (a hidden file)";
+  EXPECT_TRUE(report.warnings[0].find(hidden) != std::string::npos ||
+              report.warnings[1].find(hidden) != std::string::npos)
+      << report.warnings[0] << "\n" << report.warnings[1];
   EXPECT_LT(report.mean_reprojection_error, 1.0);
 
   const LlffPosesBounds recovered = ReadLlffPosesBounds((dir / "scene" / "poses_bounds.npy").string());
@@ -69,6 +76,55 @@ TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
   // The scene loads; a rerun with the same photos reuses COLMAP's model.
   EXPECT_EQ(LoadLlffScene((dir / "scene").string()).views.size(), truth.size());
   EXPECT_TRUE(RecoverPoses((dir / "photos").string(), (dir / "scene").string(), options).reused);
+}
+
+// Phone photos stored sideways (EXIF orientation 6: the stored rows are the picture's columns,
+// right to left) mixed with upright ones: one model, every camera recovered, upright images.
+TEST(PosePipeline, SidewaysPhotosWithExifOrientationJoinTheUprightOnes) {
+  const fs::path dir = MakeTestTempDir();
+  const std::vector<Eigen::Matrix4d> truth = SyntheticCameras();
+  const int width = 480, height = 360;
+  const double focal = 420;
+  fs::create_directories(dir / "photos");
+  for (size_t k = 0; k < truth.size(); ++k) {
+    const Image picture = RenderPlanes(truth[k], width, height, focal);
+    const std::string path = (dir / "photos" / StrCat("view_", k < 10 ? "0" : "", k, ".jpg")).string();
+    const bool sideways = k % 2 == 1;
+    const int stored_width = sideways ? height : width, stored_height = sideways ? width : height;
+    std::vector<uint8_t> pixels(static_cast<size_t>(stored_width) * stored_height * 3);
+    for (int r = 0; r < stored_height; ++r) {
+      for (int c = 0; c < stored_width; ++c) {
+        const int x = sideways ? width - 1 - r : c, y = sideways ? c : r;
+        for (int ch = 0; ch < 3; ++ch) {
+          pixels[(static_cast<size_t>(r) * stored_width + c) * 3 + ch] =
+              static_cast<uint8_t>(std::clamp(picture.at(x, y, ch), 0.0f, 1.0f) * 255 + 0.5f);
+        }
+      }
+    }
+    OIIO::ImageSpec spec(stored_width, stored_height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("Orientation", sideways ? 6 : 1);
+    spec.attribute("CompressionQuality", 95);
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) && out->close());
+  }
+  const PosePipelineReport report = RecoverPoses((dir / "photos").string(), (dir / "scene").string(), {});
+  EXPECT_EQ(report.n_registered, truth.size());
+  const LlffPosesBounds recovered = ReadLlffPosesBounds((dir / "scene" / "poses_bounds.npy").string());
+  ASSERT_EQ(recovered.poses.size(), truth.size());
+  std::vector<Eigen::Matrix4d> estimate;
+  for (const Matrix35d& pose : recovered.poses) {
+    estimate.push_back(WorldFromCamFromLlff(pose));
+    EXPECT_EQ(pose(0, 4), height);  // upright: 360 rows of 480
+    EXPECT_EQ(pose(1, 4), width);
+  }
+  const PoseErrors errors = ComparePoses(estimate, truth);
+  EXPECT_LT(errors.mean_relative_rotation_deg, 0.5);
+  EXPECT_LT(errors.mean_centre_error, 0.02);
+  const Scene scene = LoadLlffScene((dir / "scene").string());
+  for (const View& view : scene.views) {
+    EXPECT_EQ(view.camera.width, width) << view.name;
+    EXPECT_EQ(view.camera.height, height) << view.name;
+  }
 }
 
 TEST(PosePipeline, NamesBadInput) {

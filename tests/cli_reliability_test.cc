@@ -17,6 +17,7 @@
 #include "nerf/core/checkpoint.h"
 #include "tests/cli_helpers.h"
 #include "util/atomic_file.h"
+#include "util/folder_lock.h"
 #include "util/test_util.h"
 
 namespace nerf {
@@ -30,12 +31,12 @@ CommandResult Nerf(const std::string& args) { return RunCommand(NerfBinary() + "
 
 // lego_small with 3 training and 2 held-out views: a few training steps leave the occupancy grid
 // full, so each evaluated view costs hundreds of samples per ray; two views keep that cheap.
-fs::path TinyLegoScene(const fs::path& dir) {
-  const fs::path scene = dir / "tiny_lego";
+fs::path TinyLegoScene(const fs::path& dir, int test_views = 2, const std::string& name = "tiny_lego") {
+  const fs::path scene = dir / name;
   fs::create_directories(scene);
   for (const std::string split : {"train", "test"}) {
     nlohmann::json root = nlohmann::json::parse(ReadFileToString(kLego + "/transforms_" + split + ".json"));
-    root["frames"].erase(root["frames"].begin() + (split == "train" ? 3 : 2), root["frames"].end());
+    root["frames"].erase(root["frames"].begin() + (split == "train" ? 3 : test_views), root["frames"].end());
     std::ofstream(scene / ("transforms_" + split + ".json")) << root.dump();
     fs::create_directory_symlink(fs::absolute(kLego + "/" + split), scene / split);
   }
@@ -90,6 +91,20 @@ TEST(CliReliability, CheckpointOfAnotherSceneIsRefusedUnlessAllowed) {
   ExpectRefused(Nerf("eval --checkpoint " + checkpoint + " --data " + kLego), "was trained on another scene");
   const CommandResult same = Nerf("eval --checkpoint " + checkpoint + " --data " + lego.string());
   EXPECT_EQ(same.exit_code, 0) << same.output;
+  // The same training views with another test split: the same scene (issue 60, case 9).
+  const fs::path more_tests = TinyLegoScene(dir, 3, "tiny_lego_more_tests");
+  const CommandResult more = Nerf("eval --checkpoint " + checkpoint + " --data " + more_tests.string() + " --json");
+  ASSERT_EQ(more.exit_code, 0) << more.output;
+  EXPECT_EQ(nlohmann::json::parse(more.output.substr(more.output.find('{')))["views"].size(), 3u);
+  // One training photo swapped for another: another scene.
+  const fs::path swapped = TinyLegoScene(dir, 2, "tiny_lego_swapped");
+  {
+    nlohmann::json root = nlohmann::json::parse(ReadFileToString((swapped / "transforms_train.json").string()));
+    nlohmann::json all = nlohmann::json::parse(ReadFileToString(kLego + "/transforms_train.json"));
+    root["frames"][1] = all["frames"][5];
+    std::ofstream(swapped / "transforms_train.json") << root.dump();
+  }
+  ExpectRefused(Nerf("eval --checkpoint " + checkpoint + " --data " + swapped.string()), "training_cameras: trained on");
   const CommandResult allowed = Nerf("eval --checkpoint " + checkpoint + " --data " + other + " --allow-other-scene");
   EXPECT_EQ(allowed.exit_code, 0) << allowed.output;
 }
@@ -230,6 +245,100 @@ TEST(CliReliability, AdamEpsilonZeroIsRefused) {
   ExpectRefused(Nerf("train --data " + kLego + " -o " + (dir / "out").string() + " --config " +
                      (dir / "config.json").string()),
                 "fast.adam_epsilon: 0 is out of range");
+}
+
+}  // namespace
+}  // namespace nerf
+
+namespace nerf {
+namespace {
+
+// A second writer into a folder that another process holds is refused before it writes anything;
+// once the holder is gone the folder is free again.
+TEST(CliReliability, SecondWriterIntoAFolderIsRefused) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path scene = TinyLegoScene(dir);
+  const fs::path out = dir / "out";
+  fs::create_directories(out);
+  {
+    const FolderLock holder(out.string(), "nerf train");  // this process stands for the first run
+    ExpectRefused(Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2"),
+                  out.string() + ": another process is writing into this folder (nerf train, pid ");
+    EXPECT_FALSE(fs::exists(out / "config.json"));
+    ExpectRefused(Nerf("run " + scene.string() + " -o " + out.string()), "another process is writing into this folder");
+  }
+  const CommandResult again = Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2");
+  EXPECT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_TRUE(fs::exists(out / "final.ckpt"));
+}
+
+}  // namespace
+}  // namespace nerf
+
+namespace nerf {
+namespace {
+
+// A disk that fills while a checkpoint is written (a file size limit stands for it): the error
+// names the checkpoint, the exit is non-zero, no partial file is left and the checkpoints from
+// before still load.
+TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path scene = TinyLegoScene(dir);
+  const fs::path out = dir / "out";
+  const CommandResult first = Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2");
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const auto size_before = fs::file_size(out / "last.ckpt");
+  const std::string bytes_before = ReadFileToString((out / "last.ckpt").string());
+  // 20 MB: far below a checkpoint of this model.
+  const CommandResult limited = RunCommand("bash -c 'ulimit -f 20000; exec " + NerfBinary() + " train --data " +
+                                           scene.string() + " -o " + out.string() + " --resume --steps 4'");
+  EXPECT_NE(limited.exit_code, 0) << limited.output;
+  EXPECT_NE(limited.output.find(".ckpt: write failed (File too large); the file as it was before is kept"),
+            std::string::npos)
+      << limited.output;
+  EXPECT_EQ(fs::file_size(out / "last.ckpt"), size_before);
+  EXPECT_EQ(ReadFileToString((out / "last.ckpt").string()), bytes_before);
+  for (const auto& entry : fs::directory_iterator(out)) {
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+  }
+  // The resumed run set the first run's final checkpoint aside under its step, as it does.
+  EXPECT_TRUE(fs::exists(out / "final_step2.ckpt"));
+  const CommandResult eval = Nerf("eval --checkpoint " + (out / "last.ckpt").string() + " --json");
+  EXPECT_EQ(eval.exit_code, 0) << eval.output;
+  // With room again, resuming finishes.
+  const CommandResult again =
+      Nerf("train --data " + scene.string() + " -o " + out.string() + " --resume --steps 4");
+  EXPECT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_TRUE(fs::exists(out / "final.ckpt"));
+}
+
+}  // namespace
+}  // namespace nerf
+
+namespace nerf {
+namespace {
+
+// Paths with spaces, quotes and non-ASCII letters, from the scene through training, evaluation,
+// the video (ffmpeg is given them too) and the export.
+TEST(CliReliability, PathsWithSpacesAndAccentsGoEndToEnd) {
+  const fs::path dir = MakeTestTempDir() / "a folder ü é 写真";
+  fs::create_directories(dir);
+  const fs::path scene = TinyLegoScene(dir, 2, "lego scène 'one'");
+  const fs::path out = dir / "out dir ß";
+  auto quoted = [](const fs::path& p) { return "\"" + p.string() + "\""; };
+  const CommandResult train = Nerf("train --data " + quoted(scene) + " -o " + quoted(out) + " --steps 3");
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  const CommandResult eval = Nerf("eval --checkpoint " + quoted(out / "final.ckpt"));
+  EXPECT_EQ(eval.exit_code, 0) << eval.output;
+  const CommandResult render = Nerf("render --checkpoint " + quoted(out / "final.ckpt") + " --path circle --frames 3 -o " +
+                                    quoted(dir / "vidéo 1"));
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  EXPECT_GT(fs::file_size(dir / "vidéo 1" / "video_rgb.mp4"), 1000u);
+  EXPECT_TRUE(fs::exists(dir / "vidéo 1" / "video_disparity.mp4"));
+  const CommandResult cameras =
+      Nerf("export cameras --checkpoint " + quoted(out / "final.ckpt") + " -o " + quoted(dir / "caméras"));
+  EXPECT_EQ(cameras.exit_code, 0) << cameras.output;
+  EXPECT_TRUE(fs::exists(dir / "caméras" / "transforms.json"));
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -50,9 +52,13 @@ void WriteStringAtomically(const std::string& path, const std::string& contents)
   WriteFileAtomically(path, [&](const std::string& temp_path) {
     std::ofstream out(temp_path, std::ios::binary);
     if (!out) throw InputError(StrCat(path, ": cannot open for writing"));
+    errno = 0;
     out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
     out.close();
-    if (!out) throw InputError(StrCat(path, ": write failed (disk full?)"));
+    if (!out) {
+      throw InputError(StrCat(path, ": write failed (", errno != 0 ? std::strerror(errno) : "disk full?",
+                              "); the file as it was before is kept"));
+    }
   });
 }
 
