@@ -100,3 +100,40 @@ TEST(Image, MissingAndCorruptFilesAreNamed) {
 
 }  // namespace
 }  // namespace nerf
+
+namespace nerf {
+namespace {
+
+// What phones and editors leave in a photo folder besides 8-bit RGB: greyscale, greyscale with
+// alpha and 16-bit files are read as RGB with the same light.
+TEST(Image, GreyscaleAndSixteenBitPhotosReadAsRgb) {
+  const std::string dir = MakeTestTempDir().string();
+  auto write = [&](const std::string& name, int channels, OIIO::TypeDesc type, const void* pixels) {
+    OIIO::ImageSpec spec(2, 1, channels, type);
+    if (channels == 2) spec.alpha_channel = 1;
+    auto out = OIIO::ImageOutput::create(dir + "/" + name);
+    ASSERT_TRUE(out && out->open(dir + "/" + name, spec) && out->write_image(type, pixels) && out->close());
+  };
+  const uint8_t grey[2] = {0, 255};
+  write("grey.png", 1, OIIO::TypeDesc::UINT8, grey);
+  const uint16_t grey16[2] = {65535, 32768};
+  write("grey16.png", 1, OIIO::TypeDesc::UINT16, grey16);
+  const uint8_t grey_alpha[4] = {51, 255, 204, 255};
+  write("grey_alpha.png", 2, OIIO::TypeDesc::UINT8, grey_alpha);
+  const Image a = ReadImage(dir + "/grey.png");
+  ASSERT_EQ(a.channels, 3);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(a.at(0, 0, c), 0.0f);
+    EXPECT_EQ(a.at(1, 0, c), 1.0f);
+  }
+  const Image b = ReadImage(dir + "/grey16.png");
+  ASSERT_EQ(b.channels, 3);
+  EXPECT_NEAR(b.at(1, 0, 2), 32768.0 / 65535.0, 1e-6);
+  const Image c = ReadImage(dir + "/grey_alpha.png");
+  ASSERT_EQ(c.channels, 3);
+  EXPECT_NEAR(c.at(0, 0, 1), 0.2, 1e-6);
+  EXPECT_NEAR(c.at(1, 0, 0), 0.8, 1e-6);
+}
+
+}  // namespace
+}  // namespace nerf

@@ -6,6 +6,7 @@
 
 #include "datasets/camera_conventions.h"
 #include "datasets/llff_loader.h"
+#include "nerf/models/stub_model.h"
 #include "util/test_util.h"
 
 namespace nerf {
@@ -13,17 +14,9 @@ namespace {
 namespace fs = std::filesystem;
 
 // A model whose refined cameras are the scene's own poses, each turned by `degrees` about z.
-class FixedCamerasModel : public TrainableModel {
+class FixedCamerasModel : public StubModel {
  public:
   FixedCamerasModel(const PreparedScene& scene, double degrees) : scene_(scene), degrees_(degrees) {}
-  StepStats Step() override { return {}; }
-  int64_t step() const override { return 0; }
-  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d&) const override {
-    return RenderedImage(camera.width, camera.height);
-  }
-  void SaveState(Checkpoint*) const override {}
-  void LoadState(const Checkpoint&) override {}
-  std::string Describe() const override { return "fixed cameras"; }
   bool RefinedCameras(std::vector<Eigen::Matrix4d>* poses, double* focal_scale) const override {
     poses->clear();
     for (const PreparedView& view : scene_.views) {

@@ -5,22 +5,16 @@
 #include <cmath>
 #include <functional>
 
+#include "nerf/models/stub_model.h"
+
 namespace nerf {
 namespace {
 
 // A model whose field is a given density function of the prepared frame.
-class DensityFunctionModel : public TrainableModel {
+class DensityFunctionModel : public StubModel {
  public:
   explicit DensityFunctionModel(std::function<double(const Eigen::Vector3d&)> density, bool gives_densities = true)
       : density_(std::move(density)), gives_densities_(gives_densities) {}
-  StepStats Step() override { return {}; }
-  int64_t step() const override { return 0; }
-  RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d&) const override {
-    return RenderedImage(camera.width, camera.height);
-  }
-  void SaveState(Checkpoint*) const override {}
-  void LoadState(const Checkpoint&) override {}
-  std::string Describe() const override { return "density function"; }
   bool VolumeDensityAt(const float* points, size_t n, float* density) const override {
     if (!gives_densities_) return false;
     for (size_t k = 0; k < n; ++k) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -74,17 +75,25 @@ std::vector<fs::path> VideoFrames(const std::string& video, const fs::path& scen
   return std::vector<fs::path>(frames.paths.begin(), frames.paths.end());
 }
 
-// All photos must have one size (one camera); returns it.
-ImageSize CheckPhotoSizes(const std::vector<fs::path>& photos) {
+// All photos must have one size (one camera); returns it. Otherwise the refusal names each size's
+// group, its count and its first photos, so that the user can keep one group.
+ImageSize CheckPhotoSizes(const std::string& images_dir, const std::vector<fs::path>& photos) {
+  std::map<std::pair<int, int>, std::vector<std::string>> groups;
   ImageSize first;
   for (size_t i = 0; i < photos.size(); ++i) {
     const ImageSize size = ReadImageSize(photos[i].string());  // throws naming an unreadable file
     if (i == 0) first = size;
-    CheckInput(size.width == first.width && size.height == first.height, photos[i].string(), "is ", size.width,
-               "x", size.height, " but ", photos[0].string(), " is ", first.width, "x", first.height,
-               " (mixed resolutions: use photos from one camera setting)");
+    groups[{size.width, size.height}].push_back(photos[i].filename().string());
   }
-  return first;
+  if (groups.size() == 1) return first;
+  std::string listing;
+  for (const auto& [size, names] : groups) {
+    listing += StrCat(listing.empty() ? "" : "; ", names.size(), names.size() == 1 ? " photo is " : " photos are ",
+                      size.first, "x", size.second, " (", names[0], names.size() > 1 ? ", " + names[1] : "",
+                      names.size() > 2 ? ", ..." : "", ")");
+  }
+  throw InputError(StrCat(images_dir, ": mixed resolutions, from more than one camera or setting: ", listing,
+                          ". Keep the photos of one size in the folder"));
 }
 
 // The photos as COLMAP reads them, in WORK/input_images: hard links, or upright copies of photos
@@ -307,7 +316,7 @@ PosePipelineReport RecoverPoses(const std::string& input, const std::string& sce
              "is the output's own images folder; choose another output folder");
   const std::vector<fs::path> photos =
       report.from_video ? VideoFrames(input, scene, options.video, &report) : ListPhotos(input, &report);
-  CheckPhotoSizes(photos);
+  CheckPhotoSizes(input, photos);
   report.n_images = photos.size();
 
   std::vector<std::string> photo_paths(photos.begin(), photos.end());

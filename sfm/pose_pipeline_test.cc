@@ -139,8 +139,10 @@ TEST(PosePipeline, NamesBadInput) {
   WriteImage((dir / "few" / "a.png").string(), Image(8, 8, 3));
   EXPECT_INPUT_ERROR(RecoverPoses((dir / "few").string(), (dir / "out").string(), {}), "at least 3");
   fs::create_directories(dir / "mixed");
-  for (int k = 0; k < 3; ++k) WriteImage((dir / "mixed" / StrCat(k, ".png")).string(), Image(8 + k, 8, 3));
-  EXPECT_INPUT_ERROR(RecoverPoses((dir / "mixed").string(), (dir / "out").string(), {}), "mixed resolutions");
+  for (int k = 0; k < 4; ++k) WriteImage((dir / "mixed" / StrCat(k, ".png")).string(), Image(k == 2 ? 9 : 8, 8, 3));
+  EXPECT_INPUT_ERROR(RecoverPoses((dir / "mixed").string(), (dir / "out").string(), {}),
+                     "mixed resolutions, from more than one camera or setting: 3 photos are 8x8 (0.png, 1.png, ...); "
+                     "1 photo is 9x8 (2.png). Keep the photos of one size in the folder");
   fs::create_directories(dir / "broken");
   for (int k = 0; k < 3; ++k) WriteImage((dir / "broken" / StrCat(k, ".png")).string(), Image(8, 8, 3));
   std::ofstream(dir / "broken" / "3.jpg") << "garbage";

@@ -60,6 +60,11 @@ fs::path TinyLlffScene(const fs::path& dir, const std::vector<std::string>& name
   return scene;
 }
 
+// `nerf train` of `scene` into `out` for a few steps.
+CommandResult TrainSteps(const fs::path& scene, const fs::path& out, int steps, const std::string& more = "") {
+  return Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps " + std::to_string(steps) + more);
+}
+
 void ExpectRefused(const CommandResult& r, const std::string& text) {
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find(text), std::string::npos) << "expected '" << text << "' in:\n" << r.output;
@@ -247,12 +252,6 @@ TEST(CliReliability, AdamEpsilonZeroIsRefused) {
                 "fast.adam_epsilon: 0 is out of range");
 }
 
-}  // namespace
-}  // namespace nerf
-
-namespace nerf {
-namespace {
-
 // A second writer into a folder that another process holds is refused before it writes anything;
 // once the holder is gone the folder is free again.
 TEST(CliReliability, SecondWriterIntoAFolderIsRefused) {
@@ -262,21 +261,15 @@ TEST(CliReliability, SecondWriterIntoAFolderIsRefused) {
   fs::create_directories(out);
   {
     const FolderLock holder(out.string(), "nerf train");  // this process stands for the first run
-    ExpectRefused(Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2"),
+    ExpectRefused(TrainSteps(scene, out, 2),
                   out.string() + ": another process is writing into this folder (nerf train, pid ");
     EXPECT_FALSE(fs::exists(out / "config.json"));
     ExpectRefused(Nerf("run " + scene.string() + " -o " + out.string()), "another process is writing into this folder");
   }
-  const CommandResult again = Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2");
+  const CommandResult again = TrainSteps(scene, out, 2);
   EXPECT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(fs::exists(out / "final.ckpt"));
 }
-
-}  // namespace
-}  // namespace nerf
-
-namespace nerf {
-namespace {
 
 // A disk that fills while a checkpoint is written (a file size limit stands for it): the error
 // names the checkpoint, the exit is non-zero, no partial file is left and the checkpoints from
@@ -285,7 +278,7 @@ TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
   const fs::path dir = MakeTestTempDir();
   const fs::path scene = TinyLegoScene(dir);
   const fs::path out = dir / "out";
-  const CommandResult first = Nerf("train --data " + scene.string() + " -o " + out.string() + " --steps 2");
+  const CommandResult first = TrainSteps(scene, out, 2);
   ASSERT_EQ(first.exit_code, 0) << first.output;
   const auto size_before = fs::file_size(out / "last.ckpt");
   const std::string bytes_before = ReadFileToString((out / "last.ckpt").string());
@@ -306,17 +299,10 @@ TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
   const CommandResult eval = Nerf("eval --checkpoint " + (out / "last.ckpt").string() + " --json");
   EXPECT_EQ(eval.exit_code, 0) << eval.output;
   // With room again, resuming finishes.
-  const CommandResult again =
-      Nerf("train --data " + scene.string() + " -o " + out.string() + " --resume --steps 4");
+  const CommandResult again = TrainSteps(scene, out, 4, " --resume");
   EXPECT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(fs::exists(out / "final.ckpt"));
 }
-
-}  // namespace
-}  // namespace nerf
-
-namespace nerf {
-namespace {
 
 // Paths with spaces, quotes and non-ASCII letters, from the scene through training, evaluation,
 // the video (ffmpeg is given them too) and the export.
