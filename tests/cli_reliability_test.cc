@@ -272,8 +272,8 @@ TEST(CliReliability, SecondWriterIntoAFolderIsRefused) {
 }
 
 // A disk that fills while a checkpoint is written (a file size limit stands for it): the error
-// names the checkpoint, the exit is non-zero, no partial file is left and the checkpoints from
-// before still load.
+// names the checkpoint, the exit is non-zero, no partial file is left, the checkpoint from before
+// is byte for byte what it was, and resuming once there is room finishes.
 TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
   const fs::path dir = MakeTestTempDir();
   const fs::path scene = TinyLegoScene(dir);
@@ -296,8 +296,6 @@ TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
   }
   // The resumed run set the first run's final checkpoint aside under its step, as it does.
   EXPECT_TRUE(fs::exists(out / "final_step2.ckpt"));
-  const CommandResult eval = Nerf("eval --checkpoint " + (out / "last.ckpt").string() + " --json");
-  EXPECT_EQ(eval.exit_code, 0) << eval.output;
   // With room again, resuming finishes.
   const CommandResult again = TrainSteps(scene, out, 4, " --resume");
   EXPECT_EQ(again.exit_code, 0) << again.output;
