@@ -72,6 +72,11 @@ std::vector<fs::path> VideoFrames(const std::string& video, const fs::path& scen
   std::fprintf(stderr, "[poses] kept %zu of %d frames (the sharpest of each window) in %.1f s\n", frames.paths.size(),
                frames.decoded_frames, frames.seconds);
   report->stages.push_back({"video_frames", frames.seconds});
+  // Containers estimate their count for some formats; far fewer frames means the file was cut.
+  if (frames.decoded_frames < 0.9 * frames.listed_frames) {
+    Warn(report, StrCat(video, ": the video ends after ", frames.decoded_frames, " of the ", frames.listed_frames,
+                        " frames its container lists (cut short or damaged?); going on with those"));
+  }
   return std::vector<fs::path>(frames.paths.begin(), frames.paths.end());
 }
 

@@ -16,6 +16,7 @@
 #include "sfm/pose_pipeline.h"
 #include "sfm/synthetic_scene_test_util.h"
 #include "sfm/video_frames.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/test_util.h"
 
@@ -121,6 +122,28 @@ TEST(VideoFrames, NamesUnreadableAndTooShortVideos) {
   MakeVideo(dir / "few", dir / "short.mp4");
   EXPECT_INPUT_ERROR(ExtractVideoFrames((dir / "short.mp4").string(), (dir / "out").string(), {}),
                      "short.mp4: has 5 frame(s); a video needs at least 10");
+  // Sound and no picture.
+  const std::string audio = "ffmpeg -v error -y -f lavfi -i sine=frequency=440:duration=2 " + (dir / "audio.mp4").string();
+  ASSERT_EQ(std::system(audio.c_str()), 0) << audio;
+  EXPECT_INPUT_ERROR(ExtractVideoFrames((dir / "audio.mp4").string(), (dir / "out").string(), {}),
+                     "audio.mp4: cannot open video");
+  // Cut in half: with the index at the end (ffmpeg's default) nothing can be opened; with it at the
+  // front, the frames before the cut are decoded and the count listed says that more were meant.
+  WriteSweep(dir / "long", 40, 160, 120);
+  MakeVideo(dir / "long", dir / "long.mp4");
+  const std::string front = "ffmpeg -v error -y -i " + (dir / "long.mp4").string() +
+                            " -c copy -movflags +faststart " + (dir / "front.mp4").string();
+  ASSERT_EQ(std::system(front.c_str()), 0) << front;
+  for (const char* name : {"long", "front"}) {
+    const std::string whole = ReadFileToString((dir / (std::string(name) + ".mp4")).string());
+    std::ofstream(dir / (std::string(name) + "_cut.mp4"), std::ios::binary) << whole.substr(0, whole.size() * 6 / 10);
+  }
+  EXPECT_INPUT_ERROR(ExtractVideoFrames((dir / "long_cut.mp4").string(), (dir / "out").string(), {}),
+                     "long_cut.mp4: cannot open video");
+  const ExtractedFrames cut = ExtractVideoFrames((dir / "front_cut.mp4").string(), (dir / "out").string(), {});
+  EXPECT_EQ(cut.listed_frames, 40);
+  EXPECT_GE(cut.decoded_frames, 10);
+  EXPECT_LT(cut.decoded_frames, 36);
 }
 
 TEST(PosePipeline, PosesFromAVideo) {

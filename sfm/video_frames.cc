@@ -59,6 +59,7 @@ ExtractedFrames ExtractVideoFrames(const std::string& video_path, const std::str
   // The container's frame count is an estimate for some formats; the windows follow it, and a
   // shorter stream just ends the last window early.
   const double reported = capture.get(cv::CAP_PROP_FRAME_COUNT);
+  result.listed_frames = static_cast<int>(reported);
   CheckInput(reported >= options.min_frames, video_path, "has ", static_cast<long long>(reported),
              " frame(s); a video needs at least ", options.min_frames, " (a few seconds around the subject)");
   const int windows = std::min<int>(options.target_frames, static_cast<int>(reported));

@@ -20,6 +20,7 @@ struct VideoFrameOptions {
 struct ExtractedFrames {
   std::vector<std::string> paths;  // in capture order; file names sort in the same order
   int decoded_frames = 0;
+  int listed_frames = 0;  // the container's frame count; more than decoded for a cut-short file
   double fps = 0;
   double seconds = 0;  // spent extracting
 };
