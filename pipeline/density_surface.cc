@@ -68,6 +68,119 @@ bool LogDensities(const TrainableModel& model, const std::vector<float>& points,
   return true;
 }
 
+// The coarse pass: the fine voxels with even indices, evaluated a slab of x at a time.
+struct CoarseGrid {
+  Eigen::Vector3i n;
+  std::vector<float> log_density;
+  float at(int i, int j, int k) const { return log_density[(static_cast<size_t>(i) * n.y() + j) * n.z() + k]; }
+};
+
+bool CoarseLogDensities(const TrainableModel& model, const VoxelLattice& lattice, CoarseGrid* coarse) {
+  coarse->n = (lattice.n.array() + 1) / 2;
+  const Eigen::Vector3i& n = coarse->n;
+  coarse->log_density.resize(static_cast<size_t>(n.x()) * n.y() * n.z());
+  std::vector<float> points, values;
+  for (int x = 0; x < n.x(); x += 8) {
+    const int x_end = std::min(n.x(), x + 8);
+    points.clear();
+    for (int i = x; i < x_end; ++i) {
+      for (int j = 0; j < n.y(); ++j) {
+        for (int k = 0; k < n.z(); ++k) lattice.AppendCentre(2 * i, 2 * j, 2 * k, &points);
+      }
+    }
+    if (!LogDensities(model, points, &values)) return false;
+    std::copy(values.begin(), values.end(), coarse->log_density.begin() + static_cast<size_t>(x) * n.y() * n.z());
+  }
+  return true;
+}
+
+// The units around every coarse cell that the level crosses: the cell spans fine voxels
+// 2i .. 2i + 2, and two more each way are taken, so that every crossed cube has its 8 corners.
+std::vector<Eigen::Vector3i> UnitsNearTheLevel(const VoxelLattice& lattice, const CoarseGrid& coarse, float log_level) {
+  const Eigen::Vector3i units = (lattice.n.array() + kUnit - 1) / kUnit;
+  auto unit_index = [&](int ux, int uy, int uz) { return (static_cast<size_t>(ux) * units.y() + uy) * units.z() + uz; };
+  std::vector<char> active(static_cast<size_t>(units.x()) * units.y() * units.z(), 0);
+  for (int i = 0; i + 1 < coarse.n.x(); ++i) {
+    for (int j = 0; j + 1 < coarse.n.y(); ++j) {
+      for (int k = 0; k + 1 < coarse.n.z(); ++k) {
+        float lo = coarse.at(i, j, k), hi = lo;
+        for (int c = 1; c < 8; ++c) {
+          const float v = coarse.at(i + (c & 1), j + (c >> 1 & 1), k + (c >> 2 & 1));
+          lo = std::min(lo, v);
+          hi = std::max(hi, v);
+        }
+        if (!(lo < log_level && hi >= log_level)) continue;
+        const Eigen::Vector3i cell(i, j, k);
+        Eigen::Vector3i first, last;
+        for (int a = 0; a < 3; ++a) {
+          first[a] = std::max(0, 2 * cell[a] - 2) / kUnit;
+          last[a] = std::min(lattice.n[a] - 1, 2 * cell[a] + 4) / kUnit;
+        }
+        for (int ux = first.x(); ux <= last.x(); ++ux) {
+          for (int uy = first.y(); uy <= last.y(); ++uy) {
+            for (int uz = first.z(); uz <= last.z(); ++uz) active[unit_index(ux, uy, uz)] = 1;
+          }
+        }
+      }
+    }
+  }
+  std::vector<Eigen::Vector3i> active_units;
+  for (int ux = 0; ux < units.x(); ++ux) {
+    for (int uy = 0; uy < units.y(); ++uy) {
+      for (int uz = 0; uz < units.z(); ++uz) {
+        if (active[unit_index(ux, uy, uz)]) active_units.emplace_back(ux, uy, uz);
+      }
+    }
+  }
+  return active_units;
+}
+
+// The fine pass: every voxel of `units`, in batches, into the volume (negative inside, where the
+// density is above the level; voxels past the box keep weight 0, so no cube uses them). Returns
+// the points evaluated.
+size_t FillUnits(const TrainableModel& model, const VoxelLattice& lattice, const std::vector<Eigen::Vector3i>& units,
+                 float log_level, integration::ScalableTSDFVolume* volume) {
+  const size_t batch = 256;
+  const double voxel = lattice.voxel;
+  std::vector<float> points, values;
+  size_t evaluated = 0;
+  for (size_t b = 0; b < units.size(); b += batch) {
+    const size_t b_end = std::min(units.size(), b + batch);
+    points.clear();
+    for (size_t u = b; u < b_end; ++u) {
+      const Eigen::Vector3i first = units[u] * kUnit;
+      for (int x = 0; x < kUnit; ++x) {
+        for (int y = 0; y < kUnit; ++y) {
+          for (int z = 0; z < kUnit; ++z) lattice.AppendCentre(first.x() + x, first.y() + y, first.z() + z, &points);
+        }
+      }
+    }
+    LogDensities(model, points, &values);
+    evaluated += values.size();
+    for (size_t u = b; u < b_end; ++u) {
+      const Eigen::Vector3i& index = units[u];
+      integration::ScalableTSDFVolume::VolumeUnit& unit = volume->volume_units_[index];
+      unit.index_ = index;
+      unit.volume_ = std::make_shared<integration::UniformTSDFVolume>(kUnit * voxel, kUnit, 3 * voxel,
+                                                                      integration::TSDFVolumeColorType::NoColor,
+                                                                      index.cast<double>() * kUnit * voxel);
+      const float* unit_values = &values[(u - b) * kUnit * kUnit * kUnit];
+      for (int x = 0; x < kUnit; ++x) {
+        for (int y = 0; y < kUnit; ++y) {
+          for (int z = 0; z < kUnit; ++z) {
+            const Eigen::Vector3i global = index * kUnit + Eigen::Vector3i(x, y, z);
+            if ((global.array() >= lattice.n.array()).any()) continue;
+            open3d::geometry::TSDFVoxel& v = unit.volume_->voxels_[unit.volume_->IndexOf(x, y, z)];
+            v.tsdf_ = std::clamp(log_level - unit_values[(x * kUnit + y) * kUnit + z], -kFarFromLevel, kFarFromLevel);
+            v.weight_ = 1;
+          }
+        }
+      }
+    }
+  }
+  return evaluated;
+}
+
 }  // namespace
 
 bool ChooseSurfaceLevel(const TrainableModel& model, const std::vector<LiftedView>& views, const SubjectRegion& subject,
@@ -118,117 +231,20 @@ bool SurfaceFromDensity(const TrainableModel& model, const SubjectRegion& subjec
   const VoxelLattice lattice{subject.min, voxel,
                              ((subject.max - subject.min) / voxel).array().ceil().cast<int>().max(2).matrix()};
   const float log_level = static_cast<float>(std::log(level));
-  size_t evaluated = 0;
-
-  // The coarse pass: fine voxels with even indices, a slab of x at a time.
-  const Eigen::Vector3i coarse = (lattice.n.array() + 1) / 2;
-  std::vector<float> coarse_log(static_cast<size_t>(coarse.x()) * coarse.y() * coarse.z());
-  std::vector<float> points, values;
-  for (int x = 0; x < coarse.x(); x += 8) {
-    const int x_end = std::min(coarse.x(), x + 8);
-    points.clear();
-    for (int i = x; i < x_end; ++i) {
-      for (int j = 0; j < coarse.y(); ++j) {
-        for (int k = 0; k < coarse.z(); ++k) lattice.AppendCentre(2 * i, 2 * j, 2 * k, &points);
-      }
-    }
-    if (!LogDensities(model, points, &values)) return false;
-    std::copy(values.begin(), values.end(), coarse_log.begin() + static_cast<size_t>(x) * coarse.y() * coarse.z());
-    evaluated += values.size();
-  }
-  auto coarse_at = [&](int i, int j, int k) {
-    return coarse_log[(static_cast<size_t>(i) * coarse.y() + j) * coarse.z() + k];
-  };
-
-  // The units around every coarse cell that the level crosses.
-  const Eigen::Vector3i units = (lattice.n.array() + kUnit - 1) / kUnit;
-  std::vector<char> active(static_cast<size_t>(units.x()) * units.y() * units.z(), 0);
-  for (int i = 0; i + 1 < coarse.x(); ++i) {
-    for (int j = 0; j + 1 < coarse.y(); ++j) {
-      for (int k = 0; k + 1 < coarse.z(); ++k) {
-        float lo = coarse_at(i, j, k), hi = lo;
-        for (int c = 1; c < 8; ++c) {
-          const float v = coarse_at(i + (c & 1), j + (c >> 1 & 1), k + (c >> 2 & 1));
-          lo = std::min(lo, v);
-          hi = std::max(hi, v);
-        }
-        if (!(lo < log_level && hi >= log_level)) continue;
-        // The cell spans fine voxels 2i .. 2i + 2; two more each way.
-        const Eigen::Vector3i cell(i, j, k);
-        Eigen::Vector3i first, last;
-        for (int a = 0; a < 3; ++a) {
-          first[a] = std::max(0, 2 * cell[a] - 2) / kUnit;
-          last[a] = std::min(lattice.n[a] - 1, 2 * cell[a] + 4) / kUnit;
-        }
-        for (int ux = first.x(); ux <= last.x(); ++ux) {
-          for (int uy = first.y(); uy <= last.y(); ++uy) {
-            for (int uz = first.z(); uz <= last.z(); ++uz) {
-              active[(static_cast<size_t>(ux) * units.y() + uy) * units.z() + uz] = 1;
-            }
-          }
-        }
-      }
-    }
-  }
-  std::vector<Eigen::Vector3i> active_units;
-  for (int ux = 0; ux < units.x(); ++ux) {
-    for (int uy = 0; uy < units.y(); ++uy) {
-      for (int uz = 0; uz < units.z(); ++uz) {
-        if (active[(static_cast<size_t>(ux) * units.y() + uy) * units.z() + uz]) active_units.emplace_back(ux, uy, uz);
-      }
-    }
-  }
-  if (active_units.empty()) {  // the level is crossed nowhere
+  CoarseGrid coarse;
+  if (!CoarseLogDensities(model, lattice, &coarse)) return false;
+  surface->evaluated = coarse.log_density.size();
+  surface->level = level;
+  const std::vector<Eigen::Vector3i> units = UnitsNearTheLevel(lattice, coarse, log_level);
+  if (units.empty()) {  // the level is crossed nowhere
     surface->mesh = std::make_shared<open3d::geometry::TriangleMesh>();
-    surface->level = level;
-    surface->evaluated = evaluated;
     return true;
   }
-
-  // The fine pass, unit by unit, into Open3D's sparse volume; its voxel g's centre lies at
-  // (g + 0.5) voxel, so its frame is the lattice's shifted by -min.
+  // Open3D's voxel g has its centre at (g + 0.5) voxel: its frame is the lattice's shifted by -min.
   integration::ScalableTSDFVolume volume(voxel, 3 * voxel, integration::TSDFVolumeColorType::NoColor, kUnit);
-  const size_t batch = 256;
-  for (size_t b = 0; b < active_units.size(); b += batch) {
-    const size_t b_end = std::min(active_units.size(), b + batch);
-    points.clear();
-    for (size_t u = b; u < b_end; ++u) {
-      const Eigen::Vector3i first = active_units[u] * kUnit;
-      for (int x = 0; x < kUnit; ++x) {
-        for (int y = 0; y < kUnit; ++y) {
-          for (int z = 0; z < kUnit; ++z) lattice.AppendCentre(first.x() + x, first.y() + y, first.z() + z, &points);
-        }
-      }
-    }
-    LogDensities(model, points, &values);
-    evaluated += values.size();
-    for (size_t u = b; u < b_end; ++u) {
-      const Eigen::Vector3i& index = active_units[u];
-      integration::ScalableTSDFVolume::VolumeUnit& unit = volume.volume_units_[index];
-      unit.index_ = index;
-      unit.volume_ = std::make_shared<integration::UniformTSDFVolume>(kUnit * voxel, kUnit, 3 * voxel,
-                                                                      integration::TSDFVolumeColorType::NoColor,
-                                                                      index.cast<double>() * kUnit * voxel);
-      const float* unit_values = &values[(u - b) * kUnit * kUnit * kUnit];
-      for (int x = 0; x < kUnit; ++x) {
-        for (int y = 0; y < kUnit; ++y) {
-          for (int z = 0; z < kUnit; ++z) {
-            const Eigen::Vector3i global = index * kUnit + Eigen::Vector3i(x, y, z);
-            if ((global.array() >= lattice.n.array()).any()) continue;  // past the box: weight 0, no cube
-            open3d::geometry::TSDFVoxel& v = unit.volume_->voxels_[unit.volume_->IndexOf(x, y, z)];
-            // Negative inside, where the density is above the level.
-            v.tsdf_ = std::clamp(log_level - unit_values[(x * kUnit + y) * kUnit + z], -kFarFromLevel, kFarFromLevel);
-            v.weight_ = 1;
-          }
-        }
-      }
-    }
-  }
-  std::shared_ptr<open3d::geometry::TriangleMesh> mesh = volume.ExtractTriangleMesh();
-  for (Eigen::Vector3d& vertex : mesh->vertices_) vertex += lattice.min;
-  surface->mesh = mesh;
-  surface->level = level;
-  surface->evaluated = evaluated;
+  surface->evaluated += FillUnits(model, lattice, units, log_level, &volume);
+  surface->mesh = volume.ExtractTriangleMesh();
+  for (Eigen::Vector3d& vertex : surface->mesh->vertices_) vertex += lattice.min;
   return true;
 }
 
