@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "nerf/models/stub_model.h"
+
 namespace nerf {
 namespace {
 
@@ -14,10 +16,8 @@ float ColourOfRay(double u, double v, int channel) {
   return static_cast<float>(0.5 + 0.35 * std::sin(9.0 * u + 5.0 * v * v + 2.1 * channel) * std::cos(7.0 * v - u));
 }
 
-class RayColourModel : public TrainableModel {
+class RayColourModel : public StubModel {
  public:
-  StepStats Step() override { return {}; }
-  int64_t step() const override { return 0; }
   RenderedImage Render(const PinholeCamera& camera, const Eigen::Matrix4d&) const override {
     RenderedImage image(camera.width, camera.height);
     for (int y = 0; y < camera.height; ++y) {
@@ -28,9 +28,6 @@ class RayColourModel : public TrainableModel {
     }
     return image;
   }
-  void SaveState(Checkpoint*) const override {}
-  void LoadState(const Checkpoint&) override {}
-  std::string Describe() const override { return "colour of the ray"; }
 };
 
 // Held-out photos: the model's image plus errors of every scale (smooth bands, blotches, pixel

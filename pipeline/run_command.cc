@@ -23,6 +23,32 @@ double DefaultRunMinutes(SceneKind kind) {
   return kind == SceneKind::k360 ? 10 : 7;
 }
 
+namespace {
+
+// The pose pipeline's stages from SCENE/colmap/report.json, in the order they ran (the file keeps
+// them by name); none where there is no report.
+std::vector<StageTime> PosesStages(const std::string& scene_dir) {
+  std::vector<StageTime> stages;
+  const fs::path poses_report = fs::path(scene_dir) / "colmap" / "report.json";
+  if (!fs::exists(poses_report)) return stages;
+  const nlohmann::json poses_json = nlohmann::json::parse(ReadFileToString(poses_report.string()));
+  if (!poses_json.contains("stages")) return stages;
+  for (const auto& [name, seconds] : poses_json["stages"].items()) stages.push_back({"poses: " + name, seconds.get<double>()});
+  auto rank = [](const std::string& name) {
+    const std::vector<std::string> order = {"video_frames", "feature_extractor", "vocab_tree_builder", "_matcher",
+                                            "mapper", "scene_images"};
+    for (size_t k = 0; k < order.size(); ++k) {
+      if (name.find(order[k]) != std::string::npos) return k;
+    }
+    return order.size();
+  };
+  std::stable_sort(stages.begin(), stages.end(),
+                   [&](const StageTime& a, const StageTime& b) { return rank(a.name) < rank(b.name); });
+  return stages;
+}
+
+}  // namespace
+
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   EnsureWritableFolder(args.out_dir);
   const FolderLock lock(args.out_dir, "nerf run");
@@ -71,25 +97,7 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   // The run's page: the training's, with the poses stages before and the video after.
   ReportPage page = TrainingReportPage(train_dir, args.out_dir);
   page.setup.push_back({"video path", video.path.name, video.path.reason});
-  std::vector<StageTime> stages;
-  const fs::path poses_report = fs::path(scene_dir) / "colmap" / "report.json";
-  if (fs::exists(poses_report)) {
-    const nlohmann::json poses_json = nlohmann::json::parse(ReadFileToString(poses_report.string()));
-    if (poses_json.contains("stages")) {
-      for (const auto& [name, seconds] : poses_json["stages"].items()) stages.push_back({"poses: " + name, seconds.get<double>()});
-      // report.json keeps the stages by name; the page lists them in the order they ran.
-      auto rank = [](const std::string& name) {
-        const std::vector<std::string> order = {"video_frames", "feature_extractor", "vocab_tree_builder", "_matcher",
-                                                "mapper", "scene_images"};
-        for (size_t k = 0; k < order.size(); ++k) {
-          if (name.find(order[k]) != std::string::npos) return k;
-        }
-        return order.size();
-      };
-      std::stable_sort(stages.begin(), stages.end(),
-                       [&](const StageTime& a, const StageTime& b) { return rank(a.name) < rank(b.name); });
-    }
-  }
+  std::vector<StageTime> stages = PosesStages(scene_dir);
   for (const StageTime& stage : page.stages) stages.push_back({"training run: " + stage.name, stage.seconds});
   stages.push_back({"video", video_seconds});
   stages.push_back({"3D export", export_seconds});

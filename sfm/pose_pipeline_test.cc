@@ -35,15 +35,21 @@ std::vector<Eigen::Matrix4d> SyntheticCameras() {
   return cameras;
 }
 
+// The synthetic photos' size and focal length, and photo k's name.
+constexpr int kWidth = 480, kHeight = 360;
+constexpr double kFocal = 420;
+std::string PhotoName(size_t k, const std::string& extension) {
+  return StrCat("view_", k < 10 ? "0" : "", k, extension);
+}
+
 TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
   const fs::path dir = MakeTestTempDir();
   const std::vector<Eigen::Matrix4d> truth = SyntheticCameras();
-  const int width = 480, height = 360;
-  const double focal = 420;
+  const int width = kWidth, height = kHeight;
+  const double focal = kFocal;
   fs::create_directories(dir / "photos");
   for (size_t k = 0; k < truth.size(); ++k) {
-    WriteImage((dir / "photos" / StrCat("view_", k < 10 ? "0" : "", k, ".png")).string(),
-               RenderPlanes(truth[k], width, height, focal));
+    WriteImage((dir / "photos" / PhotoName(k, ".png")).string(), RenderPlanes(truth[k], width, height, focal));
   }
   std::ofstream(dir / "photos" / "notes.txt") << "not an image";
   // What macOS leaves beside a copied photo: its resource fork, named like the photo.
@@ -83,12 +89,11 @@ TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
 TEST(PosePipeline, SidewaysPhotosWithExifOrientationJoinTheUprightOnes) {
   const fs::path dir = MakeTestTempDir();
   const std::vector<Eigen::Matrix4d> truth = SyntheticCameras();
-  const int width = 480, height = 360;
-  const double focal = 420;
+  const int width = kWidth, height = kHeight;
   fs::create_directories(dir / "photos");
   for (size_t k = 0; k < truth.size(); ++k) {
-    const Image picture = RenderPlanes(truth[k], width, height, focal);
-    const std::string path = (dir / "photos" / StrCat("view_", k < 10 ? "0" : "", k, ".jpg")).string();
+    const Image picture = RenderPlanes(truth[k], width, height, kFocal);
+    const std::string path = (dir / "photos" / PhotoName(k, ".jpg")).string();
     const bool sideways = k % 2 == 1;
     const int stored_width = sideways ? height : width, stored_height = sideways ? width : height;
     std::vector<uint8_t> pixels(static_cast<size_t>(stored_width) * stored_height * 3);
