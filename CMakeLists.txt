@@ -15,6 +15,14 @@ if(NERF_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# Sanitizer build of the whole project, for running the default suite under them (README, "Tests"):
+#   cmake -S . -B build-asan -DNERF_SANITIZE=address,undefined && cmake --build build-asan -j2
+# Every undefined-behaviour report is fatal, so a test that triggers one fails.
+set(NERF_SANITIZE "" CACHE STRING "Build with these sanitizers (-fsanitize=...), e.g. address,undefined")
+if(NERF_SANITIZE)
+  add_compile_options(-fsanitize=${NERF_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${NERF_SANITIZE})
+endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 include(cmake/RequirePackage.cmake)

@@ -5,6 +5,8 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <atomic>
 #include <cctype>
 #include <cmath>
@@ -130,6 +132,19 @@ ImageSize ReadImageSize(const std::string& path) {
   return size;
 }
 
+namespace {
+
+// Why an OpenImageIO write failed: the writer's own message, else the global one, else errno's.
+std::string WriteFailure(const OIIO::ImageOutput* out) {
+  const int errno_now = errno;
+  std::string reason = out ? out->geterror() : "";
+  if (reason.empty()) reason = OIIO::geterror();
+  if (reason.empty() && errno_now != 0) reason = std::strerror(errno_now);
+  return reason.empty() ? "unknown reason" : reason;
+}
+
+}  // namespace
+
 void WriteImage(const std::string& path, const Image& image) {
   OIIO::ImageSpec spec(image.width, image.height, image.channels, OIIO::TypeDesc::UINT8);
   if (image.channels == 4) {
@@ -139,9 +154,10 @@ void WriteImage(const std::string& path, const Image& image) {
   spec.attribute("CompressionQuality", 95);
   WriteFileAtomically(path, [&](const std::string& temp_path) {
     auto out = OIIO::ImageOutput::create(path);
+    errno = 0;
     if (!out || !out->open(temp_path, spec) ||
         !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) || !out->close()) {
-      throw InputError(StrCat(path, ": cannot write image (", OIIO::geterror(), ")"));
+      throw InputError(StrCat(path, ": cannot write image (", WriteFailure(out.get()), ")"));
     }
   });
 }
@@ -151,9 +167,10 @@ void WriteImageFloat(const std::string& path, const Image& image) {
   spec.attribute("DateTime", "");  // no time stamp: the same pixels give the same file
   WriteFileAtomically(path, [&](const std::string& temp_path) {
     auto out = OIIO::ImageOutput::create(path);
+    errno = 0;
     if (!out || !out->open(temp_path, spec) || !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) ||
         !out->close()) {
-      throw InputError(StrCat(path, ": cannot write image (", OIIO::geterror(), ")"));
+      throw InputError(StrCat(path, ": cannot write image (", WriteFailure(out.get()), ")"));
     }
   });
 }

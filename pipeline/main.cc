@@ -11,6 +11,7 @@
 #include "pipeline/config.h"
 #include "util/error.h"
 #include "util/huge_page_malloc.h"
+#include "util/stop_request.h"
 
 namespace {
 
@@ -230,6 +231,8 @@ int main(int argc, char** argv) {
   // Past a file size limit (ulimit -f) a write then fails with EFBIG, which the writers report
   // naming the file, instead of the signal killing the process halfway through it.
   std::signal(SIGXFSZ, SIG_IGN);
+  // Ctrl-C and SIGTERM stop long work cleanly (util/stop_request.h); a second one ends it at once.
+  nerf::InstallStopHandler();
   const auto process_start = nerf::Clock::now();
   CLI::App app{"nerf: a CPU NeRF. Photos in, novel-view video out."};
   app.require_subcommand(1);
@@ -256,6 +259,9 @@ int main(int argc, char** argv) {
     if (*render_cmd) return nerf::RunRender(render);
     if (*export_cmd) return nerf::RunExport(exported);
     if (*options_cmd) return nerf::RunOptions(markdown);
+  } catch (const nerf::Interrupted& e) {
+    std::fprintf(stderr, "interrupted: %s\n", e.what());
+    return nerf::StopExitCode();
   } catch (const nerf::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

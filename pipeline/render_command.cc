@@ -84,7 +84,7 @@ int AssembleFrames(const RenderArgs& args) {
   std::vector<std::vector<float>> disparities;
   Progress progress("assemble", n, "frames");
   for (int i = 0; i < n; ++i) {
-    if (StopRequested()) throw InputError("interrupted: no video written");
+    if (StopRequested()) throw Interrupted(StrCat(rgb_path, ": stopped; no video written"));
     const Image rgb = i == 0 ? first : ReadRgbFrame(args.assemble_dir, i);
     CheckInput(rgb.width == first.width && rgb.height == first.height, fs::path(args.assemble_dir) / RgbFrameName(i),
                "is ", rgb.width, "x", rgb.height, ", frame 0 ", first.width, "x", first.height);
@@ -143,8 +143,11 @@ RenderOutcome RenderVideo(const RenderArgs& args) {
   Progress progress("render", end - first, "frames");
   const auto start = std::chrono::steady_clock::now();
   for (int i = first; i < end; ++i) {
-    if (StopRequested())
-      throw InputError(shard ? "interrupted: the frames written so far are kept" : "interrupted: no video written");
+    if (StopRequested()) {
+      throw Interrupted(shard || args.png ? StrCat("stopped after frame ", i - 1, "; the frames written so far are kept in ",
+                                                   frames_dir, shard ? "" : ", no video written")
+                                          : StrCat(rgb_path, ": stopped; no video written"));
+    }
     const RenderedImage frame = model->Render(frames[i].camera, frames[i].world_from_cam);
     const Image rgb = QuantizedRgb(frame.rgb);
     if (shard || args.png) WriteFrameFiles(frames_dir, i, rgb, frame.disparity);

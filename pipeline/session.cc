@@ -1,7 +1,6 @@
 #include "pipeline/session.h"
 
 #include <algorithm>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -263,17 +262,6 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
   std::fflush(stdout);
   setup["choices"] = table;
   WriteStringAtomically((fs::path(out_dir) / "setup.json").string(), setup.dump(2) + "\n");
-}
-
-std::atomic<bool>& StopRequested() {
-  static std::atomic<bool> stop{false};
-  return stop;
-}
-
-void InstallStopHandler() {
-  auto handler = [](int) { StopRequested().store(true); };
-  std::signal(SIGINT, handler);
-  std::signal(SIGTERM, handler);
 }
 
 void RefuseOutputInsideInput(const std::string& out_dir, const std::string& input_dir) {

@@ -14,6 +14,7 @@
 #include "nerf/cameras/scene_setup.h"
 #include "nerf/models/model.h"
 #include "pipeline/config.h"
+#include "util/stop_request.h"
 
 namespace nerf {
 
@@ -51,10 +52,6 @@ std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, 
 
 // The setup choices as a table (stdout) and as OUT/setup.json.
 void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir);
-
-// Set by SIGINT / SIGTERM; long loops poll it, save and exit cleanly.
-std::atomic<bool>& StopRequested();
-void InstallStopHandler();
 
 // Fails with a clear message if `out_dir` is `input_dir` or inside it.
 void RefuseOutputInsideInput(const std::string& out_dir, const std::string& input_dir);

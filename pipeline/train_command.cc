@@ -250,7 +250,6 @@ class TrainingRun {
                       budget_seconds > 0 ? budget_seconds - Now() : 0);
     const int64_t first_step = model_->step();
     double last_checkpoint = Now(), last_row = last_checkpoint, last_step_seconds = 0;
-    InstallStopHandler();
     while (true) {
       if (target_steps > 0 && model_->step() >= target_steps) break;
       // Inside a minutes budget, stop when one more step (at the recent rate) and the checkpoint
@@ -433,13 +432,13 @@ int RunTrain(const TrainArgs& args, Clock::time_point process_start) {
   if (args.resume) RefuseOverridesOnResume(args.overrides);
   RefuseOutputInsideInput(args.out_dir, args.data_dir);
   TrainingRun run(args, process_start);
-  if (!run.Train()) return 130;  // stopped by a signal: --resume continues
+  if (!run.Train()) return StopExitCode();  // stopped by a signal: --resume continues
   try {
     run.EvaluateAndReport();
   } catch (const EvaluationStopped&) {
     std::printf("Stopped during the final evaluation; the trained model is saved: %s (nerf eval gives its figures)\n",
                 (fs::path(args.out_dir) / "final.ckpt").string().c_str());
-    return 130;
+    return StopExitCode();
   }
   return 0;
 }

@@ -11,6 +11,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "util/child_process.h"
 #include "util/error.h"
 
 namespace nerf {
@@ -41,18 +42,14 @@ void CheckColmapAvailable(const std::string& executable) {
 
 namespace {
 
-std::string Quote(const std::string& s) { return "'" + std::regex_replace(s, std::regex("'"), "'\\''") + "'"; }
-
 // Runs `command` (stdout and stderr to `log_path`), printing progress from lines matching `pattern`
 // ((done)/(total) as groups 1 and 2).
 void RunStage(const std::string& name, const std::string& command, const std::string& log_path,
               const std::regex& pattern, size_t total_hint) {
-  const std::string full = StrCat("QT_QPA_PLATFORM=offscreen ", command, " > ", Quote(log_path), " 2>&1");
+  const std::string full = StrCat("QT_QPA_PLATFORM=offscreen ", command, " > ", ShellQuote(log_path), " 2>&1");
   const auto start = std::chrono::steady_clock::now();
-  FILE* pipe = popen(StrCat("(", full, "); echo $?").c_str(), "r");
-  CheckInput(pipe != nullptr, name, "cannot start colmap");
+  ChildProcess colmap(full, StrCat("COLMAP ", name));
   // Follow the log while the stage runs.
-  std::string status_text;
   std::thread follower;
   std::atomic<bool> done{false};
   follower = std::thread([&] {
@@ -78,14 +75,20 @@ void RunStage(const std::string& name, const std::string& command, const std::st
       }
     }
   });
-  char buffer[256];
-  while (fgets(buffer, sizeof(buffer), pipe)) status_text += buffer;
-  pclose(pipe);
+  int status = 1;
+  try {
+    status = colmap.Wait();
+  } catch (const Interrupted&) {
+    done = true;
+    follower.join();
+    std::fprintf(stderr, "%s[colmap %s] stopped\n", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str());
+    throw ColmapInterrupted(name);
+  }
   done = true;
   follower.join();
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::fprintf(stderr, "%s[colmap %s] done in %.1f s\n", isatty(STDERR_FILENO) ? "\r\033[K" : "", name.c_str(), elapsed);
-  if (std::stoi(status_text.empty() ? "1" : status_text) != 0) {
+  if (status != 0) {
     throw ColmapStageError(name, StrCat("COLMAP ", name, " failed; see ", log_path));
   }
 }
@@ -103,7 +106,7 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
   fs::remove_all(sparse);
   fs::create_directories(sparse);
   const int threads = options.num_threads > 0 ? options.num_threads : static_cast<int>(std::thread::hardware_concurrency());
-  const std::string exe = Quote(options.executable);
+  const std::string exe = ShellQuote(options.executable);
   std::vector<ColmapStageReport> reports;
   auto timed = [&](const std::string& name, const std::string& command, const std::regex& pattern) {
     const auto start = std::chrono::steady_clock::now();
@@ -111,7 +114,7 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
     reports.push_back({name, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
   };
   timed("feature_extractor",
-        StrCat(exe, " feature_extractor --database_path ", Quote(database), " --image_path ", Quote(image_dir),
+        StrCat(exe, " feature_extractor --database_path ", ShellQuote(database), " --image_path ", ShellQuote(image_dir),
                " --ImageReader.single_camera 1 --ImageReader.camera_model ", options.camera_model,
                " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads ", threads,
                " --SiftExtraction.max_image_size ", options.max_image_size,
@@ -122,7 +125,7 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
   const std::string vocab_tree = (fs::path(work_dir) / "vocab_tree.bin").string();
   if (matcher == "sequential" || matcher == "vocab_tree") {
     timed("vocab_tree_builder",
-          StrCat(exe, " vocab_tree_builder --database_path ", Quote(database), " --vocab_tree_path ", Quote(vocab_tree),
+          StrCat(exe, " vocab_tree_builder --database_path ", ShellQuote(database), " --vocab_tree_path ", ShellQuote(vocab_tree),
                  " --num_visual_words ", options.vocab_tree_words, " --num_iterations ",
                  options.vocab_tree_iterations, " --branching 64"),
           std::regex(R"(Indexing image \[(\d+)/(\d+))"));
@@ -131,22 +134,22 @@ std::vector<ColmapStageReport> RunColmap(const std::string& image_dir, size_t n_
   if (matcher == "sequential") {
     matching_options = StrCat(" --SequentialMatching.overlap ", options.sequential_overlap,
                               " --SequentialMatching.loop_detection 1 --SequentialMatching.vocab_tree_path ",
-                              Quote(vocab_tree), " --SequentialMatching.loop_detection_period ",
+                              ShellQuote(vocab_tree), " --SequentialMatching.loop_detection_period ",
                               options.loop_detection_period, " --SequentialMatching.loop_detection_num_images ",
                               options.loop_detection_images);
   } else if (matcher == "vocab_tree") {
-    matching_options = StrCat(" --VocabTreeMatching.vocab_tree_path ", Quote(vocab_tree),
+    matching_options = StrCat(" --VocabTreeMatching.vocab_tree_path ", ShellQuote(vocab_tree),
                               " --VocabTreeMatching.num_images ", options.retrieval_neighbours);
   } else if (matcher != "exhaustive") {
     throw InputError(StrCat("colmap matcher: expected exhaustive, sequential or vocab_tree, got '", matcher, "'"));
   }
   timed(matcher + "_matcher",
-        StrCat(exe, " ", matcher, "_matcher --database_path ", Quote(database),
+        StrCat(exe, " ", matcher, "_matcher --database_path ", ShellQuote(database),
                " --SiftMatching.use_gpu 0 --SiftMatching.num_threads ", threads, matching_options),
         std::regex(R"(Matching (?:block|image) \[(\d+)/(\d+))"));
   timed("mapper",
-        StrCat(exe, " mapper --database_path ", Quote(database), " --image_path ", Quote(image_dir),
-               " --output_path ", Quote(sparse), " --Mapper.num_threads ", threads,
+        StrCat(exe, " mapper --database_path ", ShellQuote(database), " --image_path ", ShellQuote(image_dir),
+               " --output_path ", ShellQuote(sparse), " --Mapper.num_threads ", threads,
                " --Mapper.init_min_tri_angle 4 --Mapper.extract_colors 0"),
         std::regex(R"(Registering image #\d+ \((\d+)\))"));
   return reports;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "util/error.h"
+#include "util/stop_request.h"
 
 namespace nerf {
 
@@ -57,6 +58,14 @@ struct ColmapStageReport {
 class ColmapStageError : public InputError {
  public:
   ColmapStageError(const std::string& stage, const std::string& message) : InputError(message), stage(stage) {}
+  std::string stage;
+};
+
+// A stop (util/stop_request.h) during `stage`: COLMAP was ended; its outputs are partial.
+class ColmapInterrupted : public Interrupted {
+ public:
+  explicit ColmapInterrupted(const std::string& stage)
+      : Interrupted(StrCat("stopped during COLMAP ", stage)), stage(stage) {}
   std::string stage;
 };
 

@@ -71,6 +71,11 @@ std::vector<fs::path> VideoFrames(const std::string& video, const fs::path& scen
   const ExtractedFrames frames = ExtractVideoFrames(video, (scene / "video_frames").string(), options);
   std::fprintf(stderr, "[poses] kept %zu of %d frames (the sharpest of each window) in %.1f s\n", frames.paths.size(),
                frames.decoded_frames, frames.seconds);
+  if (frames.dropped_duplicates > 0 || frames.dropped_blurred > 0) {
+    Warn(report, StrCat(video, ": dropped ", frames.dropped_duplicates,
+                        " frame(s) that repeated the one before (the camera stood still) and ", frames.dropped_blurred,
+                        " blurred one(s); ", frames.paths.size(), " frames go to COLMAP"));
+  }
   report->stages.push_back({"video_frames", frames.seconds});
   // Containers estimate their count for some formats; far fewer frames means the file was cut.
   if (frames.decoded_frames < 0.9 * frames.listed_frames) {
@@ -199,6 +204,16 @@ std::string RunOrReuseColmap(const std::vector<fs::path>& photos, const std::str
   } catch (const ColmapStageError& error) {
     // The mapper exits non-zero when it builds no model: that case gets its reason below.
     if (error.stage != "mapper") throw;
+  } catch (const ColmapInterrupted& stop) {
+    // What COLMAP wrote is partial: removed, and the folder says why, until a run completes.
+    std::error_code ignored;
+    fs::remove(work / "database.db", ignored);
+    fs::remove_all(work / "sparse", ignored);
+    fs::remove(work / "vocab_tree.bin", ignored);
+    WriteStringAtomically((work / "INTERRUPTED.txt").string(),
+                          StrCat(stop.what(), "; its partial outputs were removed. The next run starts COLMAP over.\n"));
+    throw Interrupted(StrCat(source, ": ", stop.what(), "; COLMAP was ended and its partial database removed (",
+                             (work / "INTERRUPTED.txt").string(), "); running the command again starts it over"));
   }
   const std::string model_dir = LargestModel(work / "sparse", report);
   if (model_dir.empty()) {
@@ -209,6 +224,7 @@ std::string RunOrReuseColmap(const std::vector<fs::path>& photos, const std::str
     throw InputError(StrCat(source, ": COLMAP registered no images: ", reason, " (details: ", (work / "mapper.log").string(), ")"));
   }
   fs::remove(work / "FAILED.txt");
+  fs::remove(work / "INTERRUPTED.txt");
   WriteStringAtomically(fingerprint_path.string(), fingerprint.dump(2));
   return model_dir;
 }

@@ -29,10 +29,13 @@ bool IsJpeg(const fs::path& path) {
 void WriteMat(const std::string& path, const cv::Mat& image) {
   const std::vector<int> params = IsJpeg(path) ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 95}
                                                : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, 1};
-  // The temporary keeps the extension, from which OpenCV picks the encoder.
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    if (!cv::imwrite(temp, image, params)) throw InputError(StrCat(path, ": cannot write image"));
-  });
+  // Encoded in memory, then written as bytes: cv::imwrite does not report a write that fails
+  // for a full disk, the byte writer does, naming the reason.
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(fs::path(path).extension().string(), image, bytes, params)) {
+    throw InputError(StrCat(path, ": cannot encode image"));
+  }
+  WriteStringAtomically(path, std::string(bytes.begin(), bytes.end()));
 }
 
 void RecreateFolder(const fs::path& folder) {
@@ -53,14 +56,32 @@ UndistortedPinhole TrainingPinhole(const LensCamera& lens, bool undistort) {
   return pinhole;
 }
 
-// images/ emptied, every images_N removed, and the images_N of `factor` (if > 1) made.
-void PrepareImageFolders(const fs::path& scene, int factor) {
-  RecreateFolder(scene / "images");
+// The new image set is written beside the old one, in hidden staging folders, and replaces it only
+// once complete: a failure on the way (a full disk) leaves the scene's images as they were.
+fs::path Staging(const fs::path& scene, const std::string& folder) { return scene / ("." + folder + ".partial"); }
+
+std::string DownscaledFolder(int factor) { return StrCat("images_", factor); }
+
+void PrepareStagingFolders(const fs::path& scene, int factor) {
+  RecreateFolder(Staging(scene, "images"));
+  if (factor > 1) RecreateFolder(Staging(scene, DownscaledFolder(factor)));
+}
+
+void RemoveStagingFolders(const fs::path& scene, int factor) {
+  std::error_code ignored;
+  fs::remove_all(Staging(scene, "images"), ignored);
+  fs::remove_all(Staging(scene, DownscaledFolder(factor)), ignored);
+}
+
+// images/ and every images_N replaced by the staged set.
+void InstallStagedFolders(const fs::path& scene, int factor) {
+  fs::remove_all(scene / "images");
   for (const auto& entry : fs::directory_iterator(scene)) {
     const std::string name = entry.path().filename().string();
     if (entry.is_directory() && name.rfind("images_", 0) == 0) fs::remove_all(entry.path());
   }
-  if (factor > 1) fs::create_directories(scene / StrCat("images_", factor));
+  fs::rename(Staging(scene, "images"), scene / "images");
+  if (factor > 1) fs::rename(Staging(scene, DownscaledFolder(factor)), scene / DownscaledFolder(factor));
 }
 
 // Runs job(i) for i in [0, n) on every core; the first error, if any, is thrown after all ended.
@@ -90,34 +111,14 @@ void ForEachInParallel(size_t n, const std::function<void(size_t)>& job) {
   }
 }
 
-}  // namespace
-
-SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
-                                   const std::string& scene_dir, const SceneImagesOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  SceneImagesReport report;
-  report.max_shift_px = lens.IsPinhole() ? 0.0 : MaxDistortionShift(lens);
-  report.undistorted = report.max_shift_px > options.max_ignored_shift_px;
-  const UndistortedPinhole pinhole = TrainingPinhole(lens, report.undistorted);
-  report.zoom = pinhole.zoom;
-  report.intrinsics = {pinhole.width, pinhole.height, pinhole.focal, pinhole.focal, pinhole.cx, pinhole.cy, "PINHOLE"};
-  report.training_factor = TrainingDownscaleFactor(pinhole.width, pinhole.height);
+// The photos into the staging folders: images/ (undistorted, or the photos themselves) and the
+// images_N for training.
+void WriteImageSet(const std::vector<std::string>& photos, const LensCamera& lens, const cv::Mat& map_x,
+                   const cv::Mat& map_y, const fs::path& scene, const SceneImagesReport& report) {
   const int factor = report.training_factor;
-  const cv::Size small_size(pinhole.width / factor, pinhole.height / factor);
-
-  const fs::path scene(scene_dir);
-  PrepareImageFolders(scene, factor);
-  for (const std::string& photo : photos) {
-    const fs::path path(photo);
-    // Undistorted copies that are the training set are lossless.
-    const bool keep_name = !report.undistorted || (factor > 1 && IsJpeg(path));
-    report.file_names.push_back(keep_name ? path.filename().string() : path.stem().string() + ".png");
-  }
-
-  cv::Mat map_x, map_y;
-  if (report.undistorted) UndistortionMaps(lens, pinhole, &map_x, &map_y);
+  const cv::Size small_size(report.intrinsics.width / factor, report.intrinsics.height / factor);
   ForEachInParallel(photos.size(), [&](size_t i) {
-    const fs::path target = scene / "images" / report.file_names[i];
+    const fs::path target = Staging(scene, "images") / report.file_names[i];
     if (!report.undistorted) {
       std::error_code error;
       fs::create_hard_link(photos[i], target, error);
@@ -136,9 +137,47 @@ SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const
     if (factor > 1) {
       cv::Mat small;
       cv::resize(image, small, small_size, 0, 0, cv::INTER_AREA);
-      WriteMat((scene / StrCat("images_", factor) / (fs::path(photos[i]).stem().string() + ".png")).string(), small);
+      WriteMat((Staging(scene, DownscaledFolder(factor)) / (fs::path(photos[i]).stem().string() + ".png")).string(),
+               small);
     }
   });
+}
+
+}  // namespace
+
+SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
+                                   const std::string& scene_dir, const SceneImagesOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  SceneImagesReport report;
+  report.max_shift_px = lens.IsPinhole() ? 0.0 : MaxDistortionShift(lens);
+  report.undistorted = report.max_shift_px > options.max_ignored_shift_px;
+  const UndistortedPinhole pinhole = TrainingPinhole(lens, report.undistorted);
+  report.zoom = pinhole.zoom;
+  report.intrinsics = {pinhole.width, pinhole.height, pinhole.focal, pinhole.focal, pinhole.cx, pinhole.cy, "PINHOLE"};
+  report.training_factor = TrainingDownscaleFactor(pinhole.width, pinhole.height);
+  const int factor = report.training_factor;
+  const fs::path scene(scene_dir);
+  PrepareStagingFolders(scene, factor);
+  for (const std::string& photo : photos) {
+    const fs::path path(photo);
+    // Undistorted copies that are the training set are lossless.
+    const bool keep_name = !report.undistorted || (factor > 1 && IsJpeg(path));
+    report.file_names.push_back(keep_name ? path.filename().string() : path.stem().string() + ".png");
+  }
+
+  cv::Mat map_x, map_y;
+  if (report.undistorted) UndistortionMaps(lens, pinhole, &map_x, &map_y);
+  try {
+    WriteImageSet(photos, lens, map_x, map_y, scene, report);
+  } catch (const InputError& error) {
+    RemoveStagingFolders(scene, factor);
+    throw InputError(StrCat(error.what(), "; the scene's images in ", (scene / "images").string(),
+                            " and its images_N are kept as they were"));
+  } catch (...) {
+    RemoveStagingFolders(scene, factor);
+    throw;
+  }
+  InstallStagedFolders(scene, factor);
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
 }

@@ -31,7 +31,8 @@ struct SceneImagesReport {
   double seconds = 0;
 };
 
-// Writes SCENE/images (and images_N) for `photos`, all taken with `lens`.
+// Writes SCENE/images (and images_N) for `photos`, all taken with `lens`. The set replaces the one
+// there only once it is complete; on a failure (a full disk) the old set is kept as it was.
 SceneImagesReport WriteSceneImages(const std::vector<std::string>& photos, const LensCamera& lens,
                                    const std::string& scene_dir, const SceneImagesOptions& options);
 

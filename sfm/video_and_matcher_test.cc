@@ -111,6 +111,50 @@ TEST(VideoFrames, KeepsTheSharpestFrameOfEachWindow) {
   }
 }
 
+// A walk that stands still for a while (frames 10 to 19 are one view) and shakes for three frames
+// (22 to 24 blurred): the still frames after the first and the shaken ones are dropped and counted,
+// and the frames kept are renumbered in order.
+TEST(VideoFrames, DropsRepeatedAndBlurredFramesWithACount) {
+  const fs::path dir = MakeTestTempDir();
+  const std::vector<std::string> sweep = WriteSweep(dir / "sweep", 30, 320, 240);
+  fs::create_directories(dir / "walk");
+  for (int i = 0; i < 30; ++i) {
+    cv::Mat frame = cv::imread(sweep[i >= 10 && i < 20 ? 10 : i]);
+    if (i >= 22 && i < 25) cv::GaussianBlur(frame, frame, cv::Size(0, 0), 4.0);
+    char name[32];
+    std::snprintf(name, sizeof(name), "frame_%03d.png", i);
+    cv::imwrite((dir / "walk" / name).string(), frame);
+  }
+  MakeVideo(dir / "walk", dir / "walk.mp4");
+  VideoFrameOptions options;
+  options.target_frames = 30;  // every frame is its own window
+  const ExtractedFrames frames = ExtractVideoFrames((dir / "walk.mp4").string(), (dir / "out").string(), options);
+  EXPECT_EQ(frames.decoded_frames, 30);
+  EXPECT_EQ(frames.dropped_duplicates, 9);
+  EXPECT_EQ(frames.dropped_blurred, 3);
+  ASSERT_EQ(frames.paths.size(), 18u);
+  EXPECT_EQ(fs::path(frames.paths.back()).filename(), "frame_00017.jpg");
+  size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(dir / "out")) files += entry.is_regular_file();
+  EXPECT_EQ(files, 18u);  // the dropped ones are gone, and no provisional names are left
+  // The kept frame after the still stretch is frame 20's view: nearer it than its neighbours.
+  const cv::Mat after = cv::imread(frames.paths[11]);
+  auto distance = [&](const char* name) { return cv::norm(after, cv::imread((dir / "walk" / name).string()), cv::NORM_L1); };
+  EXPECT_LT(distance("frame_020.png"), distance("frame_019.png"));
+  EXPECT_LT(distance("frame_020.png"), distance("frame_021.png"));
+
+  // A video of one still view has too few distinct frames, and says why.
+  fs::create_directories(dir / "still");
+  for (int i = 0; i < 20; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "frame_%03d.png", i);
+    fs::copy_file(sweep[5], dir / "still" / name);
+  }
+  MakeVideo(dir / "still", dir / "still.mp4");
+  EXPECT_INPUT_ERROR(ExtractVideoFrames((dir / "still.mp4").string(), (dir / "out").string(), {}),
+                     "still.mp4: only 1 distinct sharp frames (19 repeated the frame before: the camera stood still");
+}
+
 TEST(VideoFrames, NamesUnreadableAndTooShortVideos) {
   const fs::path dir = MakeTestTempDir();
   std::ofstream(dir / "garbage.mp4") << "not a video at all";

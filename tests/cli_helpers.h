@@ -7,6 +7,9 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 namespace nerf {
@@ -37,6 +40,20 @@ inline pid_t StartInBackground(const std::string& command) {
     _exit(127);
   }
   return pid;
+}
+
+// Processes still running (zombies do not count) whose command line mentions `text`.
+inline int RunningProcessesMentioning(const std::string& text) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    std::ifstream cmdline(entry.path() / "cmdline", std::ios::binary), stat(entry.path() / "stat");
+    std::string arguments((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>()), line;
+    for (char& c : arguments) c = c == '\0' ? ' ' : c;  // the arguments are NUL-separated
+    if (arguments.find(text) == std::string::npos || !std::getline(stat, line)) continue;
+    const size_t name_end = line.rfind(')');
+    if (name_end != std::string::npos && name_end + 2 < line.size() && line[name_end + 2] != 'Z') ++count;
+  }
+  return count;
 }
 
 inline std::string NerfBinary() { return std::string(NERF_BINARY_DIR) + "/nerf"; }

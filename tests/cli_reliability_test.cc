@@ -9,6 +9,8 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -300,6 +302,135 @@ TEST(CliReliability, AFullDiskDuringACheckpointKeepsTheOneBefore) {
   const CommandResult again = TrainSteps(scene, out, 4, " --resume");
   EXPECT_EQ(again.exit_code, 0) << again.output;
   EXPECT_TRUE(fs::exists(out / "final.ckpt"));
+}
+
+// Six of the embedded fern photos: COLMAP takes a few seconds on them.
+fs::path SixFernPhotos(const fs::path& dir) {
+  const fs::path photos = dir / "photos";
+  fs::create_directories(photos);
+  for (const char* name : {"IMG_4026.JPG", "IMG_4027.JPG", "IMG_4028.JPG", "IMG_4029.JPG", "IMG_4030.JPG", "IMG_4031.JPG"}) {
+    fs::copy_file(fs::path(kFern) / "images" / name, photos / name);
+  }
+  return photos;
+}
+
+const char kSmallSift[] = " --sift-size 640 --max-features 1024";
+
+// Waits until `done()` or `seconds` pass; returns done().
+bool WaitFor(const std::function<bool()>& done, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return done();
+}
+
+// Sends `signal_number` to `pid` and returns its exit code (-1 if a signal ended it).
+int StopAndWait(pid_t pid, int signal_number) {
+  EXPECT_EQ(kill(pid, signal_number), 0);
+  int status = 0;
+  EXPECT_EQ(waitpid(pid, &status, 0), pid);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Every file under `dir` with its bytes.
+std::map<std::string, std::string> FilesUnder(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file()) files[fs::relative(entry.path(), dir).string()] = ReadFileToString(entry.path().string());
+  }
+  return files;
+}
+
+// Case 8: SIGTERM while COLMAP extracts features ends COLMAP (no process of it is left), removes its
+// partial database, marks the folder, exits with 143; the next run starts COLMAP over and finishes.
+TEST(CliReliability, AStopDuringColmapEndsItAndTheNextRunStartsOver) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path photos = SixFernPhotos(dir), scene = dir / "scene", log = dir / "poses.log";
+  const std::string poses = NerfBinary() + " poses " + photos.string() + " -o " + scene.string() + kSmallSift;
+  const pid_t pid = StartInBackground("exec " + poses + " > " + log.string() + " 2>&1");
+  ASSERT_GE(pid, 0);
+  ASSERT_TRUE(WaitFor([&] { return RunningProcessesMentioning("feature_extractor --database_path " + scene.string()) > 0; }, 60))
+      << ReadFileToString(log.string());
+  EXPECT_EQ(StopAndWait(pid, SIGTERM), 143);
+  const std::string output = ReadFileToString(log.string());
+  EXPECT_NE(output.find("interrupted: " + photos.string() + ": stopped during COLMAP feature_extractor"),
+            std::string::npos)
+      << output;
+  EXPECT_EQ(RunningProcessesMentioning(scene.string()), 0);
+  EXPECT_FALSE(fs::exists(scene / "colmap" / "database.db"));
+  EXPECT_FALSE(fs::exists(scene / "poses_bounds.npy"));
+  EXPECT_TRUE(fs::exists(scene / "colmap" / "INTERRUPTED.txt"));
+
+  const CommandResult again = RunCommand(poses);
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_EQ(again.output.find("model reused"), std::string::npos) << again.output;
+  EXPECT_TRUE(fs::exists(scene / "poses_bounds.npy"));
+  EXPECT_FALSE(fs::exists(scene / "colmap" / "INTERRUPTED.txt"));
+}
+
+// Case 8: Ctrl-C while a video renders ends ffmpeg, leaves no temporary file and the video that was
+// there before, and exits with 130.
+TEST(CliReliability, AStopDuringRenderingKeepsTheVideoBefore) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path scene = TinyLegoScene(dir), out = dir / "out", video = dir / "video", log = dir / "render.log";
+  ASSERT_EQ(TrainSteps(scene, out, 2).exit_code, 0);
+  const std::string render = NerfBinary() + " render --checkpoint " + (out / "final.ckpt").string() + " -o " + video.string();
+  const CommandResult first = RunCommand(render + " --path circle --frames 2");
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const auto before = FilesUnder(video);
+  const pid_t pid = StartInBackground("exec " + render + " --path spiral --frames 60 > " + log.string() + " 2>&1");
+  ASSERT_GE(pid, 0);
+  // ffmpeg runs once the first frame is being rendered.
+  ASSERT_TRUE(WaitFor([&] { return RunningProcessesMentioning(".video_rgb.tmp.mp4") > 0; }, 60))
+      << ReadFileToString(log.string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(StopAndWait(pid, SIGINT), 130);
+  const std::string output = ReadFileToString(log.string());
+  EXPECT_NE(output.find("interrupted: " + (video / "video_rgb.mp4").string() + ": stopped; no video written"),
+            std::string::npos)
+      << output;
+  EXPECT_EQ(RunningProcessesMentioning(video.string()), 0);
+  EXPECT_EQ(FilesUnder(video), before);  // no temporary, no log, the earlier video byte for byte
+}
+
+// Case 6: a disk that fills while the scene's images or a video are written (a file size limit
+// stands for it): the error names the file and the reason, the exit is non-zero, and the scene's
+// images and the video from before are byte for byte what they were, with nothing partial beside.
+TEST(CliReliability, AFullDiskWhileWritingImagesOrAVideoKeepsWhatWasThere) {
+  const fs::path dir = MakeTestTempDir();
+  const fs::path photos = SixFernPhotos(dir), scene = dir / "scene";
+  const std::string poses = NerfBinary() + " poses " + photos.string() + " -o " + scene.string() + kSmallSift;
+  ASSERT_EQ(RunCommand(poses).exit_code, 0);
+  const auto scene_before = FilesUnder(scene);
+  // 20 KiB: COLMAP's model is reused, the first image written fails.
+  const CommandResult images = RunCommand("bash -c 'ulimit -f 20; exec " + poses + "'");
+  ExpectRefused(images, "IMG_4026.JPG: write failed (File too large)");
+  EXPECT_NE(images.output.find("the scene's images in " + (scene / "images").string() + " and its images_N are kept"),
+            std::string::npos)
+      << images.output;
+  const auto scene_after = FilesUnder(scene);
+  for (const auto& [name, bytes] : scene_before) {
+    if (name.rfind("colmap/", 0) == 0) continue;  // COLMAP's logs and report
+    ASSERT_TRUE(scene_after.count(name)) << name;
+    EXPECT_EQ(scene_after.at(name), bytes) << name;
+  }
+  for (const auto& [name, bytes] : scene_after) EXPECT_TRUE(scene_before.count(name)) << name << " is new";
+
+  const fs::path lego = TinyLegoScene(dir), out = dir / "out", video = dir / "video";
+  ASSERT_EQ(TrainSteps(lego, out, 2).exit_code, 0);
+  const std::string render = NerfBinary() + " render --checkpoint " + (out / "final.ckpt").string() + " -o " + video.string();
+  ASSERT_EQ(RunCommand(render + " --path circle --frames 2").exit_code, 0);
+  const auto video_before = FilesUnder(video);
+  ASSERT_LT(fs::file_size(video / "video_rgb.mp4"), 2048u);
+  // 2 KiB: the two-frame videos fit, five frames do not. ffmpeg exits 0 after a failed write; the
+  // error line it prints and the frame count tell.
+  const CommandResult limited = RunCommand("bash -c 'ulimit -f 2; exec " + render + " --path circle --frames 5'");
+  ExpectRefused(limited, (video / "video_rgb.mp4").string() + ": ffmpeg failed (");
+  EXPECT_NE(limited.output.find("File too large); no video written, the file as it was before is kept"),
+            std::string::npos)
+      << limited.output;
+  EXPECT_EQ(FilesUnder(video), video_before);
 }
 
 // Paths with spaces, quotes and non-ASCII letters, from the scene through training, evaluation,

@@ -94,7 +94,7 @@ TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
   for (const char* out : {"a", "b", "e", "f", "g", "h"}) EXPECT_FALSE(fs::exists(dir / out)) << out;
 }
 
-// Ctrl-C (SIGINT) during training saves OUT/last.ckpt and exits with 130 and no final.ckpt; --resume
+// Ctrl-C (SIGINT) during training saves OUT/last.ckpt and exits with 130 (SIGTERM: 143) and no final.ckpt; --resume
 // continues from the saved step to the requested total.
 // After two steps the field is still fog, whose held-out views take seconds each to render: a stop
 // then must not wait for the whole evaluation. The model is already saved when it starts.
@@ -117,7 +117,7 @@ TEST(CliFern, StopDuringTheFinalEvaluationExitsAndKeepsTheModel) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - stopped_at).count();
   const std::string output = ReadFileToString(log.string());
   ASSERT_TRUE(WIFEXITED(status)) << output;
-  EXPECT_EQ(WEXITSTATUS(status), 130) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 143) << output;
   EXPECT_NE(output.find("Stopped during the final evaluation"), std::string::npos) << output;
   EXPECT_LT(seconds, 60) << output;
   EXPECT_TRUE(fs::exists(out / "final.ckpt")) << output;
