@@ -25,6 +25,18 @@ if(NERF_SANITIZE)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# Fuzzing build (fuzz/README.md): clang's libFuzzer, with every library instrumented for coverage
+# and checked by AddressSanitizer and UndefinedBehaviorSanitizer:
+#   CXX=clang++ cmake -S . -B build-fuzz -DNERF_FUZZ=ON && cmake --build build-fuzz --target fuzz_targets
+option(NERF_FUZZ "Link the fuzz targets with libFuzzer (clang only)" OFF)
+if(NERF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NERF_FUZZ needs clang (CXX=clang++; Debian: apt-get install clang libclang-rt-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 include(cmake/RequirePackage.cmake)
 nerf_require_package(Eigen3 libeigen3-dev CONFIG)
 nerf_require_package(Ceres libceres-dev)
@@ -36,6 +48,7 @@ nerf_require_package(OpenMP "libgomp1 (part of build-essential)")
 nerf_require_package(Threads "libc6-dev (part of build-essential)")
 nerf_require_package(GTest libgtest-dev)
 nerf_require_package(Open3D libopen3d-dev CONFIG)
+nerf_require_package(JPEG libjpeg-dev)  # tests only: writing CMYK JPEGs
 nerf_require_program(COLMAP_EXECUTABLE colmap colmap)
 nerf_require_program(FFMPEG_EXECUTABLE ffmpeg ffmpeg)
 
@@ -69,3 +82,4 @@ add_subdirectory(sfm)
 add_subdirectory(pipeline)
 add_subdirectory(tests)
 add_subdirectory(bench)
+add_subdirectory(fuzz)

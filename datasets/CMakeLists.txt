@@ -11,4 +11,4 @@ target_link_libraries(make_embedded_data PRIVATE nerf_datasets nlohmann_json::nl
 nerf_add_test(datasets_test
   SOURCES npy_test.cc camera_conventions_test.cc llff_loader_test.cc blender_loader_test.cc
           image_test.cc
-  LIBS nerf_datasets nlohmann_json::nlohmann_json)
+  LIBS nerf_datasets nlohmann_json::nlohmann_json JPEG::JPEG)

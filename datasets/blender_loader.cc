@@ -53,13 +53,12 @@ Eigen::Matrix4d ParseMatrix(const json& value, const std::string& where) {
   return m;
 }
 
-void LoadSplit(const std::string& scene_dir, Split split, const BlenderOptions& options,
-               Scene* scene) {
-  const std::string path =
-      (fs::path(scene_dir) / StrCat("transforms_", SplitName(split), ".json")).string();
+}  // namespace
+
+BlenderTransforms ParseBlenderTransforms(const std::string& text, const std::string& path) {
   json root;
   try {
-    root = json::parse(ReadFileToString(path));
+    root = json::parse(text);
   } catch (const json::exception& e) {
     throw InputError(StrCat(path, ": invalid JSON (", e.what(), ")"));
   }
@@ -67,24 +66,41 @@ void LoadSplit(const std::string& scene_dir, Split split, const BlenderOptions& 
              path, "missing number 'camera_angle_x'");
   CheckInput(root.contains("frames") && root["frames"].is_array() && !root["frames"].empty(), path,
              "has no frames");
-  const double camera_angle_x = root["camera_angle_x"].get<double>();
-  CheckInput(camera_angle_x > 0 && camera_angle_x < M_PI, path, "camera_angle_x out of range");
-
-  const int skip = split == Split::kTrain ? 1 : options.test_skip;
+  BlenderTransforms transforms;
+  transforms.camera_angle_x = root["camera_angle_x"].get<double>();
+  CheckInput(transforms.camera_angle_x > 0 && transforms.camera_angle_x < M_PI, path, "camera_angle_x out of range");
   const json& frames = root["frames"];
-  std::vector<View> views;
-  for (size_t i = 0; i < frames.size(); i += skip) {
+  for (size_t i = 0; i < frames.size(); ++i) {
     const json& frame = frames[i];
     const std::string where = StrCat(path, " frame ", i);
     CheckInput(frame.is_object() && frame.contains("file_path") && frame["file_path"].is_string(),
                where, "missing 'file_path'");
     CheckInput(frame.contains("transform_matrix"), where, "missing 'transform_matrix'");
-    std::string file = frame["file_path"].get<std::string>();
-    if (fs::path(file).extension().empty()) file += ".png";
+    BlenderFrame parsed;
+    parsed.file_path = frame["file_path"].get<std::string>();
+    if (fs::path(parsed.file_path).extension().empty()) parsed.file_path += ".png";
+    parsed.world_from_cam = WorldFromCamFromOpenGl(ParseMatrix(frame["transform_matrix"], where));
+    transforms.frames.push_back(std::move(parsed));
+  }
+  return transforms;
+}
+
+namespace {
+
+void LoadSplit(const std::string& scene_dir, Split split, const BlenderOptions& options,
+               Scene* scene) {
+  const std::string path =
+      (fs::path(scene_dir) / StrCat("transforms_", SplitName(split), ".json")).string();
+  const BlenderTransforms transforms = ParseBlenderTransforms(ReadFileToString(path), path);
+  const double camera_angle_x = transforms.camera_angle_x;
+  const int skip = split == Split::kTrain ? 1 : options.test_skip;
+  std::vector<View> views;
+  for (size_t i = 0; i < transforms.frames.size(); i += skip) {
+    const BlenderFrame& frame = transforms.frames[i];
     View view;
-    view.image_path = (fs::path(scene_dir) / file).lexically_normal().string();
-    view.name = fs::path(file).filename().string();
-    view.world_from_cam = WorldFromCamFromOpenGl(ParseMatrix(frame["transform_matrix"], where));
+    view.image_path = (fs::path(scene_dir) / frame.file_path).lexically_normal().string();
+    view.name = fs::path(frame.file_path).filename().string();
+    view.world_from_cam = frame.world_from_cam;
     view.split = split;
     views.push_back(std::move(view));
   }

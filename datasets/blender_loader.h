@@ -6,7 +6,9 @@
 #ifndef DATASETS_BLENDER_LOADER_H_
 #define DATASETS_BLENDER_LOADER_H_
 
+#include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "datasets/scene.h"
 
@@ -25,6 +27,19 @@ struct BlenderOptions {
 
   void Check() const;
 };
+
+// One transforms_*.json, parsed and checked: the poses are in our camera convention.
+struct BlenderFrame {
+  std::string file_path;  // as written, ".png" added where it has no extension
+  Eigen::Matrix4d world_from_cam;
+};
+struct BlenderTransforms {
+  double camera_angle_x = 0;
+  std::vector<BlenderFrame> frames;
+};
+// Throws InputError naming `path` (and the frame) for invalid JSON, a missing field, an angle out of
+// (0, pi) or a transform that is not a camera pose.
+BlenderTransforms ParseBlenderTransforms(const std::string& text, const std::string& path);
 
 // Reads transforms_train.json (required), transforms_val.json and transforms_test.json (optional).
 Scene LoadBlenderScene(const std::string& scene_dir, const BlenderOptions& options = BlenderOptions());

@@ -1,4 +1,5 @@
 #include "datasets/image.h"
+#include "datasets/cmyk_jpeg_test_util.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -133,6 +134,32 @@ TEST(Image, GreyscaleAndSixteenBitPhotosReadAsRgb) {
   ASSERT_EQ(c.channels, 3);
   EXPECT_NEAR(c.at(0, 0, 1), 0.2, 1e-6);
   EXPECT_NEAR(c.at(1, 0, 0), 0.8, 1e-6);
+}
+
+// A CMYK JPEG (a print-ready export) reads as RGB: no ink is white, full black ink is black, and
+// cyan and yellow ink make green.
+TEST(Image, CmykJpegReadsAsRgb) {
+  const std::string path = (MakeTestTempDir() / "print.jpg").string();
+  std::vector<unsigned char> inks;
+  for (int y = 0; y < 8; ++y) {
+    for (int x = 0; x < 24; ++x) {
+      const std::vector<unsigned char> pixel = x < 8 ? std::vector<unsigned char>{255, 255, 255, 255}  // no ink
+                                             : x < 16 ? std::vector<unsigned char>{255, 255, 255, 0}  // black
+                                                      : std::vector<unsigned char>{0, 255, 0, 255};   // C + Y
+      inks.insert(inks.end(), pixel.begin(), pixel.end());
+    }
+  }
+  ASSERT_TRUE(WriteCmykJpeg(path, 24, 8, inks));
+  const ImageSize size = ReadImageSize(path);
+  EXPECT_EQ(size.channels, 3);
+  const Image image = ReadImage(path);
+  ASSERT_EQ(image.channels, 3);
+  const float white[3] = {1, 1, 1}, black[3] = {0, 0, 0}, green[3] = {0, 1, 0};
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(image.at(3, 4, c), white[c], 0.02) << c;
+    EXPECT_NEAR(image.at(11, 4, c), black[c], 0.02) << c;
+    EXPECT_NEAR(image.at(20, 4, c), green[c], 0.02) << c;
+  }
 }
 
 }  // namespace

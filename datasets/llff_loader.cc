@@ -10,8 +10,9 @@
 namespace nerf {
 namespace fs = std::filesystem;
 
-LlffPosesBounds ReadLlffPosesBounds(const std::string& path) {
-  const NpyArray array = ReadNpy(path);
+LlffPosesBounds ReadLlffPosesBounds(const std::string& path) { return PosesBoundsFromNpy(ReadNpy(path), path); }
+
+LlffPosesBounds PosesBoundsFromNpy(const NpyArray& array, const std::string& path) {
   CheckInput(array.shape.size() == 2 && array.shape[1] == 17, path,
              "expected an N x 17 array (LLFF poses_bounds), got shape with ", array.shape.size(),
              " dimensions", array.shape.size() == 2 ? StrCat(" and ", array.shape[1], " columns") : "");
@@ -93,6 +94,26 @@ int DefaultLlffDownsample(const std::string& scene_dir) {
   return best > 0 ? best : smallest;
 }
 
+void SetLlffCamera(const LlffPosesBounds& poses_bounds, size_t i, const ImageSize& size, const std::string& path,
+                   View* view) {
+  const Matrix35d& llff = poses_bounds.poses[i];
+  const double hwf_height = llff(0, 4), hwf_width = llff(1, 4), focal = llff(2, 4);
+  CheckInput(hwf_height > 0 && hwf_width > 0 && focal > 0, path, "row ", i,
+             " has a non-positive height, width or focal");
+  view->camera.width = size.width;
+  view->camera.height = size.height;
+  view->camera.fx = focal * size.width / hwf_width;
+  view->camera.fy = focal * size.height / hwf_height;
+  view->camera.cx = 0.5 * size.width;
+  view->camera.cy = 0.5 * size.height;
+  view->world_from_cam = WorldFromCamFromLlff(llff);
+  CheckRotation(view->world_from_cam, StrCat(path, " row ", i));
+  view->near = poses_bounds.bounds[i](0);
+  view->far = poses_bounds.bounds[i](1);
+  CheckInput(view->near > 0 && view->far > view->near, path, "row ", i, " has invalid bounds near=", view->near,
+             " far=", view->far);
+}
+
 Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options) {
   options.Check();
   CheckInput(fs::is_directory(scene_dir), scene_dir, "scene folder not found");
@@ -131,22 +152,7 @@ Scene LoadLlffScene(const std::string& scene_dir, const LlffOptions& options) {
                "image is ", size.width, "x", size.height, " but ", files[0], " is ",
                first_size.width, "x", first_size.height, " (all images must have one size)");
 
-    const Matrix35d& llff = poses_bounds.poses[i];
-    const double hwf_height = llff(0, 4), hwf_width = llff(1, 4), focal = llff(2, 4);
-    CheckInput(hwf_height > 0 && hwf_width > 0 && focal > 0, poses_path, "row ", i,
-               " has a non-positive height, width or focal");
-    view.camera.width = size.width;
-    view.camera.height = size.height;
-    view.camera.fx = focal * size.width / hwf_width;
-    view.camera.fy = focal * size.height / hwf_height;
-    view.camera.cx = 0.5 * size.width;
-    view.camera.cy = 0.5 * size.height;
-    view.world_from_cam = WorldFromCamFromLlff(llff);
-    CheckRotation(view.world_from_cam, StrCat(poses_path, " row ", i));
-    view.near = poses_bounds.bounds[i](0);
-    view.far = poses_bounds.bounds[i](1);
-    CheckInput(view.near > 0 && view.far > view.near, poses_path, "row ", i,
-               " has invalid bounds near=", view.near, " far=", view.far);
+    SetLlffCamera(poses_bounds, i, size, poses_path, &view);
     view.split = (options.holdout > 0 && i % options.holdout == 0) ? Split::kTest : Split::kTrain;
     scene.near = std::min(scene.near, view.near);
     scene.far = std::max(scene.far, view.far);

@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "datasets/camera_conventions.h"
+#include "datasets/image.h"
+#include "datasets/npy.h"
 #include "datasets/scene.h"
 
 namespace nerf {
@@ -22,6 +24,13 @@ struct LlffPosesBounds {
 
 // Throws InputError naming the file when it is missing, malformed or not N x 17.
 LlffPosesBounds ReadLlffPosesBounds(const std::string& path);
+// The same from the parsed array; `path` names it in errors.
+LlffPosesBounds PosesBoundsFromNpy(const NpyArray& array, const std::string& path);
+
+// View i's camera (intrinsics for an image of `size`, the pose in our convention) and bounds from
+// row i; throws InputError naming `path` and the row for a pose that is not a camera.
+void SetLlffCamera(const LlffPosesBounds& poses_bounds, size_t i, const ImageSize& size, const std::string& path,
+                   View* view);
 void WriteLlffPosesBounds(const std::string& path, const LlffPosesBounds& poses_bounds);
 
 struct LlffOptions {

@@ -2,6 +2,8 @@
 
 #include <cstdint>
 #include <cstring>
+#include <limits>
+#include <stdexcept>
 #include <regex>
 
 #include "util/atomic_file.h"
@@ -70,16 +72,26 @@ NpyArray ParseNpy(const std::string& bytes, const std::string& name) {
 
   const std::string shape_text = DictValue(header, "shape", name);
   const std::regex number("\\d+");
+  const size_t data_offset = preamble + header_length;
+  const size_t max_count = (bytes.size() - data_offset) / item_size;  // what the file can hold
+  size_t count = 1;
   for (auto it = std::sregex_iterator(shape_text.begin(), shape_text.end(), number);
        it != std::sregex_iterator(); ++it) {
-    array.shape.push_back(std::stoull(it->str()));
+    // Checked as they are read: a dimension or a product past 64 bits would wrap around.
+    size_t dimension = 0;
+    try {
+      dimension = std::stoull(it->str());
+    } catch (const std::out_of_range&) {
+      throw InputError(StrCat(name, ": .npy shape ", shape_text, " has a dimension past 64 bits"));
+    }
+    array.shape.push_back(dimension);
+    if (dimension != 0 && count > std::numeric_limits<size_t>::max() / dimension) {
+      throw InputError(StrCat(name, ": .npy shape ", shape_text, " has more elements than 64 bits count"));
+    }
+    count *= dimension;
   }
-
-  const size_t count = array.size();
-  const size_t data_offset = preamble + header_length;
-  const size_t needed = count * item_size;
-  CheckInput(bytes.size() - data_offset >= needed, name, "truncated .npy data: shape needs ", needed,
-             " bytes, file has ", bytes.size() - data_offset);
+  CheckInput(count <= max_count, name, "truncated .npy data: shape ", shape_text, " needs ", count, " values of ",
+             item_size, " bytes, file has ", bytes.size() - data_offset, " bytes");
   array.data.resize(count);
   const char* data = bytes.data() + data_offset;
   for (size_t i = 0; i < count; ++i) {

@@ -158,6 +158,16 @@ void ApplyConfigJson(const json& object, const std::string& source, PipelineConf
   config->nerf_train.seed = config->seed;
 }
 
+void ApplyConfigText(const std::string& text, const std::string& source, PipelineConfig* config) {
+  json object;
+  try {
+    object = json::parse(text);
+  } catch (const json::exception& e) {
+    throw InputError(StrCat(source, ": invalid JSON (", e.what(), ")"));
+  }
+  ApplyConfigJson(object, source, config);
+}
+
 json ConfigToJson(const PipelineConfig& config) {
   json out = json::object();
   JsonWriter writer(&out);

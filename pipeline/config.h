@@ -95,6 +95,8 @@ std::string OptionTableMarkdown();
 // key for unknown keys or bad values.
 void ApplyConfigJson(const nlohmann::json& json, const std::string& source, PipelineConfig* config);
 nlohmann::json ConfigToJson(const PipelineConfig& config);
+// A config file's text: JSON that ApplyConfigJson takes; InputError naming `source` otherwise.
+void ApplyConfigText(const std::string& text, const std::string& source, PipelineConfig* config);
 
 // The option `key` (a full path: fast.grid.levels) or InputError.
 const OptionInfo& FindOption(const std::vector<OptionInfo>& options, const std::string& key);

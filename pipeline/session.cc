@@ -168,6 +168,11 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
   }
   CheckInput(meta.is_object() && meta.contains("config") && meta.contains("data"), path,
              "checkpoint configuration lacks 'config' or 'data'");
+  CheckInput(meta["data"].is_string(), path, "checkpoint configuration: 'data' is not a folder name");
+  CheckInput(!meta.contains("llff_downsample") || meta["llff_downsample"].is_number_integer(), path,
+             "checkpoint configuration: 'llff_downsample' is not an integer");
+  CheckInput(!meta.contains("space") || meta["space"].is_string(), path,
+             "checkpoint configuration: 'space' is not a name");
   UpgradeCheckpointConfig(&meta["config"]);
   CheckpointInfo info;
   ApplyConfigJson(meta["config"], StrCat(path, " config"), &info.config);

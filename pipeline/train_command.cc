@@ -33,14 +33,8 @@ double Seconds(Clock::time_point since) {
 // command line replaces the other kind of budget.
 void ApplyOverrides(const ConfigOverrides& o, PipelineConfig* config) {
   if (!o.config_file.empty()) {
-    json object;
-    try {
-      object = json::parse(ReadFileToString(o.config_file));
-    } catch (const json::exception& e) {
-      throw InputError(StrCat(o.config_file, ": invalid JSON (", e.what(), ")"));
-    }
     const std::vector<AppliedPreset> presets = config->presets;  // a file's record is not this run's
-    ApplyConfigJson(object, o.config_file, config);
+    ApplyConfigText(ReadFileToString(o.config_file), o.config_file, config);
     config->presets = presets;
   }
   for (const OptionOverride& value : o.values) {

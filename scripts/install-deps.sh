@@ -18,6 +18,7 @@ PACKAGES=(
   chromium             # headless browser for the report page's test
   libopen3d-dev        # Open3D: TSDF fusion, marching cubes, mesh decimation, PLY/OBJ/GLB, ray casting
   libjs-three          # three.js for the 3D viewer page (copied beside it, no network)
+  libjpeg-dev          # tests: CMYK JPEGs, which no command-line tool here writes
 )
 
 missing=()

@@ -40,7 +40,7 @@ const ModelInfo* ModelByName(const std::string& name) {
 
 class BinaryReader {
  public:
-  explicit BinaryReader(const std::string& path) : path_(path), bytes_(ReadFileToString(path)) {}
+  BinaryReader(const std::string& bytes, const std::string& path) : path_(path), bytes_(bytes) {}
   template <typename T>
   T Read() {
     CheckInput(offset_ + sizeof(T) <= bytes_.size(), path_, "truncated COLMAP file at byte ", offset_);
@@ -69,7 +69,7 @@ class BinaryReader {
 
  private:
   std::string path_;
-  std::string bytes_;
+  const std::string& bytes_;
   size_t offset_ = 0;
 };
 
@@ -108,9 +108,15 @@ double ColmapModel::MeanReprojectionError() const {
 }
 
 ColmapModel ReadColmapBinaryModel(const std::string& dir) {
+  auto read = [&](const char* name) { return ReadFileToString((fs::path(dir) / name).string()); };
+  return ParseColmapBinaryModel(read("cameras.bin"), read("images.bin"), read("points3D.bin"), dir);
+}
+
+ColmapModel ParseColmapBinaryModel(const std::string& cameras_bin, const std::string& images_bin,
+                                   const std::string& points3d_bin, const std::string& dir) {
   ColmapModel model;
   {
-    BinaryReader in((fs::path(dir) / "cameras.bin").string());
+    BinaryReader in(cameras_bin, (fs::path(dir) / "cameras.bin").string());
     const uint64_t n = in.Read<uint64_t>();
     in.CheckCount(n, 24);
     for (uint64_t i = 0; i < n; ++i) {
@@ -127,7 +133,7 @@ ColmapModel ReadColmapBinaryModel(const std::string& dir) {
     }
   }
   {
-    BinaryReader in((fs::path(dir) / "images.bin").string());
+    BinaryReader in(images_bin, (fs::path(dir) / "images.bin").string());
     const uint64_t n = in.Read<uint64_t>();
     in.CheckCount(n, 64);
     for (uint64_t i = 0; i < n; ++i) {
@@ -151,7 +157,7 @@ ColmapModel ReadColmapBinaryModel(const std::string& dir) {
     }
   }
   {
-    BinaryReader in((fs::path(dir) / "points3D.bin").string());
+    BinaryReader in(points3d_bin, (fs::path(dir) / "points3D.bin").string());
     const uint64_t n = in.Read<uint64_t>();
     in.CheckCount(n, 43);
     for (uint64_t i = 0; i < n; ++i) {

@@ -55,6 +55,9 @@ struct ColmapModel {
 // naming the file for missing, truncated or malformed data.
 ColmapModel ReadColmapModel(const std::string& dir);
 ColmapModel ReadColmapBinaryModel(const std::string& dir);
+// The same from the three files' bytes; `dir` names them in errors.
+ColmapModel ParseColmapBinaryModel(const std::string& cameras_bin, const std::string& images_bin,
+                                   const std::string& points3d_bin, const std::string& dir);
 ColmapModel ReadColmapTextModel(const std::string& dir);
 
 // Writes the binary model (used by tests to make models and by nothing else).

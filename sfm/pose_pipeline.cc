@@ -1,10 +1,13 @@
 #include "sfm/pose_pipeline.h"
 
+#include <OpenImageIO/imageio.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -85,6 +88,12 @@ std::vector<fs::path> VideoFrames(const std::string& video, const fs::path& scen
   return std::vector<fs::path>(frames.paths.begin(), frames.paths.end());
 }
 
+// "3 photos are 8x8 (0.png, 1.png, ...)": a group's count, its label, its first photos.
+std::string DescribeGroup(const std::vector<std::string>& names, const std::string& label) {
+  return StrCat(names.size(), names.size() == 1 ? " photo is " : " photos are ", label, " (", names[0],
+                names.size() > 1 ? ", " + names[1] : "", names.size() > 2 ? ", ..." : "", ")");
+}
+
 // All photos must have one size (one camera); returns it. Otherwise the refusal names each size's
 // group, its count and its first photos, so that the user can keep one group.
 ImageSize CheckPhotoSizes(const std::string& images_dir, const std::vector<fs::path>& photos) {
@@ -98,12 +107,32 @@ ImageSize CheckPhotoSizes(const std::string& images_dir, const std::vector<fs::p
   if (groups.size() == 1) return first;
   std::string listing;
   for (const auto& [size, names] : groups) {
-    listing += StrCat(listing.empty() ? "" : "; ", names.size(), names.size() == 1 ? " photo is " : " photos are ",
-                      size.first, "x", size.second, " (", names[0], names.size() > 1 ? ", " + names[1] : "",
-                      names.size() > 2 ? ", ..." : "", ")");
+    listing += StrCat(listing.empty() ? "" : "; ", DescribeGroup(names, StrCat(size.first, "x", size.second)));
   }
   throw InputError(StrCat(images_dir, ": mixed resolutions, from more than one camera or setting: ", listing,
                           ". Keep the photos of one size in the folder"));
+}
+
+// The photos come from one camera as far as their EXIF says: COLMAP is given one camera for all of
+// them (one focal length, one distortion), which two camera models would not share. Photos that
+// name no camera (EXIF stripped by an editor) join any group.
+void CheckOneCameraModel(const std::string& images_dir, const std::vector<fs::path>& photos) {
+  std::map<std::string, std::vector<std::string>> groups;
+  for (const fs::path& photo : photos) {
+    const std::unique_ptr<OIIO::ImageInput> input = OIIO::ImageInput::open(photo.string());
+    if (!input) continue;  // CheckPhotoSizes already read it
+    std::string make = input->spec().get_string_attribute("Make"), model = input->spec().get_string_attribute("Model");
+    if (make.empty() && model.empty()) continue;
+    if (!make.empty() && model.rfind(make, 0) != 0) model = make + " " + model;  // "Canon Canon EOS R5" once
+    groups[model].push_back(photo.filename().string());
+  }
+  if (groups.size() <= 1) return;
+  std::string listing;
+  for (const auto& [camera, names] : groups) {
+    listing += StrCat(listing.empty() ? "" : "; ", DescribeGroup(names, "from " + camera));
+  }
+  throw InputError(StrCat(images_dir, ": photos from more than one camera: ", listing,
+                          ". COLMAP would fit one lens to all of them; keep the photos of one camera in the folder"));
 }
 
 // The photos as COLMAP reads them, in WORK/input_images: hard links, or upright copies of photos
@@ -338,6 +367,7 @@ PosePipelineReport RecoverPoses(const std::string& input, const std::string& sce
   const std::vector<fs::path> photos =
       report.from_video ? VideoFrames(input, scene, options.video, &report) : ListPhotos(input, &report);
   CheckPhotoSizes(input, photos);
+  CheckOneCameraModel(input, photos);
   report.n_images = photos.size();
 
   std::vector<std::string> photo_paths(photos.begin(), photos.end());

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "datasets/cmyk_jpeg_test_util.h"
 #include "datasets/image.h"
 #include "datasets/llff_loader.h"
 #include "sfm/pose_test_util.h"
@@ -85,8 +86,9 @@ TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
 }
 
 // Phone photos stored sideways (EXIF orientation 6: the stored rows are the picture's columns,
-// right to left) mixed with upright ones: one model, every camera recovered, upright images.
-TEST(PosePipeline, SidewaysPhotosWithExifOrientationJoinTheUprightOnes) {
+// right to left) and a print export in CMYK, mixed with upright RGB ones: one model, every camera
+// recovered, upright RGB images.
+TEST(PosePipeline, SidewaysAndCmykPhotosJoinTheUprightOnes) {
   const fs::path dir = MakeTestTempDir();
   const std::vector<Eigen::Matrix4d> truth = SyntheticCameras();
   const int width = kWidth, height = kHeight;
@@ -105,6 +107,12 @@ TEST(PosePipeline, SidewaysPhotosWithExifOrientationJoinTheUprightOnes) {
               static_cast<uint8_t>(std::clamp(picture.at(x, y, ch), 0.0f, 1.0f) * 255 + 0.5f);
         }
       }
+    }
+    if (k % 4 == 2) {  // CMYK, inverted inks: cyan = 255 - red's absence = red, and no black
+      std::vector<unsigned char> inks;
+      for (size_t p = 0; p < pixels.size(); p += 3) inks.insert(inks.end(), {pixels[p], pixels[p + 1], pixels[p + 2], 255});
+      ASSERT_TRUE(WriteCmykJpeg(path, stored_width, stored_height, inks));
+      continue;
     }
     OIIO::ImageSpec spec(stored_width, stored_height, 3, OIIO::TypeDesc::UINT8);
     spec.attribute("Orientation", sideways ? 6 : 1);
@@ -130,6 +138,13 @@ TEST(PosePipeline, SidewaysPhotosWithExifOrientationJoinTheUprightOnes) {
     EXPECT_EQ(view.camera.width, width) << view.name;
     EXPECT_EQ(view.camera.height, height) << view.name;
   }
+  // The CMYK photo's scene image holds its colours (against the picture it was made from).
+  const View& cmyk = scene.views[2];
+  const Image picture = RenderPlanes(truth[2], width, height, kFocal);
+  ASSERT_EQ(cmyk.image.channels, 3);
+  double difference = 0;
+  for (size_t i = 0; i < picture.pixels.size(); ++i) difference += std::abs(cmyk.image.pixels[i] - picture.pixels[i]);
+  EXPECT_LT(difference / picture.pixels.size(), 0.05) << cmyk.name;
 }
 
 TEST(PosePipeline, NamesBadInput) {
@@ -148,6 +163,20 @@ TEST(PosePipeline, NamesBadInput) {
   EXPECT_INPUT_ERROR(RecoverPoses((dir / "mixed").string(), (dir / "out").string(), {}),
                      "mixed resolutions, from more than one camera or setting: 3 photos are 8x8 (0.png, 1.png, ...); "
                      "1 photo is 9x8 (2.png). Keep the photos of one size in the folder");
+  // One size, two cameras by their EXIF: refused naming both; photos that name none join either.
+  fs::create_directories(dir / "two_cameras");
+  for (int k = 0; k < 5; ++k) {
+    const std::string path = (dir / "two_cameras" / StrCat(k, ".jpg")).string();
+    OIIO::ImageSpec spec(8, 8, 3, OIIO::TypeDesc::UINT8);
+    if (k != 4) spec.attribute("Make", k == 3 ? "Canon" : "Apple");
+    if (k != 4) spec.attribute("Model", k == 3 ? "Canon EOS R5" : "iPhone 12");
+    const std::vector<uint8_t> pixels(8 * 8 * 3, 100);
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) && out->close());
+  }
+  EXPECT_INPUT_ERROR(RecoverPoses((dir / "two_cameras").string(), (dir / "out").string(), {}),
+                     "two_cameras: photos from more than one camera: 3 photos are from Apple iPhone 12 (0.jpg, "
+                     "1.jpg, ...); 1 photo is from Canon EOS R5 (3.jpg)");
   fs::create_directories(dir / "broken");
   for (int k = 0; k < 3; ++k) WriteImage((dir / "broken" / StrCat(k, ".png")).string(), Image(8, 8, 3));
   std::ofstream(dir / "broken" / "3.jpg") << "garbage";

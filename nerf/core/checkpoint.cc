@@ -84,8 +84,11 @@ void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint) {
   WriteStringAtomically(path, out);
 }
 
-Checkpoint LoadCheckpoint(const std::string& path) {
-  const std::string bytes = ReadFileToString(path);
+uint64_t CheckpointChecksum(const std::string& body) { return Fnv1a(body.data(), body.size()); }
+
+Checkpoint LoadCheckpoint(const std::string& path) { return ParseCheckpoint(ReadFileToString(path), path); }
+
+Checkpoint ParseCheckpoint(const std::string& bytes, const std::string& path) {
   CheckInput(bytes.size() >= sizeof(kMagic) && std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) == 0,
              path, "not a checkpoint of this program (bad magic)");
   Reader reader(bytes, path);

@@ -29,6 +29,10 @@ struct Checkpoint {
 void SaveCheckpoint(const std::string& path, const Checkpoint& checkpoint);
 // Throws InputError naming the file: missing, not a checkpoint, truncated, or checksum mismatch.
 Checkpoint LoadCheckpoint(const std::string& path);
+// The same from the file's bytes; `path` names it in errors.
+Checkpoint ParseCheckpoint(const std::string& bytes, const std::string& path);
+// The checksum a file ends with: FNV-1a of all the bytes before it.
+uint64_t CheckpointChecksum(const std::string& body);
 
 }  // namespace nerf
 
