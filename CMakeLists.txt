@@ -15,7 +15,8 @@ if(NERF_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-# Sanitizer build of the whole project, for running the default suite under them (README, "Tests"):
+# Sanitizer build of the whole project, for running the default suite under them (README, "Tests,
+# sanitizers and fuzzing"):
 #   cmake -S . -B build-asan -DNERF_SANITIZE=address,undefined && cmake --build build-asan -j2
 # Every undefined-behaviour report is fatal, so a test that triggers one fails.
 set(NERF_SANITIZE "" CACHE STRING "Build with these sanitizers (-fsanitize=...), e.g. address,undefined")

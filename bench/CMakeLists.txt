@@ -1,4 +1,4 @@
-# Benchmarks: run by hand (see README "Benchmarks"), never by ctest.
+# Benchmarks: run by hand (docs/EVIDENCE.md lists them), never by ctest.
 add_library(nerf_roofline STATIC roofline.cc)
 target_include_directories(nerf_roofline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(nerf_roofline PUBLIC nerf_util nerf_networks Eigen3::Eigen OpenMP::OpenMP_CXX)

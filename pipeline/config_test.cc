@@ -150,15 +150,15 @@ TEST(ScenePresets, FastModelOnBlenderScenesGetsTheLargerFieldUnlessOverridden) {
   EXPECT_EQ(ConfigToJson(lego)["presets"][0]["values"]["fast"]["colour_hidden_layers"], 2);
 }
 
-// The README's option table is the registry's (`nerf options --markdown`), so they cannot drift.
-TEST(OptionRegistry, ReadmeTableIsTheRegistrys) {
-  const std::string readme = ReadFileToString(std::string(NERF_SOURCE_DIR) + "/README.md");
+// docs/OPTIONS.md's table is the registry's (`nerf options --markdown`), so they cannot drift.
+TEST(OptionRegistry, OptionsDocTableIsTheRegistrys) {
+  const std::string readme = ReadFileToString(std::string(NERF_SOURCE_DIR) + "/docs/OPTIONS.md");
   const std::string begin = "<!-- options table: nerf options --markdown -->\n", end = "<!-- end of options table -->";
   const size_t from = readme.find(begin), to = readme.find(end);
   ASSERT_NE(from, std::string::npos);
   ASSERT_NE(to, std::string::npos);
   EXPECT_EQ(readme.substr(from + begin.size(), to - from - begin.size()), OptionTableMarkdown())
-      << "regenerate README's table with: build/nerf options --markdown";
+      << "regenerate docs/OPTIONS.md's table with: build/nerf options --markdown";
 }
 
 }  // namespace

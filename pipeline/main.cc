@@ -140,7 +140,7 @@ CLI::App* AddEvalCommand(CLI::App* app, nerf::EvalArgs* eval) {
 
 CLI::App* AddOptionsCommand(CLI::App* app, bool* markdown) {
   auto* cmd = app->add_subcommand("options", "every training option: key, default, values and what it sets");
-  cmd->add_flag("--markdown", *markdown, "as the README's table");
+  cmd->add_flag("--markdown", *markdown, "as docs/OPTIONS.md's table");
   return cmd;
 }
 

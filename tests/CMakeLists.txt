@@ -13,3 +13,5 @@ nerf_add_test(cli_export_test SOURCES cli_export_test.cc
               LIBS nerf_pipeline nerf_util nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs Open3D::Open3D)
 add_dependencies(cli_export_test nerf)
 target_include_directories(cli_export_test PRIVATE ${OpenCV_INCLUDE_DIRS})
+nerf_add_test(readme_test SOURCES readme_test.cc LIBS nerf_util)
+add_dependencies(readme_test nerf)
