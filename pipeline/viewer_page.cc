@@ -67,25 +67,19 @@ body.silhouette #panel { display: none; }
 <script src="data_mesh.js"></script>
 <script src="data_points.js"></script>
 <script>
-(function () {
-  var status = document.getElementById('status');
-  function fail(message) { status.textContent = 'error: ' + message; document.title = 'error'; console.error(message); }
-  window.onerror = function (message) { fail(message); };
-  function bytes(base64) {
-    var text = atob(base64), out = new Uint8Array(text.length);
-    for (var i = 0; i < text.length; ++i) out[i] = text.charCodeAt(i);
-    return out.buffer;
-  }
-  var silhouette = location.hash === '#silhouette';
-  if (silhouette) document.body.className = 'silhouette';
-  var renderer = new THREE.WebGLRenderer({antialias: !silhouette, preserveDrawingBuffer: true});
-  renderer.setPixelRatio(1);
-  renderer.setSize(window.innerWidth, window.innerHeight);
-  renderer.setClearColor(silhouette ? 0xff00ff : 0x202020);
-  document.body.appendChild(renderer.domElement);
-  var scene = new THREE.Scene();
+// Not `status`: a global of that name is the window's status text.
+var statusLine = document.getElementById('status');
+function fail(message) { statusLine.textContent = 'error: ' + message; document.title = 'error'; console.error(message); }
+window.onerror = function (message) { fail(message); };
+function bytes(base64) {
+  var text = atob(base64), out = new Uint8Array(text.length);
+  for (var i = 0; i < text.length; ++i) out[i] = text.charCodeAt(i);
+  return out.buffer;
+}
+function matrix(c) { return new THREE.Matrix4().set.apply(new THREE.Matrix4(), c.m); }
+// The mesh and the points from their PLY bytes, into parts; their boxes into bounds.
+function addGeometry(parts, bounds, summary) {
   var loader = new THREE.PLYLoader();
-  var parts = {}, bounds = new THREE.Box3(), summary = [];
   if (window.NERF_MESH_PLY) {
     var geometry = loader.parse(bytes(window.NERF_MESH_PLY));
     parts.mesh = new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({vertexColors: THREE.VertexColors, side: THREE.DoubleSide}));
@@ -100,10 +94,12 @@ body.silhouette #panel { display: none; }
     bounds.union(cloud.boundingBox);
     summary.push(cloud.attributes.position.count + ' points');
   }
-  var cameras = window.NERF_CAMERAS || [];
+}
+// Each camera as a frustum of lines, NERF_FRUSTUM_DEPTH deep.
+function addCameras(cameras, parts, bounds, summary) {
   var lines = [], d = window.NERF_FRUSTUM_DEPTH;
   cameras.forEach(function (c) {
-    var m = new THREE.Matrix4().set.apply(new THREE.Matrix4(), c.m);
+    var m = matrix(c);
     var apex = new THREE.Vector3().setFromMatrixPosition(m);
     var corners = [[0, 0], [c.w, 0], [c.w, c.h], [0, c.h]].map(function (uv) {
       return new THREE.Vector3((uv[0] - c.cx) / c.fx * d, -(uv[1] - c.cy) / c.fy * d, -d).applyMatrix4(m);
@@ -111,13 +107,14 @@ body.silhouette #panel { display: none; }
     for (var k = 0; k < 4; ++k) lines.push(apex, corners[k], corners[k], corners[(k + 1) % 4]);
     bounds.expandByPoint(apex);
   });
-  if (lines.length) {
-    parts.cameras = new THREE.LineSegments(new THREE.BufferGeometry().setFromPoints(lines),
-                                           new THREE.LineBasicMaterial({color: 0xffcc00}));
-    summary.push(cameras.length + ' cameras');
-  }
-  if (!cameras.length) { fail('no cameras'); return; }
-  var first = cameras[0], m = new THREE.Matrix4().set.apply(new THREE.Matrix4(), first.m);
+  if (!lines.length) return;
+  parts.cameras = new THREE.LineSegments(new THREE.BufferGeometry().setFromPoints(lines),
+                                         new THREE.LineBasicMaterial({color: 0xffcc00}));
+  summary.push(cameras.length + ' cameras');
+}
+// The view starts at the first training camera, orbiting the point ahead of it nearest the middle.
+function startCamera(first, bounds, renderer) {
+  var m = matrix(first);
   var size = bounds.getSize(new THREE.Vector3()).length() || 1;
   var camera = new THREE.PerspectiveCamera(2 * Math.atan(first.h / 2 / first.fy) * 180 / Math.PI,
                                            window.innerWidth / window.innerHeight, size * 1e-3, size * 100);
@@ -130,8 +127,12 @@ body.silhouette #panel { display: none; }
   var controls = new THREE.OrbitControls(camera, renderer.domElement);
   controls.target.copy(camera.position).addScaledVector(forward, distance);
   controls.update();
+  return {camera: camera, controls: controls};
+}
+// The toggles, the controls and the window's size redraw the scene.
+function wire(parts, scene, view, renderer, silhouette) {
   function show(name, on) { if (parts[name]) { if (on) scene.add(parts[name]); else scene.remove(parts[name]); } }
-  function render() { renderer.render(scene, camera); }
+  function render() { renderer.render(scene, view.camera); }
   ['mesh', 'points', 'cameras'].forEach(function (name) {
     var box = document.getElementById('show_' + name);
     if (!parts[name]) { box.disabled = true; box.checked = false; }
@@ -140,17 +141,33 @@ body.silhouette #panel { display: none; }
     show(name, box.checked);
     box.addEventListener('change', function () { show(name, box.checked); render(); });
   });
-  controls.addEventListener('change', render);
+  view.controls.addEventListener('change', render);
   window.addEventListener('resize', function () {
-    camera.aspect = window.innerWidth / window.innerHeight;
-    camera.updateProjectionMatrix();
+    view.camera.aspect = window.innerWidth / window.innerHeight;
+    view.camera.updateProjectionMatrix();
     renderer.setSize(window.innerWidth, window.innerHeight);
     render();
   });
   render();
-  status.textContent = 'ok: ' + summary.join(', ');
+}
+function main() {
+  var silhouette = location.hash === '#silhouette';
+  if (silhouette) document.body.className = 'silhouette';
+  var renderer = new THREE.WebGLRenderer({antialias: !silhouette, preserveDrawingBuffer: true});
+  renderer.setPixelRatio(1);
+  renderer.setSize(window.innerWidth, window.innerHeight);
+  renderer.setClearColor(silhouette ? 0xff00ff : 0x202020);
+  document.body.appendChild(renderer.domElement);
+  var parts = {}, bounds = new THREE.Box3(), summary = [];
+  var cameras = window.NERF_CAMERAS || [];
+  addGeometry(parts, bounds, summary);
+  addCameras(cameras, parts, bounds, summary);
+  if (!cameras.length) { fail('no cameras'); return; }
+  wire(parts, new THREE.Scene(), startCamera(cameras[0], bounds, renderer), renderer, silhouette);
+  statusLine.textContent = 'ok: ' + summary.join(', ');
   document.title = 'nerf viewer: ' + summary.join(', ');
-})();
+}
+main();
 </script>
 </body></html>
 )HTML";
