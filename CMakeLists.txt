@@ -23,6 +23,10 @@ set(NERF_SANITIZE "" CACHE STRING "Build with these sanitizers (-fsanitize=...),
 if(NERF_SANITIZE)
   add_compile_options(-fsanitize=${NERF_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=${NERF_SANITIZE})
+  # Leaks inside Debian's libraries are suppressed by name (cmake/lsan_suppressions.txt); their
+  # frames are found only by the slow unwinder (the libraries have no frame pointers).
+  set(NERF_SANITIZER_ENVIRONMENT
+      "LSAN_OPTIONS=fast_unwind_on_malloc=0:print_suppressions=0:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/cmake/lsan_suppressions.txt")
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -72,7 +76,12 @@ function(nerf_add_test name)
   if(ARG_LABELS)
     set(labels ${ARG_LABELS})
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  if(NERF_SANITIZE)
+    gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" ENVIRONMENT "${NERF_SANITIZER_ENVIRONMENT}"
+                         DISCOVERY_TIMEOUT 120)
+  else()
+    gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 add_subdirectory(util)

@@ -29,11 +29,12 @@ foreach(name ${NERF_FUZZ_TARGETS})
   set(corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   add_test(NAME fuzz_${name} COMMAND ${name}_fuzzer -max_total_time=5 -seed=1 -rss_limit_mb=4096 ${found} ${corpus}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(fuzz_${name} PROPERTIES LABELS unit TIMEOUT 300)
+  set_tests_properties(fuzz_${name} PROPERTIES LABELS unit TIMEOUT 300 ENVIRONMENT "${NERF_SANITIZER_ENVIRONMENT}")
   add_test(NAME fuzz_${name}_long
            COMMAND ${name}_fuzzer -max_total_time=600 -rss_limit_mb=4096 -print_final_stats=1 ${found} ${corpus}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(fuzz_${name}_long PROPERTIES LABELS "fuzz_long;slow" TIMEOUT 900)
+  set_tests_properties(fuzz_${name}_long PROPERTIES LABELS "fuzz_long;slow" TIMEOUT 900
+                       ENVIRONMENT "${NERF_SANITIZER_ENVIRONMENT}")
 endforeach()
 
 add_executable(make_seed_corpus make_seed_corpus.cc)

@@ -60,6 +60,10 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   poses.images_dir = args.images_dir;
   poses.scene_dir = scene_dir;
   RunPoses(poses);
+  if (StopRequested()) {
+    throw Interrupted(StrCat("stopped after the poses step; its scene is complete in ", scene_dir,
+                             ", and nerf run again reuses COLMAP's model"));
+  }
 
   std::printf("== 2/4 training ==\n");
   TrainArgs train;

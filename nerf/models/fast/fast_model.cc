@@ -152,6 +152,7 @@ size_t FastModel::EncodeVisibleSamples(double* encode_seconds) {
 #pragma omp parallel for schedule(dynamic, 256)
   for (int r = 0; r < n_rays; ++r) {
     const size_t from = s.offsets[r], to = visible_offsets[r], n = cut.visible[r];
+    if (n == 0) continue;  // &v[i] of an empty buffer (no visible sample at all) is undefined
     std::copy_n(&s.t[from], n, &spare_t_[to]);
     std::copy_n(&s.deltas[from], n, &spare_deltas_[to]);
     std::copy_n(&s.positions[3 * from], 3 * n, &spare_positions_[3 * to]);
