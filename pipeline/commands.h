@@ -121,7 +121,7 @@ struct RunArgs {
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
 
-// `nerf options`: every option with its default, values and help; `markdown`: the README's table.
+// `nerf options`: every option with its default, values and help; `markdown`: docs/OPTIONS.md's table.
 int RunOptions(bool markdown);
 // `nerf run`'s training minutes when --minutes and --steps are not given.
 double DefaultRunMinutes(SceneKind kind);

@@ -85,9 +85,9 @@ void VisitOptions(V& v, PipelineConfig* c) {
   });
 }
 
-// Every option with its default, for `nerf options`, the flags and the README's table.
+// Every option with its default, for `nerf options`, the flags and docs/OPTIONS.md's table.
 std::vector<OptionInfo> ListConfigOptions();
-// The README's option table (`nerf options --markdown`).
+// docs/OPTIONS.md's option table (`nerf options --markdown`).
 std::string OptionTableMarkdown();
 
 // Reads a JSON object (a --config file or a checkpoint's config) over `config`: keys not given keep

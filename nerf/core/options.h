@@ -9,7 +9,7 @@
 //
 // that names each field with its key, its range (numbers) or choices (strings) and a one-line
 // help. The default is the field's initial value in the struct. Visitors then read and write JSON
-// (pipeline/config.cc), list the options for `nerf options`, the command-line flags and the README's
+// (pipeline/config.cc), list the options for `nerf options`, the command-line flags and docs/OPTIONS.md's
 // table (ListOptions), and check values (CheckOptionValues, which each struct's Check() calls before
 // the rules that tie several fields together). The calls a visitor takes:
 //
@@ -64,7 +64,7 @@ inline void CheckOptionRange(const std::string& path, double x, double lo, doubl
   }
 }
 
-// One option as `nerf options` and the README list it.
+// One option as `nerf options` and docs/OPTIONS.md list it.
 struct OptionInfo {
   enum class Kind { kNumber, kInteger, kFlag, kChoice };
   std::string key;  // full path, e.g. fast.grid.levels
