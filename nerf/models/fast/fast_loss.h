@@ -93,8 +93,9 @@ FastLossTerms FastChunkLossAndBackward(const FastField<T>& field, const T* param
     const size_t first = samples.offsets[r], local = first - s0;
     const int n = samples.counts[r];
     const float* background = samples.backgrounds.empty() ? nullptr : &samples.backgrounds[3 * r];
-    ws->z.assign(&samples.t[first], &samples.t[first] + n);
-    ws->deltas.assign(&samples.deltas[first], &samples.deltas[first] + n);
+    // data() + offset: a ray may have no samples, and the buffers be empty (&v[0] is then undefined).
+    ws->z.assign(samples.t.data() + first, samples.t.data() + first + n);
+    ws->deltas.assign(samples.deltas.data() + first, samples.deltas.data() + first + n);
     RayRenderOutput<T> out;
     CompositeRayWithDeltas(ws->raw.data() + 4 * local, ws->z.data(), ws->deltas.data(), n, static_cast<const T*>(nullptr),
                            background, &ws->composite, &out);

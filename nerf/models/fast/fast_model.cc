@@ -313,7 +313,8 @@ FastLossTerms FastModel::LossAndMlpBackward(bool with_view_gradient, bool with_p
     for (int c = 0; c < n_chunks; ++c) {
       const int r0 = chunk_first[c], r1 = chunk_first[c + 1];
       const size_t s0 = s.offsets[r0], count = s.offsets[r1] - s0;
-      const Eigen::Map<const FastField<float>::Matrix> features(&features_[dims * s0], dims, count);
+      // data() + offset, not &v[offset]: a chunk may have no samples, and features_ be empty.
+      const Eigen::Map<const FastField<float>::Matrix> features(features_.data() + dims * s0, dims, count);
       chunk_terms[c] =
           FastChunkLossAndBackward(field_, params_.data(), s, r0, r1, features, &state.loss, grads, d_sh, ray_errors);
       if (count > 0) {
