@@ -28,9 +28,7 @@ constexpr int kPoolRays = 2 * kTileRays;  // live rays stay below a tile's worth
 // march fewer samples past their ray's end).
 constexpr int kWaveSamples = 8192;
 
-double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 // The image's tiles, handed out to threads in order.
 class TileQueue {
@@ -283,29 +281,20 @@ void AddStats(const FastRenderStats& from, FastRenderStats* to) {
 
 }  // namespace
 
-double FastModel::RenderOccupancyPoints() const {
-  if (config_.render_occupancy_factor <= 1) return 0;
-  const double cells = occupancy_.OccupiedFraction() * std::pow(occupancy_.config().resolution, 3);
-  const double points = cells * std::pow(config_.render_occupancy_factor * config_.render_occupancy_points, 3);
-  return points <= config_.render_occupancy_max_points ? points : 0;
-}
+double FastModel::RenderOccupancyPoints() const { return render_grid_.PointsToBake(sampler_.occupancy()); }
 
 bool FastModel::PrepareForRendering() const {
-  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
-  if (render_occupancy_ || RenderOccupancyPoints() == 0) return false;
   // In the grid's batches on every thread, each with its own workspace.
-  auto density = [this](const float* unit, size_t n, float* out) {
+  return render_grid_.Bake(sampler_.occupancy(), [this](const float* unit, size_t n, float* out) {
     FastField<float>::Context ctx;
     std::vector<float> raw;
     DensitiesAt(unit, n, &ctx, &raw, out);
-  };
-  render_occupancy_ = std::make_unique<OccupancyGrid>(occupancy_.Refined(
-      config_.render_occupancy_factor, config_.render_occupancy_points, density, config_.seed * 7919 + 1));
-  return true;
+  });
 }
 
 bool FastModel::VolumeDensityAt(const float* points, size_t n, float* density) const {
   const OccupancyGrid& grid = RenderOccupancy();
+  const SamplingBox& box = sampler_.box();
   const int resolution = grid.config().resolution;
   const size_t chunk = 4096;
   const int64_t n_chunks = static_cast<int64_t>((n + chunk - 1) / chunk);
@@ -322,14 +311,14 @@ bool FastModel::VolumeDensityAt(const float* points, size_t n, float* density) c
       for (size_t k = first; k < first + count; ++k) {
         density[k] = 0;
         float p[3] = {points[3 * k], points[3 * k + 1], points[3 * k + 2]}, u[3];
-        if (box_.contracted) {
+        if (box.contracted) {
           const float x[3] = {p[0], p[1], p[2]};
           ContractPoint()(x, p);
         }
         bool in_box = true;
         int cell[3];
         for (int a = 0; a < 3; ++a) {
-          u[a] = (p[a] - box_.min[a]) / (box_.max[a] - box_.min[a]);
+          u[a] = (p[a] - box.min[a]) / (box.max[a] - box.min[a]);
           in_box = in_box && u[a] >= 0 && u[a] < 1;
           cell[a] = std::min(resolution - 1, static_cast<int>(u[a] * resolution));
         }
@@ -346,19 +335,19 @@ bool FastModel::VolumeDensityAt(const float* points, size_t n, float* density) c
   return true;
 }
 
-const OccupancyGrid& FastModel::RenderOccupancy() const {
-  std::lock_guard<std::mutex> lock(render_occupancy_mutex_);
-  return render_occupancy_ ? *render_occupancy_ : occupancy_;
-}
+const OccupancyGrid& FastModel::RenderOccupancy() const { return render_grid_.GridOr(sampler_.occupancy()); }
 
 RenderedImage FastModel::Render(const PinholeCamera& camera, const Eigen::Matrix4d& world_from_cam,
                                 FastRenderStats* stats) const {
   RenderedImage out(camera.width, camera.height);
   // With camera refinement, every camera has the focal scale the training views learned.
-  const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->focal_log_scale()) : camera;
-  const RenderInputs inputs{field_,          params_.data(),
-                            box_,            RenderOccupancy(),
-                            scene_->space,   static_cast<float>(config_.min_transmittance),
+  const PinholeCamera used = cameras_ ? CorrectedCamera(camera, cameras_->corrections().focal_log_scale()) : camera;
+  const RenderInputs inputs{field_.net,
+                            params_.data(),
+                            sampler_.box(),
+                            RenderOccupancy(),
+                            scene_->space,
+                            static_cast<float>(config_.min_transmittance),
                             static_cast<float>(config_.max_skipped_colour_weight),
                             scene_->white_background};
   TileQueue tiles(used);
