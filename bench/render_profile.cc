@@ -63,16 +63,26 @@ void ApplyConfigExperiments(nerf::PipelineConfig* config) {
 // Experiments on the checkpoint's occupancy densities: PRUNE_ALPHA empties the cells whose density
 // gives a step less opacity than that, OCC_DILATE=k gives each cell the largest density within k
 // cells, OCCUPY_ALL=1 occupies every cell (what the grid's skipping costs in PSNR).
+// The checkpoint's occupancy densities: the sampler's value, or a version 1 or 2 file's model state
+// (which starts with them).
+const char* OccupancyDensityKey(const nerf::Checkpoint& checkpoint) {
+  return checkpoint.Has("sampler.occupancy_density") ? "sampler.occupancy_density"
+                                                      : nerf::Checkpoint::LegacyKeys::kExtra;
+}
+
 nerf::Checkpoint WithOccupancyExperiments(const nerf::Checkpoint& checkpoint, double step) {
-  nerf::Checkpoint pruned = checkpoint;
+  const char* key = OccupancyDensityKey(checkpoint);
+  std::vector<float> density = checkpoint.Tensor(key);
   if (const char* v = std::getenv("PRUNE_ALPHA")) {
     const double threshold = -std::log1p(-std::stod(v)) / step;
-    for (float& d : pruned.extra) d = d > threshold ? d : 0.0f;
+    for (float& d : density) d = d > threshold ? d : 0.0f;
   }
-  if (const char* v = std::getenv("OCC_DILATE")) pruned.extra = Dilated(checkpoint.extra, std::stoi(v));
+  if (const char* v = std::getenv("OCC_DILATE")) density = Dilated(checkpoint.Tensor(key), std::stoi(v));
   if (std::getenv("OCCUPY_ALL")) {
-    for (float& d : pruned.extra) d = 1e6f;
+    for (float& d : density) d = 1e6f;
   }
+  nerf::Checkpoint pruned = checkpoint;
+  pruned.SetTensor(key, checkpoint.values().at(key).shape, std::move(density));
   return pruned;
 }
 
@@ -215,7 +225,7 @@ int main(int argc, char** argv) {
   fast->PrepareForRendering();
   std::printf("%s\nPrepareForRendering: %.2f s\n", fast->Describe().c_str(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - bake_start).count());
-  PrintOccupancyDensities(checkpoint.extra, fast->box().step);
+  PrintOccupancyDensities(checkpoint.Tensor(OccupancyDensityKey(checkpoint)), fast->box().step);
   nerf::FastRenderStats stats;
   ProfileViews(*fast, loaded.prepared, n_views, &stats);
   if (fast->box().contracted) PrintContractedStats(*fast, stats);

@@ -45,7 +45,8 @@ void TransformsSeeds(const fs::path& root) {
 }
 
 json CheckpointMetadata() {
-  return {{"config", ConfigToJson(PipelineConfig{})}, {"data", "/data/scene"}, {"llff_downsample", 8}, {"space", "ndc"}};
+  return {
+      {"config", ConfigToJson(PipelineConfig{})}, {"data", "/data/scene"}, {"llff_downsample", 8}, {"space", "ndc"}};
 }
 
 void ConfigSeeds(const fs::path& root) {
@@ -55,13 +56,13 @@ void ConfigSeeds(const fs::path& root) {
 
 void CheckpointSeeds(const fs::path& root) {
   Checkpoint checkpoint;
-  checkpoint.config_json = CheckpointMetadata().dump();
-  checkpoint.params = {0.25f, -1.0f, 2.0f, 0.0f};
-  checkpoint.adam_m = {0.0f, 0.1f, 0.0f, 0.0f};
-  checkpoint.adam_v = {0.0f, 0.01f, 0.0f, 0.0f};
-  checkpoint.step = 7;
-  checkpoint.extra = {1.0f, 2.0f, 3.0f};
-  checkpoint.render_cache = "baked";
+  checkpoint.SetBytes(Checkpoint::kConfigKey, CheckpointMetadata().dump());
+  checkpoint.SetInteger(Checkpoint::kStepKey, 7);
+  const float params[4] = {0.25f, -1.0f, 2.0f, 0.0f};
+  checkpoint.SetTensor("field.params", params, 4);
+  checkpoint.SetTensor("sampler.occupancy_density", {1, 1, 2}, {1.0f, 2.0f});
+  checkpoint.SetReal("cameras.restart_progress", 0.25);
+  checkpoint.SetBytes("render.baked_grid", "baked");
   const std::string temp = (fs::temp_directory_path() / "nerf_seed.ckpt").string();
   SaveCheckpoint(temp, checkpoint);
   const std::string file = ReadFileToString(temp);

@@ -96,7 +96,7 @@ int RunEval(const EvalArgs& args) {
                 {"ssim", metrics.ssim},
                 {"psnr_of_mean_mse", metrics.psnr_of_mean_mse},
                 {"split", args.split},
-                {"step", checkpoint.step},
+                {"step", checkpoint.step()},
                 {"seconds_per_view", seconds_per_view},
                 {"poses", args.refine_test_poses ? "fitted to each held-out photo, model frozen" : "as stored"},
                 {"views", per_view}};

@@ -107,7 +107,7 @@ json SceneSignature(const LoadedScene& loaded) {
 
 void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string& checkpoint_path,
                                  const LoadedScene& loaded, bool allow_other) {
-  const json meta = json::parse(checkpoint.config_json);
+  const json meta = json::parse(checkpoint.config_json());
   const json now = SceneSignature(loaded);
   std::string differences;
   if (meta.contains("scene")) {
@@ -160,9 +160,11 @@ void UpgradeCheckpointConfig(json* config) {
 }  // namespace
 
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
+  CheckInput(checkpoint.Has(Checkpoint::kConfigKey) && checkpoint.Has(Checkpoint::kStepKey), path,
+             "checkpoint holds no configuration or step");
   json meta;
   try {
-    meta = json::parse(checkpoint.config_json);
+    meta = json::parse(checkpoint.config_json());
   } catch (const json::exception& e) {
     throw InputError(StrCat(path, ": checkpoint configuration is not valid JSON"));
   }

@@ -11,7 +11,8 @@ namespace {
 
 Checkpoint WithConfig(const nlohmann::json& config) {
   Checkpoint checkpoint;
-  checkpoint.config_json = nlohmann::json{{"config", config}, {"data", "scene"}}.dump();
+  checkpoint.SetBytes(Checkpoint::kConfigKey, nlohmann::json{{"config", config}, {"data", "scene"}}.dump());
+  checkpoint.SetInteger(Checkpoint::kStepKey, 0);
   return checkpoint;
 }
 

@@ -194,12 +194,12 @@ PipelineConfig RunConfig(const TrainArgs& args, const std::string& last_path, co
   ApplyOverrides(args.overrides, &config);  // only the budget (RefuseOverridesOnResume)
   config.Check();
   std::printf("Resuming from %s: step %lld of the run on %s; budget %s\n", last_path.c_str(),
-              static_cast<long long>(resumed->step), info.data_dir.c_str(),
+              static_cast<long long>(resumed->step()), info.data_dir.c_str(),
               config.steps > 0 ? StrCat(config.steps, " steps in all").c_str()
                                : StrCat(config.minutes, " more minutes").c_str());
   // The previous run's final checkpoint is kept, under a name that says it is not this run's.
   if (fs::exists(final_path)) {
-    const fs::path kept = fs::path(args.out_dir) / StrCat("final_step", LoadCheckpoint(final_path).step, ".ckpt");
+    const fs::path kept = fs::path(args.out_dir) / StrCat("final_step", LoadCheckpoint(final_path).step(), ".ckpt");
     fs::rename(final_path, kept);
     std::printf("The previous final checkpoint is kept as %s\n", kept.string().c_str());
   }
@@ -345,7 +345,7 @@ class TrainingRun {
 
   void Save(const std::string& path) {
     Checkpoint checkpoint;
-    checkpoint.config_json = metadata_;
+    checkpoint.SetBytes(Checkpoint::kConfigKey, metadata_);
     model_->SaveState(&checkpoint);
     SaveCheckpoint(path, checkpoint);
     WriteStringAtomically(config_path_, config_text_);

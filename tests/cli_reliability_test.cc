@@ -218,14 +218,16 @@ TEST(CliReliability, NonFiniteValuesStopTheRun) {
   const fs::path run = dir / "run";
   ASSERT_EQ(Nerf("train --data " + lego + " -o " + run.string() + " --steps 5").exit_code, 0);
   Checkpoint checkpoint = LoadCheckpoint((run / "last.ckpt").string());
-  checkpoint.params.back() = std::numeric_limits<float>::quiet_NaN();  // a colour MLP weight
+  std::vector<float> params = checkpoint.Tensor("field.params");
+  params.back() = std::numeric_limits<float>::quiet_NaN();  // a colour MLP weight
+  checkpoint.SetTensor("field.params", params.data(), params.size());
   SaveCheckpoint((run / "last.ckpt").string(), checkpoint);
   fs::remove(run / "final.ckpt");
   const CommandResult r = Nerf("train --data " + lego + " -o " + run.string() + " --resume --steps 50");
   ExpectRefused(r, "training stopped at step 6: the loss became non-finite");
   EXPECT_NE(r.output.find("The last good checkpoint is " + (run / "last.ckpt").string() + " (step 5)"),
             std::string::npos) << r.output;
-  EXPECT_EQ(LoadCheckpoint((run / "last.ckpt").string()).step, 5);
+  EXPECT_EQ(LoadCheckpoint((run / "last.ckpt").string()).step(), 5);
   EXPECT_FALSE(fs::exists(run / "final.ckpt"));
 }
 

@@ -62,6 +62,29 @@ TEST(CliLego, TrainEvalRender) {
   EXPECT_TRUE(fs::exists(out / "video_disparity.mp4"));
 }
 
+// A checkpoint of the format before named values (version 2: one parameter list, one list of model
+// state read by position), kept in the repository: a tiny fast field with camera refinement and a
+// baked rendering grid, trained 120 steps on the embedded lego by the program of that day, whose
+// `nerf eval` gave 14.632250445378904 dB over the 25 held-out views. Today's program loads it,
+// scores it the same and renders it.
+TEST(CliCheckpoint, AVersionTwoCheckpointStillLoadsEvalsAndRenders) {
+  const std::string checkpoint = std::string(NERF_SOURCE_DIR) + "/tests/data/fast_v2_lego_small.ckpt";
+  const CommandResult eval =
+      RunCommand(NerfBinary() + " eval --checkpoint " + checkpoint + " --data " + kLego + " --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  const auto json = nlohmann::json::parse(eval.output.substr(eval.output.find('{')));
+  EXPECT_EQ(json["views"].size(), 25u);
+  EXPECT_EQ(json["step"], 120);
+  EXPECT_NEAR(json["psnr"].get<double>(), 14.632250445378904, 1e-3);
+  EXPECT_NEAR(json["ssim"].get<double>(), 0.49101203838602403, 1e-4);
+
+  const fs::path out = MakeTestTempDir() / "video";
+  const CommandResult render = RunCommand(NerfBinary() + " render --checkpoint " + checkpoint + " --data " + kLego +
+                                          " --path circle --frames 3 -o " + out.string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  EXPECT_TRUE(fs::exists(out / "video_rgb.mp4"));
+}
+
 TEST(Cli, BadInputGetsAClearMessageAndNonZeroExit) {
   const fs::path dir = MakeTestTempDir();
   auto expect = [](const std::string& args, const std::string& text) {

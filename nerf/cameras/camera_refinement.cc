@@ -31,9 +31,10 @@ PinholeCamera CorrectedCamera(const PinholeCamera& camera, double phi) {
 
 void CameraRefinementOptions::Check() const {
   CheckOptionValues(*this);
-  CheckInput(good_poses_check_step == 0 || good_poses_resume_step == 0 || good_poses_resume_step >= good_poses_check_step,
-             "fast.cameras.good_poses_resume_step", "must not come before good_poses_check_step (",
-             good_poses_check_step, "), not ", good_poses_resume_step);
+  CheckInput(
+      good_poses_check_step == 0 || good_poses_resume_step == 0 || good_poses_resume_step >= good_poses_check_step,
+      "fast.cameras.good_poses_resume_step", "must not come before good_poses_check_step (", good_poses_check_step,
+      "), not ", good_poses_resume_step);
 }
 
 CameraCorrections::CameraCorrections(int n_cameras, const CameraRefinementOptions& options)
@@ -115,14 +116,22 @@ std::vector<float> CoarseToFineWeights(int levels, double progress, double end) 
   return weights;
 }
 
-void CameraCorrections::AppendUpdateState(std::vector<float>* out) const {
-  // Floats hold these counts exactly up to 2^24, far beyond a run's steps and rays per update.
-  out->push_back(static_cast<float>(adam_.step()));
-  out->push_back(static_cast<float>(update_rays_));
-  for (double g : update_grads_) out->push_back(static_cast<float>(g));
+void CameraCorrections::SaveState(const std::string& prefix, Checkpoint* checkpoint) const {
+  SaveOptimisedBlock(prefix, params_.data(), params_.size(), adam_, checkpoint);
+  checkpoint->SetInteger(prefix + ".update_rays", update_rays_);
+  const std::vector<float> gradient(update_grads_.begin(), update_grads_.end());
+  checkpoint->SetTensor(prefix + ".update_gradient", gradient.data(), gradient.size());
 }
 
-void CameraCorrections::LoadUpdateState(const float* in) {
+void CameraCorrections::LoadState(const Checkpoint& checkpoint, const std::string& prefix) {
+  LoadOptimisedBlock(checkpoint, prefix, params_.size(), params_.data(), &adam_);
+  update_rays_ = checkpoint.Integer(prefix + ".update_rays");
+  CheckInput(update_rays_ >= 0, "checkpoint", prefix, ".update_rays is ", update_rays_);
+  const std::vector<float>& gradient = checkpoint.Tensor(prefix + ".update_gradient", update_grads_.size());
+  std::copy(gradient.begin(), gradient.end(), update_grads_.begin());
+}
+
+void CameraCorrections::LoadLegacyUpdateState(const float* in) {
   adam_.set_step(static_cast<int64_t>(in[0]));
   update_rays_ = static_cast<long long>(in[1]);
   for (size_t i = 0; i < update_grads_.size(); ++i) update_grads_[i] = in[kUpdateStateHeader + i];

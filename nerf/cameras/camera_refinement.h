@@ -208,13 +208,15 @@ class CameraCorrections {
   // Adam's next step on the corrections at that progress: learning_rate * final_lr_factor^progress,
   // times the warm-up's ramp.
   double LearningRate(double progress) const;
-  // What a checkpoint needs besides the parameters and moments, so that a resumed run steps as the
-  // uninterrupted one would: Adam's step count, then the update's sum so far (its rays, then its
-  // gradient). AppendUpdateState adds kUpdateStateHeader + n_params() values; LoadUpdateState reads
-  // them back.
+  // In a checkpoint, under `prefix`: the corrections with their Adam state (SaveOptimisedBlock),
+  // and the update's sum so far, PREFIX.update_rays (integer) and PREFIX.update_gradient (a tensor
+  // of n_params()), so that a resumed run steps as the uninterrupted one would.
+  void SaveState(const std::string& prefix, Checkpoint* checkpoint) const;
+  void LoadState(const Checkpoint& checkpoint, const std::string& prefix);
+  // Version 1 and 2 files held the update state as kUpdateStateHeader + n_params() floats: Adam's
+  // step count, the update's rays, then its gradient.
   static constexpr size_t kUpdateStateHeader = 2;
-  void AppendUpdateState(std::vector<float>* out) const;
-  void LoadUpdateState(const float* in);
+  void LoadLegacyUpdateState(const float* in);
 
   const std::vector<double>& gradient() const { return grads_; }  // as accumulated since ZeroGradient
   const std::vector<float>& params() const { return params_; }

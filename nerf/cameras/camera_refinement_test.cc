@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-
 #include <random>
 
 #include "nerf/core/jet_eval.h"
@@ -55,11 +54,10 @@ TEST(CameraRefinement, CorrectedPoseRotatesAboutTheCentreAndMovesIt) {
   const Eigen::Matrix4d pose = TestPose();
   const double p[kCameraParams] = {0.0, 0.0, 0.1, 0.01, -0.02, 0.03, 0.05};
   const Eigen::Matrix4d corrected = CorrectedPose(pose, p);
-  const Eigen::Matrix3d expected = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                                   pose.block<3, 3>(0, 0);
+  const Eigen::Matrix3d expected =
+      Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix() * pose.block<3, 3>(0, 0);
   EXPECT_LT((corrected.block<3, 3>(0, 0) - expected).norm(), 1e-12);
-  EXPECT_LT((corrected.block<3, 1>(0, 3) - pose.block<3, 1>(0, 3) - Eigen::Vector3d(0.01, -0.02, 0.03)).norm(),
-            1e-12);
+  EXPECT_LT((corrected.block<3, 1>(0, 3) - pose.block<3, 1>(0, 3) - Eigen::Vector3d(0.01, -0.02, 0.03)).norm(), 1e-12);
   // The ray with the correction is the ray of the corrected pose and focal length.
   RaySpace space;
   space.near = 2;
@@ -182,7 +180,7 @@ TEST(CameraRefinement, CoarseToFineOpensTheLevelsInTurn) {
 }
 
 // A checkpoint taken while the gradient is still being summed: corrections restored from it (the
-// parameters and moments as checkpoints copy them, then the update state) take the same next step
+// parameters, moments and update state through a checkpoint) take the same next step
 // as the uninterrupted ones.
 TEST(CameraRefinement, UpdateStateResumesASumInProgress) {
   CameraRefinementOptions options;
@@ -195,17 +193,12 @@ TEST(CameraRefinement, UpdateStateResumesASumInProgress) {
   running.ZeroGradient();
   running.AddGradient(1, g1);
   ASSERT_FALSE(running.Step(0.3, 120));  // 120 rays summed, no step
-  std::vector<float> state;
-  running.AppendUpdateState(&state);
-  ASSERT_EQ(state.size(), CameraCorrections::kUpdateStateHeader + running.n_params());
+  Checkpoint checkpoint;
+  running.SaveState("cameras", &checkpoint);
 
   CameraCorrections resumed(2, options);
-  resumed.params() = running.params();
-  std::copy(running.adam().first_moment().begin(), running.adam().first_moment().end(),
-            resumed.adam().first_moment().begin());
-  std::copy(running.adam().second_moment().begin(), running.adam().second_moment().end(),
-            resumed.adam().second_moment().begin());
-  resumed.LoadUpdateState(state.data());
+  resumed.LoadState(checkpoint, "cameras");
+  EXPECT_EQ(resumed.params(), running.params());
   EXPECT_EQ(resumed.adam().step(), 1);
   for (CameraCorrections* c : {&running, &resumed}) {
     c->ZeroGradient();

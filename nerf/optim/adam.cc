@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <string>
+
+#include "util/error.h"
 
 namespace nerf {
 
@@ -18,8 +21,7 @@ double DecayedLearningRate(double base_lr, double decay_ksteps, int64_t step) {
   return base_lr * std::pow(0.1, static_cast<double>(step) / (decay_ksteps * 1000.0));
 }
 
-Adam::Adam(size_t n_params, const AdamOptions& options)
-    : options_(options), m_(n_params, 0.0f), v_(n_params, 0.0f) {
+Adam::Adam(size_t n_params, const AdamOptions& options) : options_(options), m_(n_params, 0.0f), v_(n_params, 0.0f) {
   options.Check();
 }
 
@@ -111,16 +113,34 @@ void Adam::Step(double learning_rate, const float* grads, float* params) {
   }
 }
 
-void AppendOptimisedBlock(const float* params, size_t n, const Adam& adam, Checkpoint* checkpoint) {
-  checkpoint->params.insert(checkpoint->params.end(), params, params + n);
-  checkpoint->adam_m.insert(checkpoint->adam_m.end(), adam.first_moment().begin(), adam.first_moment().begin() + n);
-  checkpoint->adam_v.insert(checkpoint->adam_v.end(), adam.second_moment().begin(), adam.second_moment().begin() + n);
+void SaveOptimisedBlock(const std::string& prefix, const float* params, size_t n, const Adam& adam,
+                        Checkpoint* checkpoint) {
+  checkpoint->SetTensor(prefix + ".params", params, n);
+  checkpoint->SetTensor(prefix + ".adam_m", adam.first_moment().data(), n);
+  checkpoint->SetTensor(prefix + ".adam_v", adam.second_moment().data(), n);
+  checkpoint->SetInteger(prefix + ".adam_step", adam.step());
 }
 
-size_t ReadOptimisedBlock(const Checkpoint& checkpoint, size_t offset, size_t n, float* params, Adam* adam) {
-  std::copy(checkpoint.params.begin() + offset, checkpoint.params.begin() + offset + n, params);
-  std::copy(checkpoint.adam_m.begin() + offset, checkpoint.adam_m.begin() + offset + n, adam->first_moment().begin());
-  std::copy(checkpoint.adam_v.begin() + offset, checkpoint.adam_v.begin() + offset + n, adam->second_moment().begin());
+void LoadOptimisedBlock(const Checkpoint& checkpoint, const std::string& prefix, size_t n, float* params, Adam* adam) {
+  const std::vector<float>& p = checkpoint.Tensor(prefix + ".params", n);
+  const std::vector<float>& m = checkpoint.Tensor(prefix + ".adam_m", n);
+  const std::vector<float>& v = checkpoint.Tensor(prefix + ".adam_v", n);
+  const int64_t step = checkpoint.Integer(prefix + ".adam_step");
+  CheckInput(step >= 0, "checkpoint", prefix, ".adam_step is ", step);
+  std::copy(p.begin(), p.end(), params);
+  std::copy(m.begin(), m.end(), adam->first_moment().begin());
+  std::copy(v.begin(), v.end(), adam->second_moment().begin());
+  adam->set_step(step);
+}
+
+size_t ReadLegacyOptimisedBlock(const Checkpoint& checkpoint, size_t offset, size_t n, float* params, Adam* adam) {
+  const std::vector<float>& p = checkpoint.Tensor(Checkpoint::LegacyKeys::kParams);
+  const std::vector<float>& m = checkpoint.Tensor(Checkpoint::LegacyKeys::kAdamM, p.size());
+  const std::vector<float>& v = checkpoint.Tensor(Checkpoint::LegacyKeys::kAdamV, p.size());
+  CheckInput(offset + n <= p.size(), "checkpoint", "has ", p.size(), " parameters; the model configured here has more");
+  std::copy(p.begin() + offset, p.begin() + offset + n, params);
+  std::copy(m.begin() + offset, m.begin() + offset + n, adam->first_moment().begin());
+  std::copy(v.begin() + offset, v.begin() + offset + n, adam->second_moment().begin());
   return offset + n;
 }
 

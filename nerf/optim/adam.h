@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "nerf/core/checkpoint.h"
@@ -56,11 +57,17 @@ class Adam {
   float sparse_l2_ = 0;
 };
 
-// Checkpoints hold each optimised block (a model's field, its camera corrections) as its n
-// parameters and Adam's two moments, appended in order. AppendOptimisedBlock writes one;
-// ReadOptimisedBlock reads the n values at `offset` of each and returns the offset after them.
-void AppendOptimisedBlock(const float* params, size_t n, const Adam& adam, Checkpoint* checkpoint);
-size_t ReadOptimisedBlock(const Checkpoint& checkpoint, size_t offset, size_t n, float* params, Adam* adam);
+// Checkpoints hold each optimised block (a model's field, its camera corrections) under a prefix:
+// PREFIX.params, PREFIX.adam_m and PREFIX.adam_v (tensors of the n values) and PREFIX.adam_step
+// (Adam's step count). LoadOptimisedBlock throws InputError naming the key that is missing or of
+// another size than n.
+void SaveOptimisedBlock(const std::string& prefix, const float* params, size_t n, const Adam& adam,
+                        Checkpoint* checkpoint);
+void LoadOptimisedBlock(const Checkpoint& checkpoint, const std::string& prefix, size_t n, float* params, Adam* adam);
+// Version 1 and 2 files (nerf/core/checkpoint.h) hold every block's values in one list, and each
+// moment in one list the same way: the n values at `offset` of each go to the block; returns the
+// offset after them. The step count is the caller's to set.
+size_t ReadLegacyOptimisedBlock(const Checkpoint& checkpoint, size_t offset, size_t n, float* params, Adam* adam);
 
 }  // namespace nerf
 

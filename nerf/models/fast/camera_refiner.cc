@@ -149,44 +149,55 @@ std::string FastCameraRefiner::Describe() const {
 }
 
 void FastCameraRefiner::SaveState(Checkpoint* checkpoint) const {
-  AppendOptimisedBlock(corrections_.params().data(), corrections_.n_params(), corrections_.adam(), checkpoint);
-  corrections_.AppendUpdateState(&checkpoint->extra);
-  // Floats hold the step count exactly up to 2^24.
-  checkpoint->extra.push_back(static_cast<float>(steps_before_restart_));
-  checkpoint->extra.push_back(static_cast<float>(restart_progress_));
-  checkpoint->extra.push_back(static_cast<float>(restart_correction_deg_));
+  checkpoint->RemovePrefix("cameras.");
+  corrections_.SaveState("cameras", checkpoint);
+  checkpoint->SetInteger("cameras.steps_before_restart", steps_before_restart_);
+  checkpoint->SetReal("cameras.restart_progress", restart_progress_);
+  checkpoint->SetReal("cameras.restart_correction_deg", restart_correction_deg_);
 }
 
-bool FastCameraRefiner::IsStateSize(size_t size) const {
-  return size == 0 || size == StateSize() || size == StateSize() - kRestartState;
+void FastCameraRefiner::LoadState(const Checkpoint& checkpoint) {
+  corrections_.LoadState(checkpoint, "cameras");
+  steps_before_restart_ = checkpoint.Integer("cameras.steps_before_restart");
+  restart_progress_ = checkpoint.Real("cameras.restart_progress");
+  restart_correction_deg_ = checkpoint.Real("cameras.restart_correction_deg");
+  window_correction_deg_ = 0;
+  AfterLoad(checkpoint.step());
 }
 
-void FastCameraRefiner::LoadState(const Checkpoint& checkpoint, size_t param_offset, const float* state,
-                                  size_t state_size) {
-  CheckInput(IsStateSize(state_size), "checkpoint", "camera refinement state of ", state_size, " values");
+void FastCameraRefiner::AfterLoad(int64_t step) {
+  CheckInput(steps_before_restart_ >= 0 && steps_before_restart_ <= step, "checkpoint", "field restart after its step");
+  good_poses_reset_ = false;
+  if (steps_before_restart_ == 0 && options_.good_poses_check_step > options_.start_step &&
+      step >= options_.good_poses_check_step) {
+    const std::vector<float>& p = corrections_.params();
+    good_poses_reset_ = std::all_of(p.begin(), p.end(), [](float x) { return x == 0.0f; });
+  }
+}
+
+bool FastCameraRefiner::IsLegacyStateSize(size_t size) const {
+  return size == 0 || size == LegacyStateSize() || size == LegacyStateSize() - kRestartState;
+}
+
+void FastCameraRefiner::LoadLegacyState(const Checkpoint& checkpoint, size_t param_offset, const float* state,
+                                        size_t state_size) {
+  CheckInput(IsLegacyStateSize(state_size), "checkpoint", "camera refinement state of ", state_size, " values");
   steps_before_restart_ = 0;
   restart_progress_ = restart_correction_deg_ = window_correction_deg_ = 0;
-  if (state_size == StateSize()) {
-    const float* restart = state + StateSize() - kRestartState;
+  if (state_size == LegacyStateSize()) {
+    const float* restart = state + LegacyStateSize() - kRestartState;
     steps_before_restart_ = static_cast<int64_t>(restart[0]);
     restart_progress_ = restart[1];
     restart_correction_deg_ = restart[2];
   }
-  CheckInput(steps_before_restart_ >= 0 && steps_before_restart_ <= checkpoint.step, "checkpoint",
-             "field restart after its step");
-  ReadOptimisedBlock(checkpoint, param_offset, corrections_.n_params(), corrections_.params().data(),
-                     &corrections_.adam());
+  ReadLegacyOptimisedBlock(checkpoint, param_offset, corrections_.n_params(), corrections_.params().data(),
+                           &corrections_.adam());
   if (state_size > 0) {
-    corrections_.LoadUpdateState(state);
+    corrections_.LoadLegacyUpdateState(state);
   } else {  // an estimate: one camera step per training step since start_step
-    corrections_.adam().set_step(std::max<int64_t>(0, checkpoint.step - options_.start_step));
+    corrections_.adam().set_step(std::max<int64_t>(0, checkpoint.step() - options_.start_step));
   }
-  good_poses_reset_ = false;
-  if (steps_before_restart_ == 0 && options_.good_poses_check_step > options_.start_step &&
-      checkpoint.step >= options_.good_poses_check_step) {
-    const std::vector<float>& p = corrections_.params();
-    good_poses_reset_ = std::all_of(p.begin(), p.end(), [](float x) { return x == 0.0f; });
-  }
+  AfterLoad(checkpoint.step());
 }
 
 }  // namespace nerf

@@ -76,19 +76,21 @@ class FastCameraRefiner {
   // The corrections and, after a restart, when it happened; for FastModel::Describe.
   std::string Describe() const;
 
-  // Checkpoint: the corrections and their moments go in a block of the parameters (after the
-  // field's); the extra state holds StateSize() values: the corrections' update state
-  // (CameraCorrections::AppendUpdateState), then the restart's (steps and progress before it, the
-  // mean correction then).
-  size_t StateSize() const { return CameraCorrections::kUpdateStateHeader + corrections_.n_params() + kRestartState; }
+  // Checkpoint values, under "cameras.": the corrections with their Adam and update state
+  // (CameraCorrections::SaveState), and the restart's: steps_before_restart (integer),
+  // restart_progress and restart_correction_deg (reals). LoadState throws InputError naming a value
+  // that is missing or wrong, and when the restart it reads is after the checkpoint's step.
   void SaveState(Checkpoint* checkpoint) const;
-  // Reads the block at `param_offset` of the checkpoint's parameters, and `state_size` extra values
-  // at `state`: StateSize(), or (older files) the update state alone, or none, in which case the
-  // corrections' Adam step is estimated from the checkpoint's step. Throws InputError when the
-  // restart it reads is after the checkpoint's step.
-  void LoadState(const Checkpoint& checkpoint, size_t param_offset, const float* state, size_t state_size);
-  // Whether a checkpoint's extra state may hold `size` values for the refiner (see LoadState).
-  bool IsStateSize(size_t size) const;
+  void LoadState(const Checkpoint& checkpoint);
+  // Version 1 and 2 files: the corrections' block at `param_offset` of the legacy parameters, and
+  // `state_size` values of the legacy model state at `state`: LegacyStateSize(), or (older files)
+  // the update state alone, or none, in which case the corrections' Adam step is estimated from the
+  // checkpoint's step.
+  size_t LegacyStateSize() const {
+    return CameraCorrections::kUpdateStateHeader + corrections_.n_params() + kRestartState;
+  }
+  bool IsLegacyStateSize(size_t size) const;
+  void LoadLegacyState(const Checkpoint& checkpoint, size_t param_offset, const float* state, size_t state_size);
 
  private:
   static constexpr size_t kRestartState = 3;
@@ -96,6 +98,9 @@ class FastCameraRefiner {
   bool FieldRestartDue(int64_t field_step, double run_progress, double correction_deg);
   bool GoodPosesResetDue(int64_t field_step, double correction_deg) const;
   bool HeldForGoodPoses(int64_t field_step) const;
+  // After a load: checks the restart against the checkpoint's step, and tells held good poses
+  // (their corrections exactly zero after the check) from others.
+  void AfterLoad(int64_t step);
 
   CameraRefinementOptions options_;
   const PreparedScene* scene_;

@@ -142,30 +142,56 @@ TEST(FastCameraRefiner, ItsStateTravelsInTheCheckpoint) {
   ASSERT_EQ(refiner.Settle(200, 0.2, 0.3, &event), FastCameraRefiner::Settling::kRestartField);
   refiner.corrections().params()[4] = 0.25f;
   Checkpoint checkpoint;
-  checkpoint.step = 500;
+  checkpoint.SetInteger(Checkpoint::kStepKey, 500);
   refiner.SaveState(&checkpoint);
-  ASSERT_EQ(checkpoint.extra.size(), refiner.StateSize());
-  ASSERT_EQ(checkpoint.params.size(), refiner.corrections().n_params());
+  EXPECT_EQ(checkpoint.Integer("cameras.steps_before_restart"), 200);
+  EXPECT_EQ(checkpoint.Tensor("cameras.params").size(), refiner.corrections().n_params());
 
   FastCameraRefiner loaded(options, &scene, FastCameraRefiner::TrainingViewSlots(scene));
-  loaded.LoadState(checkpoint, 0, checkpoint.extra.data(), checkpoint.extra.size());
+  loaded.LoadState(checkpoint);
   EXPECT_EQ(loaded.steps_before_restart(), 200);
-  EXPECT_NEAR(loaded.FieldProgress(0.6), refiner.FieldProgress(0.6), 1e-6) << "restart progress as a float";
+  EXPECT_EQ(loaded.FieldProgress(0.6), refiner.FieldProgress(0.6));
   EXPECT_EQ(loaded.corrections().params(), refiner.corrections().params());
-  EXPECT_NE(loaded.Describe().find("field started over at step 200 (20% of the run)"), std::string::npos)
-      << loaded.Describe();
+  EXPECT_EQ(loaded.Describe(), refiner.Describe());
 
-  // Older files: the update state without the restart's, or no state at all.
-  FastCameraRefiner older(options, &scene, FastCameraRefiner::TrainingViewSlots(scene));
-  older.LoadState(checkpoint, 0, checkpoint.extra.data(), refiner.StateSize() - 3);
-  EXPECT_EQ(older.steps_before_restart(), 0);
-  older.LoadState(checkpoint, 0, nullptr, 0);
-  EXPECT_EQ(older.corrections().adam().step(), checkpoint.step - options.start_step) << "estimated";
-  EXPECT_FALSE(older.IsStateSize(5));
-  EXPECT_THROW(older.LoadState(checkpoint, 0, checkpoint.extra.data(), 5), InputError);
+  Checkpoint missing = checkpoint;
+  missing.RemovePrefix("cameras.restart_progress");
+  EXPECT_THROW(loaded.LoadState(missing), InputError) << "a value of today's file is missing";
+  checkpoint.SetInteger(Checkpoint::kStepKey, 100);  // before the restart it records
+  EXPECT_THROW(loaded.LoadState(checkpoint), InputError);
+}
 
-  checkpoint.step = 100;  // before the restart it records
-  EXPECT_THROW(loaded.LoadState(checkpoint, 0, checkpoint.extra.data(), checkpoint.extra.size()), InputError);
+// Version 1 and 2 files: the corrections' block in the legacy parameter list, and the update and
+// restart state (or less, in older files) in the legacy model state.
+TEST(FastCameraRefiner, ReadsTheStateOfOlderFiles) {
+  const PreparedScene& scene = EmbeddedLego();
+  CameraRefinementOptions options;
+  options.good_poses_check_step = 0;
+  FastCameraRefiner refiner(options, &scene, FastCameraRefiner::TrainingViewSlots(scene));
+  const size_t n = refiner.corrections().n_params(), field = 3;
+  std::vector<float> params(field + n, 0.0f);
+  params[field + 4] = 0.25f;
+  Checkpoint legacy;
+  legacy.SetInteger(Checkpoint::kStepKey, 500);
+  for (const char* key :
+       {Checkpoint::LegacyKeys::kParams, Checkpoint::LegacyKeys::kAdamM, Checkpoint::LegacyKeys::kAdamV}) {
+    legacy.SetTensor(key, params.data(), params.size());
+  }
+  std::vector<float> state = {40.0f, 10.0f};  // Adam's step, the update's rays
+  state.resize(CameraCorrections::kUpdateStateHeader + n, 0.0f);
+  for (float v : {200.0f, 0.2f, 0.3f}) state.push_back(v);  // the restart's
+  ASSERT_EQ(state.size(), refiner.LegacyStateSize());
+
+  refiner.LoadLegacyState(legacy, field, state.data(), state.size());
+  EXPECT_EQ(refiner.corrections().params()[4], 0.25f);
+  EXPECT_EQ(refiner.corrections().adam().step(), 40);
+  EXPECT_EQ(refiner.steps_before_restart(), 200);
+  refiner.LoadLegacyState(legacy, field, state.data(), state.size() - 3);
+  EXPECT_EQ(refiner.steps_before_restart(), 0) << "written before field restarts";
+  refiner.LoadLegacyState(legacy, field, nullptr, 0);
+  EXPECT_EQ(refiner.corrections().adam().step(), 500 - options.start_step) << "estimated";
+  EXPECT_FALSE(refiner.IsLegacyStateSize(5));
+  EXPECT_THROW(refiner.LoadLegacyState(legacy, field, state.data(), 5), InputError);
 }
 
 }  // namespace

@@ -131,6 +131,9 @@ class FastModel : public TrainableModel {
   };
   // The sampler's occupancy update from the field's densities.
   void UpdateOccupancy();
+  // LoadState of a version 1 or 2 file (nerf/core/checkpoint.h).
+  void LoadLegacyState(const Checkpoint& checkpoint);
+  static constexpr const char* kBakedGridKey = "render.baked_grid";  // bytes: BakedRenderGrid::Pack
   // A new field, optimiser and occupancy grid, as at the start of training (the camera refiner's
   // restart policy decided it).
   void RestartField();

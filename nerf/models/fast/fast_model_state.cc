@@ -10,40 +10,55 @@
 
 namespace nerf {
 
-// Checkpoint parameters: the field's, then (with camera refinement) the corrections'; the same for
-// Adam's moments. The extra state: the occupancy densities, then (with camera refinement) the
-// camera refiner's state (FastCameraRefiner::SaveState). The render cache: the baked rendering
-// grid, where one is baked for the field saved (BakedRenderGrid::Pack).
+// Checkpoint values, each part under its own prefix: the field's parameters with their Adam state
+// ("field.", SaveOptimisedBlock), the sampler's occupancy grid ("sampler."), the camera refiner's
+// state ("cameras.", with camera refinement), the baked rendering grid ("render.baked_grid", where
+// one is baked for the field saved), and the step.
 void FastModel::SaveState(Checkpoint* checkpoint) const {
-  checkpoint->params.clear();
-  checkpoint->adam_m.clear();
-  checkpoint->adam_v.clear();
-  AppendOptimisedBlock(params_.data(), params_.size(), adam_, checkpoint);
-  checkpoint->step = step();
-  checkpoint->extra = sampler_.occupancy().density();
+  for (const char* prefix : {"field.", "sampler.", "cameras.", "render."}) checkpoint->RemovePrefix(prefix);
+  SaveOptimisedBlock("field", params_.data(), params_.size(), adam_, checkpoint);
+  checkpoint->SetInteger(Checkpoint::kStepKey, step());
+  sampler_.SaveState(checkpoint);
   if (cameras_) cameras_->SaveState(checkpoint);
-  checkpoint->render_cache = render_grid_.Pack();
+  if (std::string baked = render_grid_.Pack(); !baked.empty()) checkpoint->SetBytes(kBakedGridKey, std::move(baked));
 }
 
 void FastModel::LoadState(const Checkpoint& checkpoint) {
+  if (checkpoint.Has(Checkpoint::LegacyKeys::kParams)) return LoadLegacyState(checkpoint);
+  CheckInput(cameras_ || !checkpoint.Has("cameras.params"), "checkpoint",
+             "holds camera corrections, but camera refinement is off in the configuration given here");
+  LoadOptimisedBlock(checkpoint, "field", params_.size(), params_.data(), &adam_);
+  if (cameras_) cameras_->LoadState(checkpoint);
+  CheckInput(checkpoint.step() == step(), "checkpoint", "step ", checkpoint.step(), " is not the field's ",
+             adam_.step(), " after its restart at ", steps_before_restart());
+  sampler_.LoadState(checkpoint);
+  render_grid_.Unpack(checkpoint.Has(kBakedGridKey) ? checkpoint.Bytes(kBakedGridKey) : std::string(),
+                      sampler_.occupancy(), sampler_.box().min, sampler_.box().max);
+}
+
+// Version 1 and 2 files: the legacy parameters are the field's, then (with camera refinement) the
+// corrections'; the same for Adam's moments. The legacy model state: the occupancy densities, then
+// (with camera refinement) the camera refiner's (FastCameraRefiner::LoadLegacyState). The legacy
+// render cache: the baked rendering grid or nothing.
+void FastModel::LoadLegacyState(const Checkpoint& checkpoint) {
   const size_t n_cameras = cameras_ ? cameras_->corrections().n_params() : 0, n = params_.size() + n_cameras;
-  CheckInput(checkpoint.params.size() == n, "checkpoint", "has ", checkpoint.params.size(),
-             " parameters but the fast model configured here has ", n,
+  const size_t n_saved = checkpoint.Tensor(Checkpoint::LegacyKeys::kParams).size();
+  CheckInput(n_saved == n, "checkpoint", "has ", n_saved, " parameters but the fast model configured here has ", n,
              cameras_ ? StrCat(" (", params_.size(), " of the field, ", n_cameras, " of the cameras)") : std::string());
+  const std::vector<float>& extra = checkpoint.Tensor(Checkpoint::LegacyKeys::kExtra);
   const size_t occupancy = sampler_.occupancy().density().size();
   // Checkpoints written before the cameras' update state was saved hold the occupancy grid alone;
-  // those written before field restarts, no restart state (FastCameraRefiner::LoadState).
-  const size_t extra = checkpoint.extra.size();
-  CheckInput(extra == occupancy || (cameras_ && extra > occupancy && cameras_->IsStateSize(extra - occupancy)),
+  // those written before field restarts, no restart state.
+  CheckInput(extra.size() == occupancy ||
+                 (cameras_ && extra.size() > occupancy && cameras_->IsLegacyStateSize(extra.size() - occupancy)),
              "checkpoint", "occupancy grid size does not match the configuration");
-  CheckInput(checkpoint.adam_m.size() == n && checkpoint.adam_v.size() == n, "checkpoint",
-             "optimiser state does not match the parameters");
-  const size_t field_end = ReadOptimisedBlock(checkpoint, 0, params_.size(), params_.data(), &adam_);
-  if (cameras_) cameras_->LoadState(checkpoint, field_end, checkpoint.extra.data() + occupancy, extra - occupancy);
-  adam_.set_step(checkpoint.step - steps_before_restart());
-  sampler_.occupancy().density().assign(checkpoint.extra.begin(), checkpoint.extra.begin() + occupancy);
+  const size_t field_end = ReadLegacyOptimisedBlock(checkpoint, 0, params_.size(), params_.data(), &adam_);
+  if (cameras_) cameras_->LoadLegacyState(checkpoint, field_end, extra.data() + occupancy, extra.size() - occupancy);
+  adam_.set_step(checkpoint.step() - steps_before_restart());
+  sampler_.occupancy().density().assign(extra.begin(), extra.begin() + occupancy);
   sampler_.occupancy().RefreshOccupancy();
-  render_grid_.Unpack(checkpoint.render_cache, sampler_.occupancy(), sampler_.box().min, sampler_.box().max);
+  render_grid_.Unpack(checkpoint.Bytes(Checkpoint::LegacyKeys::kRenderCache), sampler_.occupancy(), sampler_.box().min,
+                      sampler_.box().max);
 }
 
 std::string FastModel::Describe() const {

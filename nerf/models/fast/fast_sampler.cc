@@ -155,6 +155,17 @@ void FastSampler::UpdateOccupancy(const OccupancyGrid::DensityFunction& density,
   ++occupancy_updates_;
 }
 
+void FastSampler::SaveState(Checkpoint* checkpoint) const {
+  const uint64_t n = occupancy_.config().resolution;
+  checkpoint->SetTensor("sampler.occupancy_density", {n, n, n}, occupancy_.density());
+}
+
+void FastSampler::LoadState(const Checkpoint& checkpoint) {
+  const std::vector<float>& density = checkpoint.Tensor("sampler.occupancy_density", occupancy_.density().size());
+  occupancy_.density().assign(density.begin(), density.end());
+  occupancy_.RefreshOccupancy();
+}
+
 void FastSampler::Reset() {
   occupancy_.Reset();
   occupancy_updates_ = 0;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "nerf/cameras/ray_batch.h"
+#include "nerf/core/checkpoint.h"
 #include "nerf/models/fast/fast_loss.h"
 #include "nerf/models/fast/fast_model_config.h"
 #include "nerf/rendering/occupancy_grid.h"
@@ -56,6 +57,10 @@ class FastSampler {
   void UpdateOccupancy(const OccupancyGrid::DensityFunction& density, uint64_t seed);
   // Every cell occupied again and the warm-up from the start, as for a new field.
   void Reset();
+  // Checkpoint: the grid's densities, "sampler.occupancy_density" (a resolution^3 tensor).
+  // LoadState throws InputError when the value is missing or of another resolution.
+  void SaveState(Checkpoint* checkpoint) const;
+  void LoadState(const Checkpoint& checkpoint);
 
  private:
   OccupancyGridConfig occupancy_config_;

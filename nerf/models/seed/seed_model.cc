@@ -6,31 +6,31 @@
 
 namespace nerf {
 
+// The MLPs' parameters with their Adam state under "field." (SaveOptimisedBlock), and the step.
 void SeedNerfModel::SaveState(Checkpoint* checkpoint) const {
-  checkpoint->params.clear();
-  checkpoint->adam_m.clear();
-  checkpoint->adam_v.clear();
-  AppendOptimisedBlock(trainer_.params().data(), trainer_.params().size(), trainer_.adam(), checkpoint);
-  checkpoint->step = trainer_.step();
-  checkpoint->extra.clear();
+  checkpoint->RemovePrefix("field.");
+  SaveOptimisedBlock("field", trainer_.params().data(), trainer_.params().size(), trainer_.adam(), checkpoint);
+  checkpoint->SetInteger(Checkpoint::kStepKey, trainer_.step());
 }
 
 void SeedNerfModel::LoadState(const Checkpoint& checkpoint) {
-  CheckInput(checkpoint.params.size() == trainer_.params().size(), "checkpoint", "has ",
-             checkpoint.params.size(), " parameters but the NeRF configured here has ",
-             trainer_.params().size());
-  CheckInput(checkpoint.adam_m.size() == checkpoint.params.size() &&
-                 checkpoint.adam_v.size() == checkpoint.params.size(),
-             "checkpoint", "optimiser state does not match the parameters");
-  ReadOptimisedBlock(checkpoint, 0, checkpoint.params.size(), trainer_.params().data(), &trainer_.adam());
-  trainer_.adam().set_step(checkpoint.step);
+  const size_t n = trainer_.params().size();
+  if (checkpoint.Has(Checkpoint::LegacyKeys::kParams)) {  // a version 1 or 2 file: the MLPs' block alone
+    CheckInput(checkpoint.Tensor(Checkpoint::LegacyKeys::kParams).size() == n, "checkpoint", "has ",
+               checkpoint.Tensor(Checkpoint::LegacyKeys::kParams).size(),
+               " parameters but the NeRF configured here has ", n);
+    ReadLegacyOptimisedBlock(checkpoint, 0, n, trainer_.params().data(), &trainer_.adam());
+    trainer_.adam().set_step(checkpoint.step());
+    return;
+  }
+  LoadOptimisedBlock(checkpoint, "field", n, trainer_.params().data(), &trainer_.adam());
 }
 
 std::string SeedNerfModel::Describe() const {
   std::ostringstream out;
   const NerfModelConfig& config = trainer_.renderer().config();
-  out << "seed NeRF: " << trainer_.renderer().n_params() << " parameters, " << config.n_samples
-      << " coarse + " << config.n_importance << " fine samples per ray";
+  out << "seed NeRF: " << trainer_.renderer().n_params() << " parameters, " << config.n_samples << " coarse + "
+      << config.n_importance << " fine samples per ray";
   return out.str();
 }
 
