@@ -18,10 +18,16 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # Sanitizer build of the whole project, for running the default suite under them (README, "Tests,
 # sanitizers and fuzzing"):
 #   cmake -S . -B build-asan -DNERF_SANITIZE=address,undefined && cmake --build build-asan -j2
-# Every undefined-behaviour report is fatal, so a test that triggers one fails.
+# Every undefined-behaviour report is fatal, so a test that triggers one fails. AddressSanitizer's
+# use-after-scope check is left out: it poisons and unpoisons the stack around every one of Eigen's
+# small temporaries and multiplies the cost of its products seven times (docs/EVIDENCE.md), which
+# would put the suite's training tests at hours. Heap, stack-buffer and global overflows are still caught.
 set(NERF_SANITIZE "" CACHE STRING "Build with these sanitizers (-fsanitize=...), e.g. address,undefined")
 if(NERF_SANITIZE)
-  add_compile_options(-fsanitize=${NERF_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=${NERF_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g1)
+  if(NERF_SANITIZE MATCHES "address")
+    add_compile_options(-fno-sanitize-address-use-after-scope)
+  endif()
   add_link_options(-fsanitize=${NERF_SANITIZE})
   # Leaks inside Debian's libraries are suppressed by name (cmake/lsan_suppressions.txt); their
   # frames are found only by the slow unwinder (the libraries have no frame pointers).

@@ -315,10 +315,12 @@ GeometryExportResult ExportPoints(const std::vector<LiftedView>& views, const Lo
     inliers->points_[k] = WorldPoint(scene, inliers->points_[k]);
     normal = WorldDirection(scene, normal);
   }
+  // A named reference, not the structured binding: clang lets lambdas capture bindings only from C++20.
+  const open3d::geometry::PointCloud& written = *inliers;
   WriteGeometryAtomically(path, [&](const std::string& temp) {
     open3d::io::WritePointCloudOption write;
     write.write_ascii = open3d::io::WritePointCloudOption::IsAscii::Binary;
-    return open3d::io::WritePointCloud(temp, *inliers, write);
+    return open3d::io::WritePointCloud(temp, written, write);
   });
   GeometryExportResult result;
   result.path = path;

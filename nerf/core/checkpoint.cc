@@ -215,7 +215,10 @@ std::string SerializeCheckpoint(const Checkpoint& checkpoint) {
       case CheckpointValue::Type::kTensor:
         Append(&out, static_cast<uint32_t>(value.shape.size()));
         for (uint64_t dim : value.shape) Append(&out, dim);
-        out.append(reinterpret_cast<const char*>(value.floats.data()), value.floats.size() * sizeof(float));
+        // (An empty vector's data() may be null, which append may not take.)
+        if (!value.floats.empty()) {
+          out.append(reinterpret_cast<const char*>(value.floats.data()), value.floats.size() * sizeof(float));
+        }
         break;
       case CheckpointValue::Type::kInteger:
         Append(&out, value.integer);

@@ -21,6 +21,7 @@ Checkpoint Example() {
   const float params[3] = {1.0f, -2.0f, 3.5f};
   c.SetTensor("field.params", params, 3);
   c.SetTensor("sampler.occupancy_density", {2, 1, 2}, {7.0f, 8.0f, 0.0f, -std::numeric_limits<float>::infinity()});
+  c.SetTensor("empty", {0}, {});  // an empty vector's data() may be null: read and written all the same
   c.SetReal("cameras.restart_progress", 0.1 + 0.2);
   c.SetBytes("render.baked_grid", std::string("\x01\x00\xff baked", 9));
   return c;
@@ -76,6 +77,7 @@ TEST(Checkpoint, RoundTripsEveryValueWithItsTypeAndShape) {
   EXPECT_EQ(back.Tensor("sampler.occupancy_density"), Example().Tensor("sampler.occupancy_density"));
   EXPECT_EQ(back.Real("cameras.restart_progress"), 0.1 + 0.2) << "a real keeps every bit";
   EXPECT_EQ(back.Bytes("render.baked_grid"), Example().Bytes("render.baked_grid"));
+  EXPECT_TRUE(back.Tensor("empty", 0).empty());
   EXPECT_EQ(SerializeCheckpoint(back), ReadFileToString(path)) << "written back byte for byte";
 }
 

@@ -158,7 +158,7 @@ TEST(FastModel, RenderingGridIsBakedOnceUntilTheFieldChanges) {
   EXPECT_FALSE(baked());
   Checkpoint unbaked;  // saved with no grid baked for its field
   model.SaveState(&unbaked);
-  EXPECT_TRUE(unbaked.render_cache.empty());
+  EXPECT_FALSE(unbaked.Has("render.baked_grid"));
   EXPECT_TRUE(model.PrepareForRendering());
   EXPECT_FALSE(model.PrepareForRendering());  // baked already
   model.LoadState(unbaked);
@@ -189,7 +189,7 @@ TEST(FastModel, BakedRenderingGridTravelsInTheCheckpoint) {
   ASSERT_TRUE(trained.PrepareForRendering());
   Checkpoint state;
   trained.SaveState(&state);
-  ASSERT_FALSE(state.render_cache.empty());
+  ASSERT_TRUE(state.Has("render.baked_grid"));
   const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
   const RenderedImage expected = trained.Render(view.camera, view.world_from_cam);
 
@@ -212,7 +212,9 @@ TEST(FastModel, BakedRenderingGridTravelsInTheCheckpoint) {
   EXPECT_EQ(refined_otherwise.RenderOccupancy().config().resolution, 64);
 
   Checkpoint truncated = state;
-  truncated.render_cache.pop_back();
+  std::string cache = state.Bytes("render.baked_grid");
+  cache.pop_back();
+  truncated.SetBytes("render.baked_grid", cache);
   EXPECT_INPUT_ERROR(loaded.LoadState(truncated), "baked rendering grid");
 }
 
@@ -268,7 +270,8 @@ TEST(FastModel, EmptyOccupancyGridThroughMarchStepAndRender) {
   FastModel model(config, &scene);
   Checkpoint state;
   model.SaveState(&state);
-  std::fill(state.extra.begin(), state.extra.end(), 0.0f);
+  const uint64_t n = config.occupancy.resolution;
+  state.SetTensor("sampler.occupancy_density", {n, n, n}, std::vector<float>(n * n * n, 0.0f));
   model.LoadState(state);
   ASSERT_EQ(model.occupancy().OccupiedFraction(), 0.0);
   const PreparedView& view = scene.views[scene.ViewsInSplit(Split::kTest)[0]];
