@@ -23,6 +23,7 @@
 #include "nerf/networks/dense_kernels.h"
 #include "nerf/optim/adam.h"
 #include "pipeline/config.h"
+#include "pipeline/presets.h"
 #include "util/huge_page_malloc.h"
 
 namespace {
@@ -109,26 +110,23 @@ int main(int argc, char** argv) {
   const nerf::Scene scene = nerf::LoadScene(argv[1], load);
   const nerf::PreparedScene prepared = nerf::PrepareScene(scene, {});
   const double load_seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  // The field `nerf train` trains on this scene: the defaults and the scene's presets (a Blender
-  // scene's larger field), before the environment's overrides.
+  // The configuration `nerf train` gives this scene: the defaults and the scene's presets (by its
+  // ray space and kind), before the environment's overrides.
   nerf::PipelineConfig pipeline_config;
-  const nerf::SceneKind format_kind = nerf::PresetSceneKind(nerf::DetectSceneFormat(argv[1]));
-  for (const nerf::AppliedPreset& preset : nerf::ScenePresets(format_kind, "fast")) {
+  for (const nerf::AppliedPreset& preset : nerf::ScenePresets(prepared, "fast")) {
     nerf::ApplyPreset(preset, &pipeline_config);
     std::printf("preset %s: %s\n", preset.name.c_str(), preset.values.dump().c_str());
   }
   nerf::FastModelConfig config = pipeline_config.fast;
   if (const char* c = std::getenv("COLOUR_LAYERS")) config.field.colour_hidden_layers = std::stoi(c);
   if (const char* t = std::getenv("LOG2T")) config.field.grid.log2_table_size = std::stoi(t);
-  if (const char* b = std::getenv("BATCH")) config.batch_samples = config.batch_samples_ndc = std::stoi(b);
-  if (const char* d = std::getenv("DISTORTION")) {
-    config.distortion_weight = config.distortion_weight_ndc = std::stod(d);
-  }
+  if (const char* b = std::getenv("BATCH")) config.batch_samples = std::stoi(b);
+  if (const char* d = std::getenv("DISTORTION")) config.distortion_weight = std::stod(d);
   if (const char* b = std::getenv("BF16")) config.field.mlp_precision = std::stoi(b) != 0 ? "bf16" : "fp32";
   if (const char* r = std::getenv("REFINE")) config.refine_cameras = r;  // auto | on | off
   if (const char* n = std::getenv("NDC_STEPS")) config.ndc_depth_steps = std::stoi(n);
   if (const char* e = std::getenv("ERROR_SAMPLING")) config.error_sampling = std::stod(e);
-  if (const char* l2 = std::getenv("HASH_L2")) config.hash_l2 = config.hash_l2_ndc = config.hash_l2_360 = std::stod(l2);
+  if (const char* l2 = std::getenv("HASH_L2")) config.hash_l2 = std::stod(l2);
   nerf::FastModel model(config, &prepared);
   const int steps = std::stoi(argv[2]);
   const auto train_start = Clock::now();

@@ -212,7 +212,7 @@ int main(int argc, char** argv) {
   const int n_views = argc > 2 ? std::stoi(argv[2]) : 3;
   const std::string data_dir = argc > 3 ? argv[3] : info.data_dir;
   const nerf::LoadedScene loaded = nerf::LoadSceneForTraining(data_dir, info.config, true);
-  nerf::PipelineConfig config = info.config;
+  nerf::PipelineConfig config = info.ConfigFor(loaded.prepared);
   ApplyConfigExperiments(&config);
   std::unique_ptr<nerf::TrainableModel> model = nerf::MakeModel(config, &loaded.prepared);
   const auto* fast = dynamic_cast<const nerf::FastModel*>(model.get());

@@ -103,8 +103,8 @@ void PrintExported(const ExportedScene& exported);
 
 struct PosesArgs {
   std::string images_dir, scene_dir;
-  int sift_size = 1600;
-  int max_features = 4096;
+  int sift_size = ColmapOptions().max_image_size;
+  int max_features = ColmapOptions().max_num_features;
   std::string matcher = "auto";
   double max_camera_isolation = PosePipelineOptions().max_camera_isolation;
 };
@@ -121,8 +121,21 @@ struct RunArgs {
 };
 int RunEndToEnd(const RunArgs& args, Clock::time_point process_start);
 
-// `nerf options`: every option with its default, values and help; `markdown`: docs/OPTIONS.md's table.
-int RunOptions(bool markdown);
+struct OptionsArgs {
+  bool markdown = false;  // docs/OPTIONS.md's generated part
+};
+// One subcommand's flags as its --help lists them (main.cc reads them off the parser).
+struct CommandFlags {
+  struct Flag {
+    std::string names, help;
+    bool required = false;
+  };
+  std::string command, description;
+  std::vector<Flag> flags;
+};
+// `nerf options`: every training option with its default, values, help and the presets that set
+// it, then every subcommand's flags; `markdown`: the same as docs/OPTIONS.md's tables.
+int RunOptions(const OptionsArgs& args, const std::vector<CommandFlags>& commands);
 // `nerf run`'s training minutes when --minutes and --steps are not given.
 double DefaultRunMinutes(SceneKind kind);
 

@@ -7,6 +7,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "pipeline/presets.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -117,12 +118,6 @@ std::vector<AppliedPreset> PresetsFromJson(const json& in, const std::string& so
   return out;
 }
 
-// A table cell: pipes escaped.
-std::string Cell(const std::string& text) {
-  std::string out;
-  for (char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
-  return out;
-}
 
 }  // namespace
 
@@ -140,10 +135,19 @@ void PipelineConfig::Check() const {
 
 std::vector<OptionInfo> ListConfigOptions() { return ListOptions(PipelineConfig{}); }
 
+// Markdown table cells end at a pipe.
+std::string MarkdownCell(std::string text) {
+  for (size_t at = text.find('|'); at != std::string::npos; at = text.find('|', at + 2)) text.replace(at, 1, "\\|");
+  return text;
+}
+
 std::string OptionTableMarkdown() {
-  std::string out = "| option | default | values | what it sets |\n| --- | --- | --- | --- |\n";
+  std::string out = "| option | default | values | what it sets | presets |\n| --- | --- | --- | --- | --- |\n";
   for (const OptionInfo& o : ListConfigOptions()) {
-    out += StrCat("| `", o.key, "` | ", Cell(o.default_value), " | ", Cell(o.Values()), " | ", Cell(o.help), " |\n");
+    std::string presets;
+    for (const std::string& preset : PresetsSetting(o.key)) presets += (presets.empty() ? "" : "; ") + preset;
+    out += StrCat("| `", o.key, "` | ", MarkdownCell(o.default_value), " | ", MarkdownCell(o.Values()), " | ",
+                  MarkdownCell(o.help), " | ", MarkdownCell(presets), " |\n");
   }
   return out;
 }
@@ -218,57 +222,6 @@ void ApplyOptionText(const std::string& key, const std::string& text, const std:
   } catch (const InputError& e) {
     throw InputError(StrCat(source, ": ", e.what()));
   }
-}
-
-std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string& model) {
-  const bool synthetic = format_kind == SceneKind::kSynthetic;
-  if (model == "fast") {
-    if (!synthetic) return {};
-    // Lego, 30 minutes: at the defaults (2^19 entries, one colour layer) the held-out and the
-    // training PSNR are both flat from minute 14, a field out of capacity; 2^20 entries with two
-    // colour layers ended 0.35-0.41 dB higher, 2^21 no higher. With that field, the learning rate
-    // of nerfacc's instant-ngp example (held at its start for half the budget, then three drops of
-    // 0.33x) ended 0.57-0.65 dB above the step decay (10x per 20k steps, which is 10x down by minute
-    // 17): 34.93 and 35.01 against 34.36 dB (docs/EVIDENCE.md). Forward-facing and 360 captures keep the defaults
-    // they were tuned with on fern and bonsai; the larger field was not measured on fern, and was
-    // behind on bonsai.
-    return {{"fast blender",
-             "a Blender scene (a synthetic object): a larger hash table and a second colour layer, which "
-             "lego's many views fill where the defaults go flat, and the learning rate held until half the "
-             "budget, then 0.33x at 1/2, 3/4 and 9/10 of it",
-             {{"fast",
-               {{"grid", {{"log2_table_size", 20}}},
-                {"colour_hidden_layers", 2},
-                {"lrate_decay", 0},
-                {"budget_decay", 0.036},
-                {"budget_decay_shape", "steps"}}}}}};
-  }
-  if (model != "nerf") return {};
-  // configs/lego.txt and configs/fern.txt of nerf-pytorch: shared values, then the differences.
-  json values = {{"N_samples", 64}, {"use_viewdirs", true}, {"N_rand", 1024}, {"precrop_frac", 0.5}};
-  values["N_importance"] = synthetic ? 128 : 64;
-  values["raw_noise_std"] = synthetic ? 0.0 : 1.0;
-  values["lrate_decay"] = synthetic ? 500 : 250;
-  values["no_batching"] = synthetic;
-  values["precrop_iters"] = synthetic ? 500 : 0;
-  return {{synthetic ? "nerf-pytorch lego" : "nerf-pytorch fern",
-           StrCat("the seed model on ", synthetic ? "a Blender" : "an LLFF",
-                  " scene trains with nerf-pytorch's settings for its ",
-                  synthetic ? "synthetic" : "forward-facing", " scenes"),
-           {{"nerf", values}}}};
-}
-
-SceneKind PresetSceneKind(SceneFormat format) {
-  return format == SceneFormat::kBlender ? SceneKind::kSynthetic : SceneKind::kForwardFacing;
-}
-
-AppliedPreset BudgetPreset(double default_minutes, const std::string& why) {
-  return {"budget", StrCat("neither minutes nor steps was given: ", why), {{"minutes", default_minutes}}};
-}
-
-void ApplyPreset(const AppliedPreset& preset, PipelineConfig* config) {
-  ApplyConfigJson(preset.values, "preset " + preset.name, config);
-  config->presets.push_back(preset);
 }
 
 }  // namespace nerf

@@ -87,8 +87,10 @@ void VisitOptions(V& v, PipelineConfig* c) {
 
 // Every option with its default, for `nerf options`, the flags and docs/OPTIONS.md's table.
 std::vector<OptionInfo> ListConfigOptions();
-// docs/OPTIONS.md's option table (`nerf options --markdown`).
+// docs/OPTIONS.md's option table (`nerf options --markdown`), with the presets that set each option.
 std::string OptionTableMarkdown();
+// `text` as a markdown table cell ('|' escaped).
+std::string MarkdownCell(std::string text);
 
 // Reads a JSON object (a --config file or a checkpoint's config) over `config`: keys not given keep
 // their values; a "presets" record is read back as such. Throws InputError naming `source` and the
@@ -103,18 +105,6 @@ const OptionInfo& FindOption(const std::vector<OptionInfo>& options, const std::
 // Sets option `key` from its text on the command line; errors start with `source` (the flag).
 void ApplyOptionText(const std::string& key, const std::string& text, const std::string& source,
                      PipelineConfig* config);
-
-// The presets a new run applies before its config file and flags (which override them), by the data
-// format (`format_kind`: PresetSceneKind of the folder's format): the seed model's nerf-pytorch
-// settings, and the fast model's larger field and stepped learning rate for Blender scenes.
-std::vector<AppliedPreset> ScenePresets(SceneKind format_kind, const std::string& model);
-// The kind a folder's data format stands for in ScenePresets, before the scene is loaded: kSynthetic
-// for Blender folders, kForwardFacing for LLFF folders (whose kind is known only once loaded).
-SceneKind PresetSceneKind(SceneFormat format);
-// The budget a new run gets when neither the config file nor the flags set minutes or steps.
-AppliedPreset BudgetPreset(double default_minutes, const std::string& why);
-// Sets the preset's values in `config` (through ApplyConfigJson) and records it.
-void ApplyPreset(const AppliedPreset& preset, PipelineConfig* config);
 
 }  // namespace nerf
 

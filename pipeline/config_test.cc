@@ -104,52 +104,6 @@ TEST(OptionRegistry, CommandLineTextSetsNestedKeysAndNamesTheFlagInErrors) {
   EXPECT_INPUT_ERROR(ApplyOptionText("fast.mlp_precision", "fp16", "--set", &config), "expected auto, bf16 or fp32");
 }
 
-TEST(ScenePresets, SeedModelGetsNerfPytorchSettingsPerFormatRecordedWithTheirReason) {
-  EXPECT_TRUE(ScenePresets(SceneKind::kForwardFacing, "fast").empty());
-  PipelineConfig lego;
-  for (const AppliedPreset& p : ScenePresets(SceneKind::kSynthetic, "nerf")) ApplyPreset(p, &lego);
-  EXPECT_EQ(lego.nerf_train.lrate_decay, 500);
-  EXPECT_TRUE(lego.nerf_train.no_batching);
-  EXPECT_EQ(lego.nerf.n_importance, 128);
-  PipelineConfig fern;
-  for (const AppliedPreset& p : ScenePresets(SceneKind::kForwardFacing, "nerf")) ApplyPreset(p, &fern);
-  EXPECT_EQ(fern.nerf_train.lrate_decay, 250);
-  EXPECT_EQ(fern.nerf.raw_noise_std, 1.0);
-  ApplyPreset(BudgetPreset(7, "nerf run's default for a forward-facing scene"), &fern);
-  EXPECT_EQ(fern.minutes, 7);
-  // config.json holds the record, and reading it back keeps it.
-  const json written = ConfigToJson(fern);
-  ASSERT_EQ(written["presets"].size(), 2u);
-  EXPECT_EQ(written["presets"][0]["name"], "nerf-pytorch fern");
-  EXPECT_EQ(written["presets"][0]["values"]["nerf"]["lrate_decay"], 250);
-  EXPECT_NE(written["presets"][1]["reason"].get<std::string>().find("nerf run's default"), std::string::npos);
-  PipelineConfig back;
-  ApplyConfigJson(written, "config.json", &back);
-  EXPECT_EQ(ConfigToJson(back), written);
-  EXPECT_INPUT_ERROR(ApplyConfigJson(json::parse(R"({"presets": 3})"), "c.json", &back), "c.json.presets");
-}
-
-// Blender scenes train the fast model on a larger field with the budget's stepped learning rate;
-// LLFF folders keep the defaults, and a flag or config file still overrides the preset (it is
-// applied first, as BuildConfig does).
-TEST(ScenePresets, FastModelOnBlenderScenesGetsTheLargerFieldUnlessOverridden) {
-  const std::vector<AppliedPreset> presets = ScenePresets(SceneKind::kSynthetic, "fast");
-  ASSERT_EQ(presets.size(), 1u);
-  EXPECT_EQ(presets[0].name, "fast blender");
-  EXPECT_NE(presets[0].reason.find("Blender"), std::string::npos);
-  PipelineConfig lego;
-  ApplyPreset(presets[0], &lego);
-  EXPECT_EQ(lego.fast.field.grid.log2_table_size, 20);
-  EXPECT_EQ(lego.fast.field.colour_hidden_layers, 2);
-  EXPECT_EQ(lego.fast.lrate_decay, 0);  // no step decay: the budget's three drops instead
-  EXPECT_EQ(lego.fast.budget_decay, 0.036);
-  EXPECT_EQ(lego.fast.budget_decay_shape, "steps");
-  EXPECT_EQ(lego.fast.field.grid.levels, PipelineConfig().fast.field.grid.levels);  // the rest as before
-  ApplyOptionText("fast.grid.log2_table_size", "18", "--set", &lego);
-  EXPECT_EQ(lego.fast.field.grid.log2_table_size, 18);
-  EXPECT_EQ(ConfigToJson(lego)["presets"][0]["values"]["fast"]["colour_hidden_layers"], 2);
-}
-
 // docs/OPTIONS.md's table is the registry's (`nerf options --markdown`), so they cannot drift.
 TEST(OptionRegistry, OptionsDocTableIsTheRegistrys) {
   const std::string readme = ReadFileToString(std::string(NERF_SOURCE_DIR) + "/docs/OPTIONS.md");

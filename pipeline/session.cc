@@ -9,6 +9,7 @@
 #include "nerf/cameras/error_map.h"
 #include "nerf/models/fast/fast_model.h"
 #include "nerf/models/seed/seed_model.h"
+#include "pipeline/presets.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -49,6 +50,8 @@ std::unique_ptr<TrainableModel> MakeModel(const PipelineConfig& config, const Pr
   return std::make_unique<SeedNerfModel>(model, config.nerf_train, scene);
 }
 
+std::string RaySpaceName(const RaySpace& space) { return space.ndc ? "ndc" : space.contracted ? "contracted" : "box"; }
+
 std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& loaded) {
   json meta;
   meta["config"] = ConfigToJson(config);
@@ -56,7 +59,7 @@ std::string CheckpointMetadata(const PipelineConfig& config, const LoadedScene& 
   meta["format"] = loaded.format == SceneFormat::kLlff ? "llff" : "blender";
   meta["llff_downsample"] = loaded.llff_downsample;
   meta["scene"] = SceneSignature(loaded);
-  meta["space"] = loaded.prepared.space.ndc ? "ndc" : loaded.prepared.space.contracted ? "contracted" : "box";
+  meta["space"] = RaySpaceName(loaded.prepared.space);
   return meta.dump(2);
 }
 
@@ -157,6 +160,47 @@ void UpgradeCheckpointConfig(json* config) {
   }
 }
 
+// Before the presets by ray space (pipeline/presets.h), NDC and 360 scenes read options of their
+// own under suffixed keys. The one for the space the checkpoint trained in becomes the plain key,
+// and the others go.
+void ResolveSpaceSuffixedKeys(const std::string& space, json* config) {
+  if (!config->is_object() || !config->contains("fast") || !(*config)["fast"].is_object()) return;
+  json& fast = (*config)["fast"];
+  struct SuffixedKey {
+    const char *suffixed, *plain, *space;
+  };
+  static const SuffixedKey kKeys[] = {{"batch_samples_ndc", "batch_samples", "ndc"},
+                                      {"lrate_decay_ndc", "lrate_decay", "ndc"},
+                                      {"distortion_weight_ndc", "distortion_weight", "ndc"},
+                                      {"hash_l2_ndc", "hash_l2", "ndc"},
+                                      {"lrate_decay_360", "lrate_decay", "contracted"},
+                                      {"budget_decay_360", "budget_decay", "contracted"},
+                                      {"distortion_weight_360", "distortion_weight", "contracted"},
+                                      {"hash_l2_360", "hash_l2", "contracted"}};
+  for (const SuffixedKey& key : kKeys) {
+    if (!fast.contains(key.suffixed)) continue;
+    if (space == key.space) fast[key.plain] = fast[key.suffixed];
+    fast.erase(key.suffixed);
+  }
+  // fast.finest_resolution_ndc: the NDC grid's finest level, 0 for the grid's own.
+  if (fast.contains("finest_resolution_ndc")) {
+    const json level = fast["finest_resolution_ndc"];
+    fast.erase("finest_resolution_ndc");
+    if (space == "ndc" && level.is_number() && level.get<double>() > 0) {
+      if (!fast.contains("grid")) fast["grid"] = json::object();
+      if (fast["grid"].is_object()) fast["grid"]["finest_resolution"] = level;
+    }
+  }
+}
+
+PipelineConfig ResolvedConfig(const json& upgraded, const std::string& space, const std::string& source) {
+  json config = upgraded;
+  ResolveSpaceSuffixedKeys(space, &config);
+  PipelineConfig resolved;
+  ApplyConfigJson(config, source, &resolved);
+  return resolved;
+}
+
 }  // namespace
 
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path) {
@@ -170,6 +214,7 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
   }
   CheckInput(meta.is_object() && meta.contains("config") && meta.contains("data"), path,
              "checkpoint configuration lacks 'config' or 'data'");
+  CheckInput(meta["config"].is_object(), path, "checkpoint configuration: 'config' is not an object");
   CheckInput(meta["data"].is_string(), path, "checkpoint configuration: 'data' is not a folder name");
   CheckInput(!meta.contains("llff_downsample") || meta["llff_downsample"].is_number_integer(), path,
              "checkpoint configuration: 'llff_downsample' is not an integer");
@@ -177,21 +222,23 @@ CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::
              "checkpoint configuration: 'space' is not a name");
   UpgradeCheckpointConfig(&meta["config"]);
   CheckpointInfo info;
-  ApplyConfigJson(meta["config"], StrCat(path, " config"), &info.config);
+  info.upgraded_config = meta["config"];
+  if (meta.contains("space")) info.trained_space = meta["space"].get<std::string>();
+  if (meta.contains("llff_downsample")) info.upgraded_config["llff_downsample"] = meta["llff_downsample"];
+  // Unknown: a box scene's until ConfigFor knows the scene (the options that load it are the same).
+  info.config = ResolvedConfig(info.upgraded_config, info.trained_space.empty() ? "box" : info.trained_space,
+                               StrCat(path, " config"));
   info.data_dir = meta["data"].get<std::string>();
-  if (meta.contains("llff_downsample")) info.config.llff_downsample = meta["llff_downsample"].get<int>();
-  if (meta.contains("space")) info.trained_ndc = meta["space"] == "ndc";
   return info;
 }
 
+PipelineConfig CheckpointInfo::ConfigFor(const PreparedScene& scene) const {
+  if (!trained_space.empty()) return config;
+  return ResolvedConfig(upgraded_config, RaySpaceName(scene.space), "checkpoint config");
+}
+
 std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, const PreparedScene* scene) {
-  PipelineConfig config = info.config;
-  if (info.trained_ndc && *info.trained_ndc != scene->space.ndc) {
-    RaySpace trained;
-    trained.ndc = *info.trained_ndc;
-    config.fast = config.fast.WithFieldOf(trained);
-  }
-  return MakeModel(config, scene);
+  return MakeModel(info.ConfigFor(*scene), scene);
 }
 
 void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const std::string& out_dir) {
@@ -234,22 +281,13 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
     std::string camera_reason;
     const bool refine = RefinesCameras(config.fast, p, &camera_reason);
     choices.push_back({"camera_refinement", refine ? "on" : "off", camera_reason});
-    choices.push_back(FastLearningRateChoice(config.fast, p.space));
-    const double distortion = config.fast.distortion_weight_for(p.space);
+    choices.push_back(FastLearningRateChoice(config.fast));
+    const double distortion = config.fast.distortion_weight;
     if (distortion > 0) {
       choices.push_back({"distortion_loss", StrCat("x", distortion),
                          "mip-NeRF 360's distortion loss turns fog into surfaces that rays cross in few samples"});
     }
-    if (p.space.ndc) {
-      choices.push_back(
-          {"batch", StrCat(config.fast.batch_samples_ndc, " samples per step"),
-           "forward-facing: more, smaller steps (fast.batch_samples_ndc; other scenes fast.batch_samples)"});
-    }
-    if (p.space.ndc && config.fast.finest_resolution_ndc > 0) {
-      choices.push_back({"hash_grid", StrCat("finest level ", config.fast.finest_resolution_ndc),
-                         "NDC spans the image: levels much finer than its pixels fit what the views leave free"});
-    }
-    const double hash_l2 = config.fast.hash_l2_for(p.space);
+    const double hash_l2 = config.fast.hash_l2;
     if (hash_l2 > 0) {
       choices.push_back({"hash_weight_decay", StrCat("x", hash_l2),
                          "pulls the hash entries that few training rays constrain towards 0"});
@@ -257,6 +295,10 @@ void ReportSetup(const LoadedScene& loaded, const PipelineConfig& config, const 
   } else {
     choices.push_back({"empty_space", "hierarchical sampling",
                        "the seed model places its fine samples by the coarse weights"});
+  }
+  // What the presets set (before the config file and the flags, which may have changed some of it).
+  for (const AppliedPreset& preset : config.presets) {
+    choices.push_back({"preset", preset.name, StrCat(preset.reason, " (", PresetValuesText(preset.values), ")")});
   }
   json table = json::array();
   std::printf("Scene setup (%s, %s, %dx%d, %zu train / %zu test views):\n", SceneKindName(p.kind),

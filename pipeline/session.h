@@ -39,15 +39,25 @@ nlohmann::json SceneSignature(const LoadedScene& loaded);
 // unless allow_other.
 void CheckSceneMatchesCheckpoint(const Checkpoint& checkpoint, const std::string& checkpoint_path,
                                  const LoadedScene& loaded, bool allow_other);
+// The ray space's name as checkpoints record it: ndc, box or contracted.
+std::string RaySpaceName(const RaySpace& space);
+
 struct CheckpointInfo {
-  PipelineConfig config;
+  PipelineConfig config;  // the run's, upgraded to today's options
   std::string data_dir;
-  std::optional<bool> trained_ndc;  // whether it trained in NDC space; unknown for older checkpoints
+  // The ray space it trained in; empty for checkpoints from before 2026-12-22, which did not say.
+  std::string trained_space;
+  // The run's configuration on `scene`: `config`, but for a checkpoint that did not record its
+  // space, whose options of one space (the suffixed keys of configs before the presets by space)
+  // are taken for the space of `scene`, as they were then.
+  PipelineConfig ConfigFor(const PreparedScene& scene) const;
+  nlohmann::json upgraded_config;  // the config's JSON before the per-space keys were resolved
 };
+// Reads the configuration and data folder a checkpoint records, upgrading options of earlier
+// versions to today's (a test per upgrade in session_test.cc).
 CheckpointInfo ParseCheckpointMetadata(const Checkpoint& checkpoint, const std::string& path);
-// MakeModel for a checkpoint's model rendered on `scene`: the fast field's grid depends on the space
-// it trained in (fast.finest_resolution_ndc), so on a scene of another space (--allow-other-scene)
-// the model keeps the trained space's grid.
+// MakeModel for a checkpoint's model on `scene` (its own, or another with --allow-other-scene, on
+// which it keeps the field it trained).
 std::unique_ptr<TrainableModel> MakeCheckpointModel(const CheckpointInfo& info, const PreparedScene* scene);
 
 // The setup choices as a table (stdout) and as OUT/setup.json.

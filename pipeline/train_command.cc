@@ -10,6 +10,7 @@
 #include "pipeline/commands.h"
 #include "pipeline/config.h"
 #include "pipeline/heldout_eval.h"
+#include "pipeline/presets.h"
 #include "pipeline/progress.h"
 #include "pipeline/report.h"
 #include "pipeline/report_page.h"
@@ -47,13 +48,13 @@ void ApplyOverrides(const ConfigOverrides& o, PipelineConfig* config) {
   config->fast.seed = config->nerf_train.seed = config->seed;
 }
 
-// Defaults, then the presets for the data format and model, then the config file and the flags,
-// then the budget preset if neither gave a budget.
-PipelineConfig BuildConfig(const TrainArgs& args, SceneKind format_kind) {
+// Defaults, then the presets for what the scene setup decided and the model, then the config file
+// and the flags, then the budget preset if neither gave a budget.
+PipelineConfig BuildConfig(const TrainArgs& args, const PreparedScene& scene) {
   PipelineConfig given;  // the model comes from the file or the flags
   ApplyOverrides(args.overrides, &given);
   PipelineConfig config;
-  for (const AppliedPreset& preset : ScenePresets(format_kind, given.model)) ApplyPreset(preset, &config);
+  for (const AppliedPreset& preset : ScenePresets(scene, given.model)) ApplyPreset(preset, &config);
   ApplyOverrides(args.overrides, &config);
   if (config.minutes <= 0 && config.steps <= 0) {
     ApplyPreset(BudgetPreset(args.default_minutes, args.default_minutes_reason), &config);
@@ -179,22 +180,25 @@ void RefuseOverridesOnResume(const ConfigOverrides& o) {
 
 namespace {
 
-// The run's configuration: a new run's from the defaults, the config file and the flags; a resumed
-// run's from its checkpoint (loaded into *resumed), with only the budget changed.
-PipelineConfig RunConfig(const TrainArgs& args, const std::string& last_path, const std::string& final_path,
-                         Checkpoint* resumed) {
+// The configuration the run's scene is loaded with: a new run's from the defaults, the config file
+// and the flags (the presets, which depend on the scene, follow in SceneConfig; they set no option
+// of loading or scene setup); a resumed run's from its checkpoint (loaded into *resumed, its
+// metadata into *info), with only the budget changed.
+PipelineConfig LoadingConfig(const TrainArgs& args, const std::string& last_path, const std::string& final_path,
+                             Checkpoint* resumed, CheckpointInfo* info) {
   if (!args.resume) {
-    // The data format picks the seed model's defaults (nerf-pytorch's fern or lego config).
-    return BuildConfig(args, PresetSceneKind(DetectSceneFormat(args.data_dir)));
+    PipelineConfig config;
+    ApplyOverrides(args.overrides, &config);
+    return config;
   }
   CheckInput(fs::exists(last_path), last_path, "no checkpoint to resume from");
   *resumed = LoadCheckpoint(last_path);
-  const CheckpointInfo info = ParseCheckpointMetadata(*resumed, last_path);
-  PipelineConfig config = info.config;
+  *info = ParseCheckpointMetadata(*resumed, last_path);
+  PipelineConfig config = info->config;
   ApplyOverrides(args.overrides, &config);  // only the budget (RefuseOverridesOnResume)
   config.Check();
   std::printf("Resuming from %s: step %lld of the run on %s; budget %s\n", last_path.c_str(),
-              static_cast<long long>(resumed->step()), info.data_dir.c_str(),
+              static_cast<long long>(resumed->step()), info->data_dir.c_str(),
               config.steps > 0 ? StrCat(config.steps, " steps in all").c_str()
                                : StrCat(config.minutes, " more minutes").c_str());
   // The previous run's final checkpoint is kept, under a name that says it is not this run's.
@@ -217,7 +221,7 @@ class TrainingRun {
         final_path_((fs::path(args.out_dir) / "final.ckpt").string()),
         config_path_((fs::path(args.out_dir) / "config.json").string()),
         report_dir_(fs::path(args.out_dir) / "report"),
-        config_(RunConfig(args, last_path_, final_path_, &resumed_)),
+        config_(LoadingConfig(args, last_path_, final_path_, &resumed_, &resumed_info_)),
         loaded_(Load()),
         model_(MakeModel(config_, &loaded_.prepared)),
         load_seconds_(Seconds(process_start)),
@@ -225,9 +229,6 @@ class TrainingRun {
         curve_(loaded_.prepared, config_, report_dir_),
         metadata_(CheckpointMetadata(config_, loaded_)) {
     if (args.resume) model_->LoadState(resumed_);
-    for (const AppliedPreset& preset : config_.presets) {
-      std::printf("Preset %s: %s (%s)\n", preset.name.c_str(), preset.values.dump().c_str(), preset.reason.c_str());
-    }
     std::printf("Model: %s\n", model_->Describe().c_str());
     std::fflush(stdout);
     std::printf("Held-out curve: %s\n", curve_.Description().c_str());
@@ -332,6 +333,7 @@ class TrainingRun {
   LoadedScene Load() {
     std::fprintf(stderr, "[train] loading %s\n", args_.data_dir.c_str());
     LoadedScene loaded = LoadSceneForTraining(args_.data_dir, config_, /*load_images=*/true);
+    config_ = SceneConfig(loaded.prepared);
     // The output folder is made only once the inputs have loaded: a failed start leaves nothing.
     EnsureWritableFolder(args_.out_dir);
     lock_ = std::make_unique<FolderLock>(args_.out_dir, "nerf train");
@@ -341,6 +343,16 @@ class TrainingRun {
     config_text_ = ConfigToJson(config_).dump(2) + "\n";
     if (!args_.resume) WriteStringAtomically(config_path_, config_text_);
     return loaded;
+  }
+
+  // The run's configuration on its scene: a new run's with the scene's presets; a resumed run's as
+  // its checkpoint trained, with the new budget.
+  PipelineConfig SceneConfig(const PreparedScene& scene) const {
+    if (!args_.resume) return BuildConfig(args_, scene);
+    PipelineConfig config = resumed_info_.ConfigFor(scene);
+    ApplyOverrides(args_.overrides, &config);
+    config.Check();
+    return config;
   }
 
   void Save(const std::string& path) {
@@ -405,7 +417,8 @@ class TrainingRun {
   const std::string last_path_, final_path_, config_path_;
   const fs::path report_dir_;
   Checkpoint resumed_;
-  const PipelineConfig config_;
+  CheckpointInfo resumed_info_;
+  PipelineConfig config_;  // set twice: to load the scene, then with its presets (SceneConfig)
   std::string config_text_;
   std::unique_ptr<FolderLock> lock_;  // taken by Load, before anything is written; before loaded_
   LoadedScene loaded_;

@@ -186,7 +186,7 @@ TEST(CliExport, MeshPointsCamerasAndViewer) {
   expect_refused("mesh --checkpoint " + checkpoint + " --resolution 10 -o " + (dir / "bad.ply").string(),
                  "--resolution: expected voxels across the subject in [32, 2048] (0: as fine as --triangles allows), got 10");
   expect_refused("mesh --checkpoint " + checkpoint + " --triangles 5 -o " + (dir / "bad.ply").string(),
-                 "--triangles: expected a count in [1000, 20000000], got 5");
+                 "--triangles: expected an integer in [1000, 20000000], got 5");
   expect_refused("points --checkpoint " + checkpoint + " -o " + (dir / "bad.obj").string(), "give a .ply path");
   EXPECT_FALSE(fs::exists(dir / "bad.ply"));
   const auto before = fs::file_size(dir / "mesh.glb");

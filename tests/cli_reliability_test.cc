@@ -78,7 +78,7 @@ TEST(CliReliability, BudgetsOutOfRangeAreRefused) {
   for (const std::string flag : {"--steps 0", "--steps -5", "--minutes 0", "--minutes -1"}) {
     const fs::path out = dir / "out";
     const CommandResult r = Nerf("train --data " + kLego + " -o " + out.string() + " " + flag);
-    ExpectRefused(r, "not in range");
+    ExpectRefused(r, flag.substr(0, flag.find(' ')) + ": expected ");
     EXPECT_FALSE(fs::exists(out)) << flag;
   }
 }

@@ -1,6 +1,7 @@
 // The README's commands are ones the program takes: every `build/nerf` command in its fenced blocks
 // names a subcommand that exists and only flags that subcommand's --help lists, every --set key is
-// an option of the registry, and every script or file it runs exists.
+// an option of the registry, and every script or file it runs exists; docs/OPTIONS.md's tables are
+// the program's.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -82,6 +83,20 @@ TEST(Readme, EveryCommandNamesWhatExists) {
     }
   }
   EXPECT_GE(nerf_commands, 8);
+}
+
+// docs/OPTIONS.md's generated part is what `nerf options --markdown` prints: every training option
+// with the presets that set it, and every flag of every subcommand as the parser holds it.
+TEST(OptionsDoc, GeneratedPartIsWhatNerfOptionsPrints) {
+  const std::string doc = ReadFileToString(std::string(NERF_SOURCE_DIR) + "/docs/OPTIONS.md");
+  const CommandResult r = RunCommand(NerfBinary() + " options --markdown");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const size_t from = doc.find("<!-- options table: nerf options --markdown -->");
+  ASSERT_NE(from, std::string::npos);
+  EXPECT_EQ(doc.substr(from), r.output) << "regenerate docs/OPTIONS.md's tail with: build/nerf options --markdown";
+  for (const char* command : {"run", "poses", "train", "eval", "render", "export", "options"}) {
+    EXPECT_NE(r.output.find(std::string("### nerf ") + command + "\n"), std::string::npos) << command;
+  }
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 //   v.Number(key, &field, lo, hi, help)       any arithmetic field; the closed range [lo, hi]
 //   v.Flag(key, &field, help)                 bool
 //   v.Choice(key, &field, {"a", "b"}, help)   std::string, one of the choices
+//   v.Text(key, &field, help)                 std::string, any text (a path: the subcommands' files)
 //   v.Object(key, [&](auto& nested) { VisitOptions(nested, &c->part); })   a nested JSON object
 #ifndef NERF_CORE_OPTIONS_H_
 #define NERF_CORE_OPTIONS_H_
@@ -66,7 +67,7 @@ inline void CheckOptionRange(const std::string& path, double x, double lo, doubl
 
 // One option as `nerf options` and docs/OPTIONS.md list it.
 struct OptionInfo {
-  enum class Kind { kNumber, kInteger, kFlag, kChoice };
+  enum class Kind { kNumber, kInteger, kFlag, kChoice, kText };
   std::string key;  // full path, e.g. fast.grid.levels
   Kind kind = Kind::kNumber;
   std::string default_value;
@@ -80,6 +81,7 @@ struct OptionInfo {
       case Kind::kInteger: return StrCat("integer in [", FormatOptionNumber(lo), ", ", FormatOptionNumber(hi), "]");
       case Kind::kFlag: return "true or false";
       case Kind::kChoice: return Alternatives(choices);
+      case Kind::kText: return "text";
     }
     return "";
   }
@@ -112,6 +114,12 @@ class OptionLister {
     info.choices = choices;
     out_->push_back(info);
   }
+  void Text(const char* key, std::string* value, const char* help) {
+    OptionInfo info = Info(key, help);
+    info.kind = OptionInfo::Kind::kText;
+    info.default_value = *value;
+    out_->push_back(info);
+  }
   template <typename F>
   void Object(const char* key, F&& visit) {
     OptionLister nested(out_, OptionPath(path_, key));
@@ -138,6 +146,7 @@ class OptionValueChecker {
     CheckOptionRange(OptionPath(path_, key), static_cast<double>(*value), lo, hi);
   }
   void Flag(const char*, bool*, const char*) {}
+  void Text(const char*, std::string*, const char*) {}
   void Choice(const char* key, std::string* value, const std::vector<std::string>& choices, const char*) {
     for (const std::string& choice : choices) {
       if (*value == choice) return;

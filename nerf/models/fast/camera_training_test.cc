@@ -26,9 +26,8 @@ std::vector<Eigen::Matrix4d> TrainingPoses(const PreparedScene& scene, const std
 FastModelConfig EmbeddedSceneConfig(const std::string& refine_cameras, int seed) {
   FastModelConfig config;
   config.field.grid.log2_table_size = 17;
-  // One grid and batch for both embedded scenes (fern is NDC), those the bounds below were set on.
-  config.batch_samples = config.batch_samples_ndc = 1 << 17;
-  config.finest_resolution_ndc = 0;
+  // One grid and batch for both embedded scenes, those the bounds below were set on.
+  config.batch_samples = 1 << 17;
   config.refine_cameras = refine_cameras;
   config.seed = seed;
   return config;
@@ -64,6 +63,10 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   const PoseErrors before = ComparePoses(TrainingPoses(truth, start_poses), true_train);
 
   FastModelConfig config = EmbeddedSceneConfig("on", 3);
+  // The rest of the NDC scenes' preset ("fast ndc", pipeline/presets.cc), as nerf train gives fern.
+  config.lrate_decay = 10;
+  config.distortion_weight = 0.01;
+  config.hash_l2 = 0.07;
   // The refinement schedule shortened with the run: start_step a third of the default, and no
   // warm-up (CameraRefinement.StepRampsUpOverTheWarmUp tests it): with one, the restart came
   // close to the 400 steps' end, and after it in some runs of one build (multithreaded training

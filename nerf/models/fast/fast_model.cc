@@ -33,7 +33,7 @@ double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::n
 FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
     : config_((config.Check(), config)),
       scene_(scene),
-      field_(config.field_for(scene->space)),
+      field_(config.field),
       params_(field_.layout.n_params()),
       grads_(field_.layout.n_params()),
       adam_(field_.layout.n_params(), AdamOptions{config.adam_beta1, config.adam_beta2, config.adam_epsilon}),
@@ -47,7 +47,7 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
   const HashGridConfig& grid = field_.layout.grid().config();
   const double full_level = std::ldexp(1.0, grid.log2_table_size) * grid.features;
   adam_.set_sparse_range(0, field_.layout.grid().n_params(),
-                         static_cast<float>(2.0 * config_.hash_l2_for(scene->space) / full_level));
+                         static_cast<float>(2.0 * config_.hash_l2 / full_level));
   field_.threads.resize(omp_get_max_threads());
   for (ThreadState& t : field_.threads) t.grads.resize(field_.layout.n_params());
   if (RefinesCameras(config_, *scene_)) {
@@ -55,8 +55,8 @@ FastModel::FastModel(const FastModelConfig& config, const PreparedScene* scene)
         std::make_unique<FastCameraRefiner>(config_.cameras, scene_, FastCameraRefiner::TrainingViewSlots(*scene_));
   }
   loop_.batch_rays = config.initial_batch_rays;
-  loop_.batch_samples = config.batch_samples_for(scene->space);
-  loop_.distortion_weight = config.distortion_weight_for(scene->space);
+  loop_.batch_samples = config.batch_samples;
+  loop_.distortion_weight = config.distortion_weight;
 }
 
 void FastModel::UpdateOccupancy() {
@@ -268,7 +268,7 @@ StepStats FastModel::Step() {
   loop_.mean_distortion = terms.distortion / n_rays;
   stats.psnr = Psnr(stats.loss);
   const double field_progress = cameras_ ? cameras_->FieldProgress(loop_.run_progress) : loop_.run_progress;
-  stats.learning_rate = FastLearningRate(config_, scene_->space, adam_.step(), field_progress);
+  stats.learning_rate = FastLearningRate(config_, adam_.step(), field_progress);
   stats.non_finite = NonFiniteGradient(stats.loss, cameras_finite);
   if (!stats.non_finite.empty()) return stats;  // the parameters stay as they were
   adam_.Step(stats.learning_rate, grads_.data(), params_.data());

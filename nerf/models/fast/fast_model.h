@@ -17,7 +17,7 @@
 // each ray cut behind its opaque point (occluded_samples.h) -> loss and MLP reverse pass in chunks
 // of rays on both cores (nerf/models/fast/fast_loss.h, per-thread gradient buffers) -> hash-table
 // scatter split by level across threads -> Adam (sparse on the tables). The number of rays per step
-// adapts so that a step costs about `batch_samples` (NDC scenes: `batch_samples_ndc`) samples (its
+// adapts so that a step costs about `batch_samples` samples (its
 // visible ones and half the occluded ones evaluated). Rendering (nerf/models/fast/fast_render.cc)
 // marches a pool of live rays, topped up tile by tile, in waves of a few samples per ray, with early
 // ray termination, on a finer occupancy grid baked at the end of training.
@@ -202,7 +202,7 @@ class FastModel : public TrainableModel {
   // What sizes the steps and what they report.
   struct StepLoop {
     int batch_rays = 0;            // the next step's; follows the cost of a ray
-    int batch_samples = 0;         // config_.batch_samples_for this scene's space
+    int batch_samples = 0;         // config_.batch_samples
     double distortion_weight = 0;  // config_.distortion_weight_for this scene's space
     double run_progress = 0;
     FastStepTimings timings;

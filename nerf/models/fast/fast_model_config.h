@@ -28,14 +28,13 @@ struct FastModelConfig {
   // times coarser than inside it (the background is seen at a fraction of the subject's detail).
   double outer_lattice_scale = 4;
   int max_samples_per_ray = 1024;
+  // The defaults below are a box scene's; NDC and contracted scenes, and synthetic objects, get some
+  // values of their own from presets applied after the scene setup (pipeline/presets.cc).
+  //
   // Target cost of a training step, in samples (the rays per step adapt: a ray costs its visible
   // samples and half of its occluded ones that were evaluated). Lego, 10 minutes: 2^17 scored above
   // both 2^18 (fewer, larger steps) and 2^16 (docs/EVIDENCE.md).
   int batch_samples = 1 << 17;
-  // NDC (forward-facing) scenes: fern's 15 minutes scored higher on 2^16 (more, smaller steps) than
-  // on 2^17, and far lower on 2^18.
-  int batch_samples_ndc = 1 << 16;
-  int batch_samples_for(const RaySpace& space) const { return space.ndc ? batch_samples_ndc : batch_samples; }
   int initial_batch_rays = 4096;
   int max_batch_rays = 1 << 16;
   // Training rays from an error map (nerf/cameras/error_map.h): this fraction of each draw in
@@ -44,24 +43,12 @@ struct FastModelConfig {
   double error_sampling = 0;
   double error_sampling_correction = 0.6;
   double learning_rate = 1e-2;
-  // Box scenes: thousands of steps over which the learning rate falls 10x (0: no step decay).
+  // Thousands of steps over which the learning rate falls 10x (0: no step decay).
   double lrate_decay = 20;
-  // NDC (forward-facing) scenes: faster, so the field settles before it overfits a capture's few
-  // views. Fern, 15 minutes (~35k steps): at 20 its held-out PSNR peaked at 9 minutes and fell
-  // after; 15 held to 12 minutes and ended higher; 10 reaches that plateau about 3 minutes sooner
-  // (at 7 minutes, `nerf run`'s budget, 27.50-27.52 dB against 27.35-27.40) and ended level with 15's
-  // best runs; 30 scored lower, and 7 settled lower (docs/EVIDENCE.md).
-  double lrate_decay_ndc = 10;
-  // Contracted (360) scenes: 0, no step decay, only the budget's anneal. Their held-out PSNR still
-  // climbs at the end of a budget, where the step decay has slowed the field (docs/EVIDENCE.md).
-  double lrate_decay_360 = 0;
   // The learning rate also falls over the run's budget, to this fraction of its start at the end
-  // (1: off). Box and NDC scenes: off, their step decay alone scored higher on lego and fern than
-  // with an exponential anneal on top (docs/EVIDENCE.md); Blender scenes replace both with three
-  // drops (preset `fast blender`, pipeline/config.cc). Contracted (360) scenes: their only decay;
-  // 0.3 led 0.1 on bonsai.
+  // (1: off). Off for box and NDC scenes, whose step decay alone scored higher on lego and fern than
+  // with an exponential anneal on top (docs/EVIDENCE.md).
   double budget_decay = 1;
-  double budget_decay_360 = 0.3;
   // How the budget's anneal falls: "exponential" (budget_decay^progress), or "steps": three equal
   // drops at 1/2, 3/4 and 9/10 of the budget (the instant-ngp schedule of nerfacc's examples).
   std::string budget_decay_shape = "exponential";
@@ -96,14 +83,9 @@ struct FastModelConfig {
   bool random_background_opaque = true;
   // Weight of mip-NeRF 360's distortion loss (nerf/rendering/distortion_loss.h) in the training loss, per ray,
   // with ray distance measured in units of the scene's depth range (the box diagonal; NDC: z in
-  // [-1, 1]). It turns fog into surfaces, which rays then cross in a few samples. 0: off.
-  // Box scenes (synthetic): off; the weights per kind of space are in docs/EVIDENCE.md.
+  // [-1, 1]; contracted spaces: the lattice parameter s). It turns fog into surfaces, which rays then
+  // cross in a few samples. 0: off, as for box scenes (synthetic objects have no fog to clear).
   double distortion_weight = 0;
-  // NDC (forward-facing) scenes.
-  double distortion_weight_ndc = 0.01;
-  // Contracted (unbounded 360) scenes, with distances measured in the lattice parameter s. Fog in
-  // the room around the subject costs samples on every ray; a stronger weight clears it.
-  double distortion_weight_360 = 0.2;
   // The distortion loss acts from this step on. From the first step, while the field is still
   // uniform fog, it is cheapest to satisfy by making every ray opaque right in front of its camera,
   // and the field never recovers; 256 is the end of the occupancy grid's warm-up.
@@ -111,44 +93,9 @@ struct FastModelConfig {
   // Weight decay on the hash tables: hash_l2 * sum(p^2) / (T F) added to the loss (T F: the floats
   // of a full level), applied as tiny-cuda-nn's L2 only to the entries a step's samples reach. The
   // same weight per entry at every level: on the fine levels, whose entries few rays constrain, it
-  // pulls towards 0 what the views leave free. 0: off. Box scenes: off, it cost lego 1 dB at 10
-  // minutes; 360 scenes: off, not measured (docs/EVIDENCE.md).
+  // pulls towards 0 what the views leave free. 0: off, as for box scenes: it cost lego 1 dB at 10
+  // minutes (docs/EVIDENCE.md).
   double hash_l2 = 0;
-  // NDC (forward-facing) scenes: fern's 17 views leave much of the field free (held-out PSNR flat
-  // from a third of the budget while the training PSNR climbs): at 2^17 samples per step 0.03 led
-  // 0.01, 0 and 0.1; at 2^16 (more steps) with lrate_decay_ndc 15, 0.07 led 0.05 and 0.1 (two runs
-  // each at 0.05 and 0.07; docs/EVIDENCE.md).
-  double hash_l2_ndc = 0.07;
-  double hash_l2_360 = 0;
-  // NDC scenes: the hash grid's finest resolution, in place of field.grid.finest_resolution (0: that
-  // one). NDC's x and y span the image (the box is 1.5 times wider), so 1024 gives a 504-pixel-wide
-  // capture about 1.4 cells per pixel; 2048's finer levels fit what its 17 views leave free (fern,
-  // docs/EVIDENCE.md).
-  double finest_resolution_ndc = 1024;
-  // The field this scene's space trains: field, with the NDC finest resolution for NDC scenes.
-  FastFieldConfig field_for(const RaySpace& space) const {
-    FastFieldConfig config = field;
-    if (space.ndc && finest_resolution_ndc > 0) config.grid.finest_resolution = finest_resolution_ndc;
-    return config;
-  }
-  // This config with the field `trained` gets in every space: for a checkpoint trained in that space
-  // and used on a scene of another.
-  FastModelConfig WithFieldOf(const RaySpace& trained) const {
-    FastModelConfig config = *this;
-    config.field = field_for(trained);
-    config.finest_resolution_ndc = 0;
-    return config;
-  }
-  double lrate_decay_for(const RaySpace& space) const {
-    return space.ndc ? lrate_decay_ndc : space.contracted ? lrate_decay_360 : lrate_decay;
-  }
-  double budget_decay_for(const RaySpace& space) const { return space.contracted ? budget_decay_360 : budget_decay; }
-  double distortion_weight_for(const RaySpace& space) const {
-    return space.ndc ? distortion_weight_ndc : space.contracted ? distortion_weight_360 : distortion_weight;
-  }
-  double hash_l2_for(const RaySpace& space) const {
-    return space.ndc ? hash_l2_ndc : space.contracted ? hash_l2_360 : hash_l2;
-  }
   // Camera refinement (nerf/cameras/camera_refinement.h): a pose correction per training camera and a
   // shared focal scale, learned with the field. auto | on | off; auto is off (RefinesCameras says
   // why).
@@ -173,9 +120,7 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "360 scenes: how much coarser the lattice is beyond the unit cube");
   v.Number("max_samples_per_ray", &c->max_samples_per_ray, 1, 1 << 16, "samples per ray at most");
   v.Number("batch_samples", &c->batch_samples, 1024, 1 << 24,
-           "box and 360 scenes: a training step's cost in samples: visible ones, half the occluded ones evaluated "
-           "(rays adapt)");
-  v.Number("batch_samples_ndc", &c->batch_samples_ndc, 1024, 1 << 24, "NDC scenes: a training step's cost in samples");
+           "a training step's cost in samples: visible ones, half the occluded ones evaluated (rays adapt)");
   v.Number("initial_batch_rays", &c->initial_batch_rays, 1, 1 << 20, "rays of the first step");
   v.Number("max_batch_rays", &c->max_batch_rays, 1, 1 << 22, "rays per step at most (>= initial_batch_rays)");
   v.Number("error_sampling", &c->error_sampling, 0, 0.99,
@@ -184,15 +129,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
            "exponent of the error-drawn rays' loss weights (1: importance sampling, 0: none)");
   v.Number("learning_rate", &c->learning_rate, 1e-9, 10, "Adam's learning rate at the start");
   v.Number("lrate_decay", &c->lrate_decay, 0, 1e9,
-           "box scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
-  v.Number("lrate_decay_ndc", &c->lrate_decay_ndc, 0, 1e9,
-           "NDC scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
-  v.Number("lrate_decay_360", &c->lrate_decay_360, 0, 1e9,
-           "360 scenes: thousands of steps over which the learning rate falls 10x (0: no step decay)");
+           "thousands of steps over which the learning rate falls 10x (0: no step decay)");
   v.Number("budget_decay", &c->budget_decay, 1e-6, 1,
-           "box and NDC scenes: the learning rate also falls over the budget to this fraction at its end (1: off)");
-  v.Number("budget_decay_360", &c->budget_decay_360, 1e-6, 1,
-           "360 scenes: the learning rate falls over the budget to this fraction at its end (1: off)");
+           "the learning rate also falls over the budget to this fraction at its end (1: off)");
   v.Choice("budget_decay_shape", &c->budget_decay_shape, {"exponential", "steps"},
            "how the budget's anneal falls: exponentially, or in three drops at 1/2, 3/4 and 9/10 of the budget");
   v.Number("adam_beta1", &c->adam_beta1, 0, 0.99999, "Adam's first-moment decay");
@@ -210,16 +149,9 @@ void VisitOptions(V& v, FastModelConfig* c) {
   v.Flag("random_background", &c->random_background, "RGBA scenes: train on a random background colour per ray");
   v.Flag("random_background_opaque", &c->random_background_opaque,
          "opaque photos (not 360): train on a random background colour per ray");
-  v.Number("distortion_weight", &c->distortion_weight, 0, 1e3, "box scenes: weight of the distortion loss");
-  v.Number("distortion_weight_ndc", &c->distortion_weight_ndc, 0, 1e3, "NDC scenes: weight of the distortion loss");
-  v.Number("distortion_weight_360", &c->distortion_weight_360, 0, 1e3, "360 scenes: weight of the distortion loss");
+  v.Number("distortion_weight", &c->distortion_weight, 0, 1e3, "weight of the distortion loss (0: off)");
   v.Number("distortion_start_step", &c->distortion_start_step, 0, 1e9, "the distortion loss acts from this step on");
-  v.Number("hash_l2", &c->hash_l2, 0, 1e6,
-           "box scenes: weight decay on the hash tables, this * sum(entry^2) / (T F) in the loss");
-  v.Number("hash_l2_ndc", &c->hash_l2_ndc, 0, 1e6, "NDC scenes: weight decay on the hash tables");
-  v.Number("hash_l2_360", &c->hash_l2_360, 0, 1e6, "360 scenes: weight decay on the hash tables");
-  v.Number("finest_resolution_ndc", &c->finest_resolution_ndc, 0, 1 << 20,
-           "NDC scenes: the hash grid's finest resolution, in place of fast.grid.finest_resolution (0: that one)");
+  v.Number("hash_l2", &c->hash_l2, 0, 1e6, "weight decay on the hash tables, this * sum(entry^2) / (T F) in the loss");
   v.Choice("refine_cameras", &c->refine_cameras, {"auto", "on", "off"},
            "refine the training cameras with the field (auto: off)");
   v.Object("cameras", [&](auto& cameras) { VisitOptions(cameras, &c->cameras); });
@@ -228,14 +160,13 @@ void VisitOptions(V& v, FastModelConfig* c) {
 }
 
 // Adam's learning rate at `step` of a field that has run `progress` (0-1) of its budget:
-// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress, with lrate_decay_ndc in
-// NDC spaces, and lrate_decay_360 and budget_decay_360 in contracted spaces (a decay of 0: no step
+// learning_rate * 0.1^(step / (1000 lrate_decay)) * budget_decay^progress (a decay of 0: no step
 // decay). With budget_decay_shape "steps", progress in the exponent becomes the share of the drops
 // at 1/2, 3/4 and 9/10 of the budget that the run has passed (0, 1/3, 2/3 or 1).
-double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress);
+double FastLearningRate(const FastModelConfig& config, int64_t step, double progress);
 
-// FastLearningRate's schedule in `space` and the options that set it, for the setup report.
-SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace& space);
+// FastLearningRate's schedule and the options that set it, for the setup report.
+SetupChoice FastLearningRateChoice(const FastModelConfig& config);
 
 // Whether the fast model refines `scene`'s cameras, and why (for the setup report).
 bool RefinesCameras(const FastModelConfig& config, const PreparedScene& scene, std::string* reason = nullptr);

@@ -14,10 +14,6 @@ namespace nerf {
 void FastModelConfig::Check() const {
   CheckOptionValues(*this);
   field.Check();
-  if (finest_resolution_ndc > 0 && finest_resolution_ndc < field.grid.base_resolution) {
-    throw InputError(StrCat("finest_resolution_ndc is ", finest_resolution_ndc, "; it may not be below ",
-                            "grid.base_resolution (", field.grid.base_resolution, ")"));
-  }
   if (max_batch_rays < initial_batch_rays) throw InputError("need initial_batch_rays <= max_batch_rays");
   if (occupancy.resolution * render_occupancy_factor > 512) {
     throw InputError(StrCat("occupancy.resolution x render_occupancy_factor is ",
@@ -59,28 +55,25 @@ bool TrainsOnRandomBackgrounds(const FastModelConfig& config, const PreparedScen
   return config.random_background_opaque && !scene.space.contracted;
 }
 
-double FastLearningRate(const FastModelConfig& config, const RaySpace& space, int64_t step, double progress) {
-  const double decay_ksteps = config.lrate_decay_for(space);
+double FastLearningRate(const FastModelConfig& config, int64_t step, double progress) {
+  const double decay_ksteps = config.lrate_decay;
   const double stepped =
       decay_ksteps > 0 ? DecayedLearningRate(config.learning_rate, decay_ksteps, step) : config.learning_rate;
   const double anneal_exponent = config.budget_decay_shape == "steps"
                                      ? ((progress >= 0.5) + (progress >= 0.75) + (progress >= 0.9)) / 3.0
                                      : progress;
-  return stepped * std::pow(config.budget_decay_for(space), anneal_exponent);
+  return stepped * std::pow(config.budget_decay, anneal_exponent);
 }
 
-SetupChoice FastLearningRateChoice(const FastModelConfig& config, const RaySpace& space) {
-  const double decay_ksteps = config.lrate_decay_for(space);
-  const double anneal = config.budget_decay_for(space);
-  const char* decay_suffix = space.ndc ? "_ndc" : space.contracted ? "_360" : "";
-  const char* anneal_suffix = space.contracted ? "_360" : "";
-  const std::string step_decay =
-      decay_ksteps > 0 ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay", decay_suffix, ")")
-                       : StrCat("no step decay (fast.lrate_decay", decay_suffix, " 0)");
+SetupChoice FastLearningRateChoice(const FastModelConfig& config) {
+  const double decay_ksteps = config.lrate_decay;
+  const double anneal = config.budget_decay;
+  const std::string step_decay = decay_ksteps > 0 ? StrCat("10x down per ", decay_ksteps, "k steps (fast.lrate_decay)")
+                                                  : "no step decay (fast.lrate_decay 0)";
   const std::string shape = config.budget_decay_shape == "steps" ? " in drops at 1/2, 3/4, 9/10 of it" : "";
   const std::string budget =
-      anneal < 1 ? StrCat("x", anneal, " over the budget", shape, " (fast.budget_decay", anneal_suffix, ")")
-                 : StrCat("no anneal over the budget (fast.budget_decay", anneal_suffix, " 1)");
+      anneal < 1 ? StrCat("x", anneal, " over the budget", shape, " (fast.budget_decay)")
+                 : "no anneal over the budget (fast.budget_decay 1)";
   const std::string value = decay_ksteps > 0 && anneal < 1 ? "step decay + anneal"
                             : decay_ksteps > 0             ? "step decay"
                             : anneal < 1                   ? "anneal only"

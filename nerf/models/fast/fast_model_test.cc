@@ -19,12 +19,11 @@ struct HashTableState {
   size_t moved = 0;
 };
 
-HashTableState HashTablesAfterTraining(double hash_l2, double hash_l2_ndc) {
+HashTableState HashTablesAfterTraining(double hash_l2) {
   BlenderOptions blender;
   const PreparedScene scene = PrepareScene(LoadBlenderScene(EmbeddedDataDir() + "/lego_small", blender), {});
   FastModelConfig config = TinyFastModelConfig();
   config.hash_l2 = hash_l2;
-  config.hash_l2_ndc = hash_l2_ndc;
   FastModel model(config, &scene);
   const std::vector<float> initial(model.params().begin(), model.params().end());
   for (int step = 0; step < 30; ++step) model.Step();
@@ -37,22 +36,18 @@ HashTableState HashTablesAfterTraining(double hash_l2, double hash_l2_ndc) {
 }
 
 // The weight decay shrinks the tables and touches no entry that no sample reached (the entries
-// that moved are the same count); the NDC scenes' weight leaves a box scene alone.
-TEST(FastModel, HashWeightDecayShrinksTheReachedEntriesOfItsSceneSpaceOnly) {
-  const HashTableState plain = HashTablesAfterTraining(0, 0);
-  const HashTableState decayed = HashTablesAfterTraining(100, 0);
-  const HashTableState ndc_only = HashTablesAfterTraining(0, 100);
+// that moved are the same count).
+TEST(FastModel, HashWeightDecayShrinksTheReachedEntriesOnly) {
+  const HashTableState plain = HashTablesAfterTraining(0);
+  const HashTableState decayed = HashTablesAfterTraining(100);
   ASSERT_GT(plain.moved, 0u);
   EXPECT_LT(decayed.sum_of_squares, 0.9 * plain.sum_of_squares);
   EXPECT_NEAR(static_cast<double>(decayed.moved), static_cast<double>(plain.moved), 0.05 * plain.moved);
-  // Equal up to the threads' order of summation in the steps.
-  EXPECT_NEAR(ndc_only.sum_of_squares, plain.sum_of_squares, 1e-5 * plain.sum_of_squares);
 }
 
-// NDC scenes train a grid whose finest level is finest_resolution_ndc (0: the grid's own), box
-// scenes the grid's own, and on their own batch; an NDC resolution below the coarsest level is
-// refused.
-TEST(FastModel, NdcScenesTrainTheirOwnFinestResolutionAndBatch) {
+// Every scene space trains the grid and batch of its config: the presets by space
+// (pipeline/presets.cc) set them before the model is made, and the model applies no rule of its own.
+TEST(FastModel, EverySpaceTrainsTheGridOfItsConfig) {
   LlffOptions llff;
   llff.load_images = false;
   const PreparedScene fern = PrepareScene(LoadLlffScene(EmbeddedDataDir() + "/fern", llff), {});
@@ -60,52 +55,33 @@ TEST(FastModel, NdcScenesTrainTheirOwnFinestResolutionAndBatch) {
   ASSERT_TRUE(fern.space.ndc);
   ASSERT_FALSE(lego.space.ndc);
   FastModelConfig config = TinyFastModelConfig();  // finest level 32
-  config.finest_resolution_ndc = 16;
-  EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 16);
-  EXPECT_EQ(FastModel(config, &lego).layout().grid().config().finest_resolution, 32);
-  // A model trained in one space keeps its grid on a scene of the other.
-  EXPECT_EQ(FastModel(config.WithFieldOf(fern.space), &lego).layout().grid().config().finest_resolution, 16);
-  EXPECT_EQ(FastModel(config.WithFieldOf(lego.space), &fern).layout().grid().config().finest_resolution, 32);
-  config.finest_resolution_ndc = 0;
   EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 32);
-  config.batch_samples = 1 << 13;
-  config.batch_samples_ndc = 1 << 12;
-  EXPECT_EQ(config.batch_samples_for(fern.space), 1 << 12);
-  EXPECT_EQ(config.batch_samples_for(lego.space), 1 << 13);
-  config.finest_resolution_ndc = config.field.grid.base_resolution - 1;
-  EXPECT_INPUT_ERROR(config.Check(), "finest_resolution_ndc");
+  EXPECT_EQ(FastModel(config, &lego).layout().grid().config().finest_resolution, 32);
+  config.field.grid.finest_resolution = 16;
+  EXPECT_EQ(FastModel(config, &fern).layout().grid().config().finest_resolution, 16);
 }
 
 // Known answers of the schedule: the step decay (10x per lrate_decay thousand steps) times the
-// budget's anneal (budget_decay at the end of the budget), with NDC scenes on their own step decay
-// and 360 scenes on their own decays.
-TEST(FastLearningRate, StepDecayTimesTheBudgetsAnnealWithNdcAnd360ScenesOnTheirOwnDecays) {
+// budget's anneal (budget_decay at the end of the budget).
+TEST(FastLearningRate, StepDecayTimesTheBudgetsAnneal) {
   FastModelConfig config;
   config.learning_rate = 0.01;
   config.lrate_decay = 20;
-  config.lrate_decay_ndc = 10;
-  config.lrate_decay_360 = 0;
   config.budget_decay = 0.1;
-  config.budget_decay_360 = 0.01;
-  RaySpace box, ndc, contracted;
-  ndc.ndc = true;
-  contracted.contracted = true;
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 0, 0.0), 0.01);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 20000, 0.0), 0.001);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, ndc, 10000, 1.0), 0.01 * 0.1 * 0.1);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 10000, 1.0), 0.01 * std::pow(0.1, 0.5) * 0.1);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 0, 0.5), 0.01 * std::sqrt(0.1));
-  // 360: no step decay, only their own anneal.
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 20000, 0.0), 0.01);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 20000, 0.5), 0.001);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 20000, 1.0), 0.0001);
-  config.lrate_decay_360 = 10;
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 10000, 0.0), 0.001);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 20000, 0.0), 0.001);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 0, 0.0), 0.01);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 20000, 0.0), 0.001);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 10000, 1.0), 0.01 * std::pow(0.1, 0.5) * 0.1);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 0, 0.5), 0.01 * std::sqrt(0.1));
+  // No step decay: the anneal alone.
+  config.lrate_decay = 0;
+  config.budget_decay = 0.01;
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 20000, 0.0), 0.01);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 20000, 0.5), 0.001);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 20000, 1.0), 0.0001);
   // budget_decay 1: no anneal, the step decay alone.
+  config.lrate_decay = 10;
   config.budget_decay = 1;
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, box, 20000, 1.0), 0.001);
-  EXPECT_DOUBLE_EQ(FastLearningRate(config, contracted, 0, 1.0), 0.0001);
+  EXPECT_DOUBLE_EQ(FastLearningRate(config, 10000, 1.0), 0.001);
 }
 
 // The budget's anneal in steps: three equal drops at 1/2, 3/4 and 9/10 of the budget that reach
@@ -116,9 +92,8 @@ TEST(FastLearningRate, StepsShapeDropsAtHalfThreeQuartersAndNineTenthsOfTheBudge
   config.lrate_decay = 0;  // no step decay
   config.budget_decay = 0.001;
   config.budget_decay_shape = "steps";
-  RaySpace box;
   const auto expect_rate = [&](int64_t step, double progress, double expected) {
-    EXPECT_NEAR(FastLearningRate(config, box, step, progress), expected, 1e-12 * expected)
+    EXPECT_NEAR(FastLearningRate(config, step, progress), expected, 1e-12 * expected)
         << "step " << step << ", progress " << progress;
   };
   expect_rate(30000, 0.0, 0.01);
@@ -130,33 +105,28 @@ TEST(FastLearningRate, StepsShapeDropsAtHalfThreeQuartersAndNineTenthsOfTheBudge
   expect_rate(30000, 1.0, 1e-5);
   config.lrate_decay = 20;
   expect_rate(20000, 0.5, 1e-4);
-  const SetupChoice choice = FastLearningRateChoice(config, box);
+  const SetupChoice choice = FastLearningRateChoice(config);
   EXPECT_NE(choice.reason.find("x0.001 over the budget in drops at 1/2, 3/4, 9/10 of it (fast.budget_decay)"),
             std::string::npos)
       << choice.reason;
 }
 
-// The setup report names the option that sets each space's schedule, so a user can change it.
-TEST(FastLearningRateChoice, NamesEachSpacesOwnOptions) {
-  const FastModelConfig config;
-  RaySpace box, ndc, contracted;
-  ndc.ndc = true;
-  contracted.contracted = true;
-  const SetupChoice box_choice = FastLearningRateChoice(config, box);
-  EXPECT_EQ(box_choice.value, "step decay");
-  EXPECT_NE(box_choice.reason.find("10x down per 20k steps (fast.lrate_decay)"), std::string::npos)
-      << box_choice.reason;
-  const SetupChoice ndc_choice = FastLearningRateChoice(config, ndc);
-  EXPECT_EQ(ndc_choice.value, "step decay");
-  EXPECT_NE(ndc_choice.reason.find("10x down per 10k steps (fast.lrate_decay_ndc)"), std::string::npos)
-      << ndc_choice.reason;
-  EXPECT_NE(ndc_choice.reason.find("(fast.budget_decay 1)"), std::string::npos) << ndc_choice.reason;
-  const SetupChoice contracted_choice = FastLearningRateChoice(config, contracted);
-  EXPECT_EQ(contracted_choice.value, "anneal only");
-  EXPECT_NE(contracted_choice.reason.find("no step decay (fast.lrate_decay_360 0)"), std::string::npos)
-      << contracted_choice.reason;
-  EXPECT_NE(contracted_choice.reason.find("x0.3 over the budget (fast.budget_decay_360)"), std::string::npos)
-      << contracted_choice.reason;
+// The setup report names the options that set the schedule, so a user can change them.
+TEST(FastLearningRateChoice, NamesTheOptionsThatSetIt) {
+  FastModelConfig config;
+  const SetupChoice step_choice = FastLearningRateChoice(config);
+  EXPECT_EQ(step_choice.value, "step decay");
+  EXPECT_NE(step_choice.reason.find("10x down per 20k steps (fast.lrate_decay)"), std::string::npos)
+      << step_choice.reason;
+  EXPECT_NE(step_choice.reason.find("(fast.budget_decay 1)"), std::string::npos) << step_choice.reason;
+  config.lrate_decay = 0;
+  config.budget_decay = 0.3;
+  const SetupChoice anneal_choice = FastLearningRateChoice(config);
+  EXPECT_EQ(anneal_choice.value, "anneal only");
+  EXPECT_NE(anneal_choice.reason.find("no step decay (fast.lrate_decay 0)"), std::string::npos)
+      << anneal_choice.reason;
+  EXPECT_NE(anneal_choice.reason.find("x0.3 over the budget (fast.budget_decay)"), std::string::npos)
+      << anneal_choice.reason;
 }
 
 }  // namespace
