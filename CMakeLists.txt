@@ -35,6 +35,13 @@ if(NERF_SANITIZE)
       "LSAN_OPTIONS=fast_unwind_on_malloc=0:print_suppressions=0:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/cmake/lsan_suppressions.txt")
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Our symbols stay inside our executables. Otherwise an executable exports its instances of Eigen's
+# templates, compiled for this CPU (AVX-512: fixed-size matrices aligned to 64 bytes), to the shared
+# libraries that use the same templates (Open3D, built for any x86-64: 16 bytes), and they run ours
+# on their data: UndefinedBehaviorSanitizer caught Open3D's PointCloud::CreateFromDepthImage (in
+# ScalableTSDFVolume::Integrate) calling our 4x4 inverse on its matrix, 32 bytes aligned.
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
 # Fuzzing build (fuzz/README.md): clang's libFuzzer, with every library instrumented for coverage
 # and checked by AddressSanitizer and UndefinedBehaviorSanitizer:

@@ -6,17 +6,17 @@
 //     centre moved by FRACTION (default 0.01) of the camera spread in a random direction (fixed
 //     seed); held-out views unchanged. OUT/images* link to SCENE's image folders.
 //   camera_poses compare ESTIMATE.npy REFERENCE.npy
-//     Rotation and centre errors of the training views after a similarity alignment, as JSON.
+//     The training views' errors, in figures no choice of frame changes (pairwise relative
+//     rotation, centres after a similarity alignment) and after a common rotation, as JSON.
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 #include <cstdio>
 #include <filesystem>
 #include <random>
 #include <string>
 
 #include "datasets/camera_conventions.h"
+#include "datasets/camera_set_comparison.h"
 #include "datasets/llff_loader.h"
-#include "sfm/pose_test_util.h"
 
 namespace fs = std::filesystem;
 using namespace nerf;
@@ -36,7 +36,7 @@ double Spread(const std::vector<Eigen::Matrix4d>& poses) {
   for (const auto& pose : poses) mean += pose.block<3, 1>(0, 3) / poses.size();
   double radius = 0;
   for (const auto& pose : poses) radius = std::max(radius, (pose.block<3, 1>(0, 3) - mean).norm());
-  return 2 * radius;  // as ComparePoses measures it
+  return 2 * radius;  // as CompareCameraSets measures it
 }
 
 int Perturb(const std::string& scene, const std::string& out, double degrees, double fraction, unsigned seed) {
@@ -82,25 +82,9 @@ int Compare(const std::string& estimate_path, const std::string& reference_path)
     estimate.push_back(all_estimate[v]);
     reference.push_back(all_reference[v]);
   }
-  const PoseErrors errors = ComparePoses(estimate, reference);
-  // Absolute rotation error after the similarity's rotation, chosen to align the rotations (the
-  // rotation nearest to sum R_ref R_est^T). The centres of forward-facing cameras span too little
-  // to fix a rotation: aligning by them would tilt every camera.
-  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < estimate.size(); ++i) {
-    sum += reference[i].block<3, 3>(0, 0) * estimate[i].block<3, 3>(0, 0).transpose();
-  }
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-  flip(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  const Eigen::Matrix3d rotation = svd.matrixU() * flip * svd.matrixV().transpose();
-  double absolute = 0;
-  for (size_t i = 0; i < estimate.size(); ++i) {
-    absolute += RotationAngleDeg((rotation * estimate[i].block<3, 3>(0, 0)).transpose() * reference[i].block<3, 3>(0, 0));
-  }
-  std::printf("{\"views\": %zu, \"mean_relative_rotation_deg\": %.4f, \"mean_aligned_rotation_deg\": %.4f, "
-              "\"mean_centre_error_of_spread\": %.5f}\n",
-              estimate.size(), errors.mean_relative_rotation_deg, absolute / estimate.size(), errors.mean_centre_error);
+  // Pairwise relative rotations, centres after a similarity alignment, and rotations after the
+  // best common rotation (datasets/camera_set_comparison.h).
+  std::printf("{%s}\n", CameraSetDifferenceJson(CompareCameraSets(estimate, reference)).c_str());
   return 0;
 }
 

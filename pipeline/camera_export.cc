@@ -1,5 +1,6 @@
 #include "pipeline/camera_export.h"
 
+#include <cstdio>
 #include <filesystem>
 
 #include "datasets/camera_conventions.h"
@@ -53,13 +54,33 @@ void WriteCameras(const std::string& folder, const LoadedScene& loaded, const st
   WriteStringAtomically((fs::path(folder) / "transforms.json").string(), TransformsJson(intrinsics, exported, paths, ""));
 }
 
-std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model) {
+RefinedCamerasReport WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded,
+                                         const TrainableModel& model) {
+  RefinedCamerasReport report;
   std::vector<Eigen::Matrix4d> poses;
-  double focal_scale = 1;
-  if (!model.RefinedCameras(&poses, &focal_scale)) return "";
-  const std::string folder = (fs::path(out_dir) / "cameras").string();
-  WriteCameras(folder, loaded, poses, focal_scale);
-  return folder;
+  if (!model.RefinedCameras(&poses, &report.focal_scale)) return report;
+  report.folder = (fs::path(out_dir) / "cameras").string();
+  WriteCameras(report.folder, loaded, poses, report.focal_scale);
+  std::vector<Eigen::Matrix4d> input, refined;
+  for (int v : loaded.scene.ViewsInSplit(Split::kTrain)) {
+    input.push_back(loaded.scene.views[v].world_from_cam);
+    refined.push_back(WorldPoseFromNormalised(loaded.prepared, poses[v]));
+  }
+  if (refined.size() >= 2) report.moved_from_input = CompareCameraSets(refined, input);
+  char focal[32];
+  std::snprintf(focal, sizeof(focal), "%.9g", report.focal_scale);
+  WriteStringAtomically((fs::path(report.folder) / "refinement.json").string(),
+                        StrCat("{\n  \"focal_scale\": ", focal, ",\n  \"training_views_moved_from_input\": {",
+                               CameraSetDifferenceJson(report.moved_from_input), "}\n}\n"));
+  return report;
+}
+
+std::string DescribeRefinedCameras(const RefinedCamerasReport& report) {
+  std::string text = StrCat("Refined cameras: ", report.folder, " (poses_bounds.npy, transforms.json, refinement.json)");
+  if (report.moved_from_input.cameras >= 2) {
+    text += StrCat("; moved from the input poses by ", DescribeCameraSetDifference(report.moved_from_input));
+  }
+  return text;
 }
 
 }  // namespace nerf

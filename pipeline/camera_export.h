@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "datasets/camera_set_comparison.h"
 #include "nerf/models/model.h"
 #include "pipeline/session.h"
 
@@ -24,10 +25,24 @@ Eigen::Matrix4d NormalisedPoseFromWorld(const PreparedScene& scene, const Eigen:
 void WriteCameras(const std::string& folder, const LoadedScene& loaded, const std::vector<Eigen::Matrix4d>& poses,
                   double focal_scale);
 
-// Writes OUT/cameras/ when the model refined its cameras; returns the folder, or "" when it did not.
-// Every view is written (the held-out ones as given), in the scene's view order, with the learned
-// focal scale; frame paths are the images' absolute paths.
-std::string WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded, const TrainableModel& model);
+// What WriteRefinedCameras wrote.
+struct RefinedCamerasReport {
+  std::string folder;  // OUT/cameras, or "" when the model did not refine its cameras
+  double focal_scale = 1;
+  // How far refinement moved the training views' cameras from the input poses, in figures no
+  // choice of frame changes (pairwise relative rotation, centres after a similarity alignment);
+  // cameras == 0 where fewer than two views were refined.
+  CameraSetDifference moved_from_input;
+};
+
+// Writes OUT/cameras/ when the model refined its cameras: poses_bounds.npy and transforms.json with
+// every view (the held-out ones as given), in the scene's view order, with the learned focal scale
+// (frame paths are the images' absolute paths), and refinement.json with the focal scale and
+// moved_from_input.
+RefinedCamerasReport WriteRefinedCameras(const std::string& out_dir, const LoadedScene& loaded,
+                                         const TrainableModel& model);
+// Training output's line for it: "Refined cameras: FOLDER (...); moved from the input poses: ...".
+std::string DescribeRefinedCameras(const RefinedCamerasReport& report);
 
 }  // namespace nerf
 

@@ -40,6 +40,11 @@ struct PipelineConfig {
   // Budget: at most one of minutes and steps is > 0; with neither, the command's budget preset.
   double minutes = 0;   // wall clock from process start, loading included
   int64_t steps = 0;
+  // Training ends before the budget once the held-out estimate has stopped rising
+  // (pipeline/flat_curve_rule.h): the best estimate of the last stop_when_flat_minutes under
+  // stop_when_flat_db above the best before them. 0: train to the budget.
+  double stop_when_flat_minutes = 0;
+  double stop_when_flat_db = 0.05;
   // Reporting.
   double eval_every_seconds = 60;  // held-out estimate into report/metrics.csv (pipeline/heldout_eval.h)
   int eval_views = 0;              // held-out views evaluated during training and at its end; 0: all
@@ -74,6 +79,11 @@ void VisitOptions(V& v, PipelineConfig* c) {
            "wall-clock budget in minutes from process start, loading included (with neither minutes nor "
            "steps: the command's budget preset)");
   v.Number("steps", &c->steps, 0, 1e9, "training steps instead of a time budget (0: use minutes)");
+  v.Number("stop_when_flat_minutes", &c->stop_when_flat_minutes, 0, 1e6,
+           "end training once the held-out estimate's best of this many minutes is under stop_when_flat_db above "
+           "the best before them (0: train to the budget)");
+  v.Number("stop_when_flat_db", &c->stop_when_flat_db, 0, 100,
+           "the least gain in dB over stop_when_flat_minutes that keeps training going");
   v.Number("eval_every_seconds", &c->eval_every_seconds, 1, kInf, "seconds between held-out estimates in training");
   v.Number("eval_views", &c->eval_views, 0, 10000, "held-out views evaluated in training and at its end (0: all)");
   v.Number("checkpoint_every_seconds", &c->checkpoint_every_seconds, 1, kInf, "seconds between OUT/last.ckpt saves");

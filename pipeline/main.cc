@@ -44,6 +44,7 @@ void AddConfigOptions(CLI::App* app, nerf::ConfigOverrides* o, bool with_budget)
     CLI::Option* steps = AddOptionFlag(app, "--steps", "steps", o, 1);
     minutes->excludes(steps);
     steps->excludes(minutes);
+    AddOptionFlag(app, "--stop-when-flat", "stop_when_flat_minutes", o);
   }
   AddOptionFlag(app, "--model", "model", o);
   AddOptionFlag(app, "--ndc", "ndc", o);

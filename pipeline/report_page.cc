@@ -114,6 +114,7 @@ void WriteReportPage(const std::string& path, const ReportPage& page) {
     html << "<h2>Error against run time</h2>\n<img src=\"" << Escape(page.curve_plot) << "\" alt=\"PSNR and SSIM against time\">\n"
          << "<p class=\"note\">" << Escape(page.curve_description) << " Data: <a href=\"" << Escape(page.curve_data)
          << "\">metrics.csv</a>.</p>\n";
+    if (!page.training_end.empty()) html << "<p>Training ended: " << Escape(page.training_end) << ".</p>\n";
   }
   if (!page.progression.empty()) {
     html << "<h2>Progression (render | photo)</h2>\n";

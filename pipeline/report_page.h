@@ -31,6 +31,7 @@ struct ReportPage {
   std::string scene_summary;               // kind, format, resolution, views
   std::string curve_plot;                  // relative paths of pictures (empty: left out)
   std::string curve_description;           // how the curve was measured
+  std::string training_end;                // what ended training (its budget, or a flat curve)
   std::string curve_data;                  // relative path of its CSV
   std::vector<std::pair<std::string, std::string>> progression;  // (caption, picture)
   std::vector<HeldOutView> held_out;

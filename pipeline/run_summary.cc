@@ -22,6 +22,7 @@ void WriteTrainingSummary(const std::string& train_dir, const TrainingSummary& s
   json out;
   out["scene"] = summary.scene;
   out["curve"] = summary.curve_description;
+  out["training_end"] = summary.training_end;
   for (const auto& [caption, file] : summary.progression) out["progression"].push_back({{"caption", caption}, {"image", file}});
   out["held_out"]["psnr"] = summary.held_out_psnr;
   out["held_out"]["ssim"] = summary.held_out_ssim;
@@ -50,6 +51,7 @@ ReportPage TrainingReportPage(const std::string& train_dir, const std::string& p
   page.curve_plot = link("psnr_vs_time.png");
   page.curve_data = link("metrics.csv");
   page.curve_description = summary.value("curve", std::string());
+  page.training_end = summary.value("training_end", std::string());
   if (summary.contains("progression")) {
     for (const json& entry : summary["progression"]) {
       page.progression.emplace_back(entry["caption"].get<std::string>(), link(entry["image"].get<std::string>()));

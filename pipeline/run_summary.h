@@ -14,6 +14,7 @@ namespace nerf {
 struct TrainingSummary {
   std::string scene;             // one line: kind, format, resolution, views
   std::string curve_description;
+  std::string training_end;  // what ended training: its budget, or the flat held-out curve and why
   std::vector<std::pair<std::string, std::string>> progression;  // (caption, file in report/)
   std::vector<HeldOutView> held_out;                             // images: files in report/
   double held_out_psnr = -1, held_out_ssim = -1;

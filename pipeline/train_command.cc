@@ -9,6 +9,7 @@
 #include "pipeline/camera_export.h"
 #include "pipeline/commands.h"
 #include "pipeline/config.h"
+#include "pipeline/flat_curve_rule.h"
 #include "pipeline/heldout_eval.h"
 #include "pipeline/presets.h"
 #include "pipeline/progress.h"
@@ -245,6 +246,9 @@ class TrainingRun {
                       budget_seconds > 0 ? budget_seconds - Now() : 0);
     const int64_t first_step = model_->step();
     double last_checkpoint = Now(), last_row = last_checkpoint, last_step_seconds = 0;
+    FlatCurveRule flat_curve(config_.stop_when_flat_minutes, config_.stop_when_flat_db);
+    training_end_ = target_steps > 0 ? StrCat("the budget of ", target_steps, " steps")
+                                     : StrCat("the budget of ", config_.minutes, " minutes");
     while (true) {
       if (target_steps > 0 && model_->step() >= target_steps) break;
       // Inside a minutes budget, stop when one more step (at the recent rate) and the checkpoint
@@ -271,10 +275,16 @@ class TrainingRun {
       }
       progress.Update(static_cast<double>(model_->step() - first_step), extra);
       if (!stats.event.empty()) progress.Note(StrCat("step ", model_->step(), ": ", stats.event));
+      if (stats.field_restarted) flat_curve.Restart();
       const bool eval_due = curve_.Due(now);
       if (eval_due || now - last_row >= 10.0) {
-        AddRow(stats.psnr, now, eval_due);
+        const double estimate = AddRow(stats.psnr, now, eval_due);
         last_row = now;
+        if (eval_due && flat_curve.Add(time_offset_ + now, estimate)) {
+          training_end_ = StrCat("at ", FormatDuration(time_offset_ + now), ", before the budget: ", flat_curve.Reason());
+          progress.Note(StrCat("step ", model_->step(), ": training ends ", training_end_));
+          break;
+        }
       }
       if (now - last_checkpoint >= config_.checkpoint_every_seconds) {
         Save(last_path_);
@@ -305,6 +315,8 @@ class TrainingRun {
     TrainingSummary summary;
     summary.scene = SceneLine(loaded_);
     summary.curve_description = curve_.Description();
+    summary.training_end = training_end_;
+    std::printf("Training ended: %s\n", training_end_.c_str());
     summary.stages = {{"loading", load_seconds_}, {"training", checkpoint_seconds_ - time_offset_ - load_seconds_}};
     if (bake_seconds_ > 0) summary.stages.push_back({"preparing for rendering", bake_seconds_});
     if (curve_.empty()) {
@@ -317,8 +329,8 @@ class TrainingRun {
     report_.Write();
     summary.peak_memory_gib = PeakMemoryGiB();
     std::printf("Peak memory: %.2f GiB\n", summary.peak_memory_gib);
-    const std::string cameras = WriteRefinedCameras(args_.out_dir, loaded_, *model_);
-    if (!cameras.empty()) std::printf("Refined cameras: %s (poses_bounds.npy, transforms.json)\n", cameras.c_str());
+    const RefinedCamerasReport cameras = WriteRefinedCameras(args_.out_dir, loaded_, *model_);
+    if (!cameras.folder.empty()) std::printf("%s\n", DescribeRefinedCameras(cameras).c_str());
     const auto region = SamplingRegionBounds(loaded_.prepared, config_);
     WriteCameraPlot((report_dir_ / "cameras.png").string(), loaded_.prepared, region.first, region.second);
     WriteTrainingSummary(args_.out_dir, summary);
@@ -364,8 +376,9 @@ class TrainingRun {
     saved_step_ = model_->step();
   }
 
-  // A row of the curve: the mean training PSNR since the last row and, when due, the estimate.
-  void AddRow(double step_psnr, double now, bool with_estimate) {
+  // A row of the curve: the mean training PSNR since the last row and, when due, the estimate
+  // (returned; NaN without one).
+  double AddRow(double step_psnr, double now, bool with_estimate) {
     MetricsRow row;
     row.step = model_->step();
     row.train_psnr = recent_count_ ? recent_psnr_sum_ / recent_count_ : step_psnr;
@@ -375,6 +388,7 @@ class TrainingRun {
     if (with_estimate) curve_.Estimate(*model_, now, &row);
     report_.Add(row);
     report_.Write();
+    return with_estimate ? row.heldout_psnr : std::nan("");
   }
 
   bool Stopped(Progress* progress) {
@@ -429,6 +443,7 @@ class TrainingRun {
   const std::string metadata_;
   double time_offset_ = 0, checkpoint_seconds_ = 0, bake_seconds_ = 0;
   int64_t saved_step_ = -1;  // of the last checkpoint written
+  std::string training_end_;  // what ended training: the budget, or the flat curve and why
   double recent_psnr_sum_ = 0;  // training PSNR since the last row of the curve
   int recent_count_ = 0;
 };

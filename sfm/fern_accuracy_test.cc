@@ -7,9 +7,9 @@
 #include <chrono>
 #include <filesystem>
 
+#include "datasets/camera_set_comparison.h"
 #include "datasets/llff_loader.h"
 #include "sfm/pose_pipeline.h"
-#include "sfm/pose_test_util.h"
 #include "util/test_util.h"
 
 namespace nerf {
@@ -30,12 +30,12 @@ TEST(FernPoses, MatchTheReferenceWithinTheGoals) {
   ASSERT_EQ(recovered.poses.size(), 20u);
   std::vector<Eigen::Matrix4d> estimate, truth;
   double focal_error = 0, near_error = 0, far_error = 0;
-  const PoseErrors first = [&] {
+  const CameraSetDifference first = [&] {
     for (int i = 0; i < 20; ++i) {
       estimate.push_back(WorldFromCamFromLlff(recovered.poses[i]));
       truth.push_back(WorldFromCamFromLlff(reference.poses[i]));
     }
-    return ComparePoses(estimate, truth);
+    return CompareCameraSets(estimate, truth);
   }();
   for (int i = 0; i < 20; ++i) {
     focal_error = std::max(focal_error, std::abs(recovered.poses[i](2, 4) / reference.poses[i](2, 4) - 1));
@@ -43,11 +43,11 @@ TEST(FernPoses, MatchTheReferenceWithinTheGoals) {
     far_error = std::max(far_error, std::abs(recovered.bounds[i](1) * first.scale / reference.bounds[i](1) - 1));
   }
   std::cout << "fern: COLMAP " << colmap_seconds << " s (pipeline " << seconds << " s), rotation "
-            << first.mean_relative_rotation_deg << " deg, centre " << 100 * first.mean_centre_error
+            << first.mean_pairwise_rotation_deg << " deg, centre " << 100 * first.mean_centre_offset
             << " % of spread, focal " << 100 * focal_error << " %, near " << 100 * near_error << " %, far "
             << 100 * far_error << " % (max over views)\n";
-  EXPECT_LE(first.mean_relative_rotation_deg, 0.1);
-  EXPECT_LE(first.mean_centre_error, 0.01);
+  EXPECT_LE(first.mean_pairwise_rotation_deg, 0.1);
+  EXPECT_LE(first.mean_centre_offset, 0.01);
   EXPECT_LE(focal_error, 0.02);
   EXPECT_LE(near_error, 0.10);
   EXPECT_LE(far_error, 0.10);

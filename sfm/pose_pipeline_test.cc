@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include "datasets/camera_set_comparison.h"
 #include "datasets/cmyk_jpeg_test_util.h"
 #include "datasets/image.h"
 #include "datasets/llff_loader.h"
-#include "sfm/pose_test_util.h"
 #include "sfm/synthetic_scene_test_util.h"
 #include "util/error.h"
 #include "util/test_util.h"
@@ -69,12 +69,12 @@ TEST(PosePipeline, RecoversKnownCamerasOfASyntheticScene) {
   ASSERT_EQ(recovered.poses.size(), truth.size());
   std::vector<Eigen::Matrix4d> estimate;
   for (const Matrix35d& pose : recovered.poses) estimate.push_back(WorldFromCamFromLlff(pose));
-  const PoseErrors errors = ComparePoses(estimate, truth);
+  const CameraSetDifference errors = CompareCameraSets(estimate, truth);
   // Tolerances for 12 noise-free 480x360 views with 8-bit quantisation: COLMAP's bundle adjustment
   // typically lands within 0.05 degrees and 0.2 % here; ten times that margin still fails any
   // convention error (those are tens of degrees).
-  EXPECT_LT(errors.mean_relative_rotation_deg, 0.5);
-  EXPECT_LT(errors.mean_centre_error, 0.02);
+  EXPECT_LT(errors.mean_pairwise_rotation_deg, 0.5);
+  EXPECT_LT(errors.mean_centre_offset, 0.02);
   EXPECT_NEAR(recovered.poses[0](2, 4) / focal, 1.0, 0.03);
   EXPECT_EQ(recovered.poses[0](1, 4), width);
   // Depth bounds, in the reference scale: the planes lie 1.2 to ~7 units away.
@@ -130,9 +130,9 @@ TEST(PosePipeline, SidewaysAndCmykPhotosJoinTheUprightOnes) {
     EXPECT_EQ(pose(0, 4), height);  // upright: 360 rows of 480
     EXPECT_EQ(pose(1, 4), width);
   }
-  const PoseErrors errors = ComparePoses(estimate, truth);
-  EXPECT_LT(errors.mean_relative_rotation_deg, 0.5);
-  EXPECT_LT(errors.mean_centre_error, 0.02);
+  const CameraSetDifference errors = CompareCameraSets(estimate, truth);
+  EXPECT_LT(errors.mean_pairwise_rotation_deg, 0.5);
+  EXPECT_LT(errors.mean_centre_offset, 0.02);
   const Scene scene = LoadLlffScene((dir / "scene").string());
   for (const View& view : scene.views) {
     EXPECT_EQ(view.camera.width, width) << view.name;

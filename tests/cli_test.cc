@@ -41,6 +41,7 @@ TEST(CliLego, TrainEvalRender) {
   // The setup says what it chose and why.
   EXPECT_NE(train.output.find("white_background   on"), std::string::npos) << train.output;
   EXPECT_NE(train.output.find("space              box"), std::string::npos) << train.output;
+  EXPECT_NE(train.output.find("Training ended: the budget of 300 steps"), std::string::npos) << train.output;
 
   const CommandResult eval = RunCommand(NerfBinary() + " eval --checkpoint " + (dir / "final.ckpt").string() + " --json");
   ASSERT_EQ(eval.exit_code, 0) << eval.output;
@@ -60,6 +61,28 @@ TEST(CliLego, TrainEvalRender) {
                                          (out / "video_rgb.mp4").string());
   EXPECT_EQ(probe.output, "100,100,8\n");
   EXPECT_TRUE(fs::exists(out / "video_disparity.mp4"));
+}
+
+// Training ends before its budget once the held-out estimate stops rising (stop_when_flat_minutes):
+// here a window of 3 seconds and a gain it cannot reach, so it ends at the first estimate that has
+// one 3 seconds before it; the output, the summary and the page say why, and the model is saved
+// and evaluates.
+TEST(CliLego, TrainingEndsOnceTheHeldOutCurveIsFlat) {
+  const fs::path dir = fs::temp_directory_path() / "nerf_cli_test_flat";
+  fs::remove_all(dir);
+  const CommandResult train =
+      RunCommand(NerfBinary() + " train --data " + kLego + " -o " + dir.string() +
+                 " --steps 1000000 --stop-when-flat 0.05 --set stop_when_flat_db=100 --set eval_every_seconds=1");
+  ASSERT_EQ(train.exit_code, 0) << train.output;
+  EXPECT_NE(train.output.find("training ends at "), std::string::npos) << train.output;
+  EXPECT_NE(train.output.find("Training ended: at "), std::string::npos) << train.output;
+  EXPECT_NE(train.output.find("before the budget: the held-out estimate gained"), std::string::npos) << train.output;
+  const auto summary = nlohmann::json::parse(ReadFileToString((dir / "report" / "summary.json").string()));
+  EXPECT_NE(summary["training_end"].get<std::string>().find("stop_when_flat_minutes 0.05"), std::string::npos);
+  EXPECT_NE(ReadFileToString((dir / "report" / "index.html").string()).find("Training ended: at "), std::string::npos);
+  const CommandResult eval = RunCommand(NerfBinary() + " eval --checkpoint " + (dir / "final.ckpt").string() + " --json");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_LT(nlohmann::json::parse(eval.output.substr(eval.output.find('{')))["step"].get<int64_t>(), 1000000);
 }
 
 // A checkpoint of the format before named values (version 2: one parameter list, one list of model
@@ -236,7 +259,7 @@ TEST(Cli, HelpListsTheSubcommands) {
 
 // Camera refinement end to end on the embedded lego (small and quick; its cameras are exact, so this
 // checks the plumbing): the setup says it is on, training writes the refined cameras in the poses
-// step's layouts, and eval fits the held-out poses on request and says so.
+// step's layouts and says how far they moved, and eval fits the held-out poses on request and says so.
 TEST(CliLego, RefineCamerasWritesCamerasAndEvalFitsTestPoses) {
   const fs::path dir = fs::temp_directory_path() / "nerf_cli_test_refine";
   fs::remove_all(dir);
@@ -252,6 +275,11 @@ TEST(CliLego, RefineCamerasWritesCamerasAndEvalFitsTestPoses) {
   EXPECT_TRUE(fs::exists(out / "cameras" / "poses_bounds.npy"));
   const auto transforms = nlohmann::json::parse(ReadFileToString((out / "cameras" / "transforms.json").string()));
   EXPECT_EQ(transforms["frames"].size(), 105u);  // every view: 100 training, every 5th of 25 held out
+  // How far the cameras moved, in figures no choice of frame changes: printed and in refinement.json.
+  EXPECT_NE(train.output.find("moved from the input poses by "), std::string::npos) << train.output;
+  const auto refinement = nlohmann::json::parse(ReadFileToString((out / "cameras" / "refinement.json").string()));
+  EXPECT_EQ(refinement["training_views_moved_from_input"]["cameras"], 100);
+  EXPECT_GE(refinement["training_views_moved_from_input"]["mean_pairwise_rotation_deg"].get<double>(), 0.0);
 
   const std::string checkpoint = (out / "final.ckpt").string();
   const CommandResult stored = RunCommand(NerfBinary() + " eval --checkpoint " + checkpoint + " --json");

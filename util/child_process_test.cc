@@ -35,6 +35,17 @@ int RunningInGroup(pid_t group) {
   return running;
 }
 
+// Whether every process of the group has ended within `seconds`: a SIGKILL is delivered when the
+// process is next scheduled, so on a busy machine the group can show it running for a moment.
+bool GroupEndsWithin(pid_t group, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (RunningInGroup(group) > 0) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
 TEST(ChildProcess, ReportsTheExitStatusAsAShellDoes) {
   EXPECT_EQ(ChildProcess("exit 3", "test").Wait(), 3);
   EXPECT_EQ(ChildProcess("true", "test").Wait(), 0);
@@ -80,7 +91,7 @@ TEST(ChildProcess, AStopEndsTheWholeGroupAndThrows) {
   ClearStopRequest();
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 5.0);
   // No process of the group is left (the background sleep included).
-  EXPECT_EQ(RunningInGroup(group), 0);
+  EXPECT_TRUE(GroupEndsWithin(group, 2.0)) << RunningInGroup(group) << " still running";
 }
 
 TEST(ChildProcess, DestroyingARunningChildEndsIt) {
@@ -88,9 +99,11 @@ TEST(ChildProcess, DestroyingARunningChildEndsIt) {
   {
     ChildProcess child("sleep 60", "sleeper");
     group = child.pid();
-    EXPECT_EQ(RunningInGroup(group), 1);
+    // The shell, and the sleep once the shell has forked it (dash does not exec a -c command's
+    // last command, so a moment later there are two).
+    EXPECT_GE(RunningInGroup(group), 1);
   }
-  EXPECT_EQ(RunningInGroup(group), 0);
+  EXPECT_TRUE(GroupEndsWithin(group, 2.0)) << RunningInGroup(group) << " still running";
 }
 
 TEST(ChildProcess, ShellQuoteKeepsAnyTextOneWord) {

@@ -85,8 +85,21 @@ bool CameraCorrections::Step(double progress, int rays) {
   update_rays_ = 0;
   if (!options_.refine_focal) grads_float_.back() = 0.0f;
   const float focal_before = params_.back();
+  tau_before_.resize(3 * n_cameras_);
+  for (int k = 0; k < n_cameras_; ++k) {
+    for (int i = 0; i < 3; ++i) tau_before_[3 * k + i] = params_[6 * k + 3 + i];
+  }
   adam_.Step(LearningRate(progress), grads_float_.data(), params_.data());
   params_.back() = focal_before + static_cast<float>(options_.focal_lr_factor) * (params_.back() - focal_before);
+  if (options_.translation_lr_factor != 1) {
+    const float factor = static_cast<float>(options_.translation_lr_factor);
+    for (int k = 0; k < n_cameras_; ++k) {
+      for (int i = 0; i < 3; ++i) {
+        float& tau = params_[6 * k + 3 + i];
+        tau = tau_before_[3 * k + i] + factor * (tau - tau_before_[3 * k + i]);
+      }
+    }
+  }
   if (n_cameras_ < 2) return true;
   double mean[6] = {0, 0, 0, 0, 0, 0};
   for (int k = 0; k < n_cameras_; ++k) {

@@ -110,6 +110,10 @@ struct CameraRefinementOptions {
   // would walk it along that weak direction at the poses' full step (lego's exact focal drifted by
   // 0.07 % at 1, docs/EVIDENCE.md).
   double focal_lr_factor = 0.1;
+  // The centres' step (tau), as a fraction of Adam's. Along the view axis a centre is barely told
+  // by forward-facing photos, so Adam, which normalises the step, walks it there on the gradient's
+  // noise at about the full step.
+  double translation_lr_factor = 1;
   // The cameras' gradient is taken on at most this many of a step's rays (they come in random
   // order, so the first ones are a uniform sample): six parameters per camera need far fewer rays
   // than the field, and the reverse pass to positions costs about one more hash encoding per sample.
@@ -163,6 +167,8 @@ void VisitOptions(V& v, CameraRefinementOptions* c) {
   v.Number("start_step", &c->start_step, 0, 1e9, "corrections stay zero before this training step");
   v.Flag("refine_focal", &c->refine_focal, "also learn one focal-length scale shared by all cameras");
   v.Number("focal_lr_factor", &c->focal_lr_factor, 0, 1, "the focal scale's step as a fraction of the poses'");
+  v.Number("translation_lr_factor", &c->translation_lr_factor, 0, 1,
+           "the camera centres' step as a fraction of the rotations'");
   v.Number("max_rays", &c->max_rays, 1, 1 << 22, "rays of a step that the cameras' gradient is taken on");
   v.Number("rays_per_camera", &c->rays_per_camera, 1, 1 << 22,
            "the corrections step once their summed gradient holds this many rays per camera");
@@ -232,6 +238,7 @@ class CameraCorrections {
   std::vector<double> update_grads_;  // the gradients summed since the last Adam step
   long long update_rays_ = 0;         // and the rays they came from
   std::vector<float> grads_float_;
+  std::vector<float> tau_before_;  // the centres before an Adam step, for translation_lr_factor
   Adam adam_;
 };
 

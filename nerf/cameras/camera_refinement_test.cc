@@ -165,6 +165,30 @@ TEST(CameraRefinement, FocalStepsAFractionOfThePoses) {
   for (size_t i = 0; i + 1 < a.params().size(); ++i) EXPECT_EQ(a.params()[i], b.params()[i]) << i;
 }
 
+// The centres step translation_lr_factor times as far as Adam's step (the gauge projection after
+// it is linear, so the projected step scales alike); rotations and focal as before.
+TEST(CameraRefinement, CentresStepAFractionOfTheRotations) {
+  CameraRefinementOptions full, half;
+  half.translation_lr_factor = 0.5;
+  full.warmup_updates = half.warmup_updates = 0;
+  CameraCorrections a(2, full), b(2, half);
+  const double g0[kCameraParams] = {1, -2, 3, 0.5, 5, -6, 1}, g1[kCameraParams] = {-3, 0.5, 2, -1, 1, 2, 2};
+  for (CameraCorrections* c : {&a, &b}) {
+    c->ZeroGradient();
+    c->AddGradient(0, g0);
+    c->AddGradient(1, g1);
+    ASSERT_TRUE(c->Step(0.0, 1000));
+  }
+  for (int k = 0; k < 2; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(a.params()[6 * k + i], b.params()[6 * k + i]) << k << " " << i;
+      EXPECT_NEAR(b.params()[6 * k + 3 + i], 0.5 * a.params()[6 * k + 3 + i], 1e-9) << k << " " << i;
+    }
+  }
+  EXPECT_NEAR(std::abs(a.params()[3]), full.learning_rate, 1e-9);  // moved: (-lr, 0, lr) after the gauge
+  EXPECT_EQ(a.focal_log_scale(), b.focal_log_scale());
+}
+
 TEST(CameraRefinement, CoarseToFineOpensTheLevelsInTurn) {
   EXPECT_TRUE(CoarseToFineWeights(4, 0.2, 0.0).empty());  // off
   EXPECT_TRUE(CoarseToFineWeights(4, 0.5, 0.5).empty());  // all open at the end

@@ -18,6 +18,9 @@ struct StepStats {
   double camera_correction_deg = std::numeric_limits<double>::quiet_NaN();
   // What the step changed that the user should hear of (a restarted field), or empty.
   std::string event;
+  // The field started over after this step: what it had learned, and the held-out curve so far, no
+  // longer describe the model.
+  bool field_restarted = false;
   // Where the step met a value that is not finite ("loss", "gradients"); empty if none. The step
   // then leaves the parameters as they were.
   std::string non_finite;

@@ -8,9 +8,9 @@
 #include <string>
 
 #include "datasets/blender_loader.h"
+#include "datasets/camera_set_comparison.h"
 #include "datasets/llff_loader.h"
 #include "nerf/models/fast/fast_model.h"
-#include "sfm/pose_test_util.h"
 #include "util/test_util.h"
 
 namespace nerf {
@@ -60,7 +60,7 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   }
   std::vector<Eigen::Matrix4d> start_poses;
   for (const PreparedView& view : perturbed.views) start_poses.push_back(view.world_from_cam);
-  const PoseErrors before = ComparePoses(TrainingPoses(truth, start_poses), true_train);
+  const CameraSetDifference before = CompareCameraSets(TrainingPoses(truth, start_poses), true_train);
 
   FastModelConfig config = EmbeddedSceneConfig("on", 3);
   // The rest of the NDC scenes' preset ("fast ndc", pipeline/presets.cc), as nerf train gives fern.
@@ -88,6 +88,7 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
     const StepStats stats = model.Step();
     ASSERT_TRUE(stats.non_finite.empty());
     if (!stats.event.empty()) restarts.push_back(model.step());
+    EXPECT_EQ(stats.field_restarted, !stats.event.empty()) << model.step();
   }
   ASSERT_EQ(restarts.size(), 1u);
   EXPECT_EQ(model.steps_before_restart(), restarts[0]);
@@ -115,14 +116,14 @@ TEST(CameraRefinementTraining, RecoversPerturbedCamerasOfTheEmbeddedFern) {
   std::vector<Eigen::Matrix4d> refined;
   double focal_scale = 0;
   ASSERT_TRUE(model.RefinedCameras(&refined, &focal_scale));
-  const PoseErrors after = ComparePoses(TrainingPoses(truth, refined), true_train);
-  std::cout << "relative rotation error " << before.mean_relative_rotation_deg << " -> "
-            << after.mean_relative_rotation_deg << " deg, centre error " << before.mean_centre_error << " -> "
-            << after.mean_centre_error << " of the spread; focal x" << focal_scale << "; " << model.Describe() << "\n";
+  const CameraSetDifference after = CompareCameraSets(TrainingPoses(truth, refined), true_train);
+  std::cout << "relative rotation error " << before.mean_pairwise_rotation_deg << " -> "
+            << after.mean_pairwise_rotation_deg << " deg, centre error " << before.mean_centre_offset << " -> "
+            << after.mean_centre_offset << " of the spread; focal x" << focal_scale << "; " << model.Describe() << "\n";
   // Tolerance, after 500-600 steps (most of them refining): the relative rotation error at most a
   // quarter of what it was, the centre error at most half, the focal length within 1 %.
-  EXPECT_LT(after.mean_relative_rotation_deg, 0.25 * before.mean_relative_rotation_deg);
-  EXPECT_LT(after.mean_centre_error, 0.5 * before.mean_centre_error);
+  EXPECT_LT(after.mean_pairwise_rotation_deg, 0.25 * before.mean_pairwise_rotation_deg);
+  EXPECT_LT(after.mean_centre_offset, 0.5 * before.mean_centre_offset);
   EXPECT_NEAR(focal_scale, 1.0, 0.01);
 }
 

@@ -216,6 +216,7 @@ void FastModel::SettleCameras(StepStats* stats) {
   switch (cameras_->Settle(adam_.step(), loop_.run_progress, stats->camera_correction_deg, &stats->event)) {
     case FastCameraRefiner::Settling::kRestartField:
       RestartField();
+      stats->field_restarted = true;
       break;
     case FastCameraRefiner::Settling::kHeldForGoodPoses:
       stats->camera_correction_deg = 0;
