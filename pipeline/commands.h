@@ -9,6 +9,7 @@
 
 #include "datasets/scene.h"
 #include "nerf/cameras/path_choice.h"
+#include "pipeline/presets.h"
 #include "pipeline/scene_geometry.h"
 #include "sfm/pose_pipeline.h"
 
@@ -38,9 +39,9 @@ struct TrainArgs {
   std::string data_dir, out_dir;
   ConfigOverrides overrides;
   bool resume = false;
-  // The budget when neither the config file nor the flags set one, and why (the budget preset).
-  double default_minutes = 10;
-  std::string default_minutes_reason = "nerf train's default";
+  // Whose presets apply (pipeline/presets.h): the budget when neither the config file nor the
+  // flags set one, and the command's own.
+  TrainingCommand command = TrainingCommand::kTrain;
 };
 // Returns 0, or 130 when stopped by Ctrl-C (after saving a checkpoint).
 int RunTrain(const TrainArgs& args, Clock::time_point process_start);
@@ -113,7 +114,7 @@ int RunPoses(const PosesArgs& args);
 struct RunArgs {
   std::string images_dir, out_dir;
   PosesArgs poses;
-  ConfigOverrides overrides;  // without a budget, DefaultRunMinutes of the scene's kind
+  ConfigOverrides overrides;  // without a budget, RunBudgetMinutes of the scene's kind
   int frames = 120;
   double video_scale = 1.0;   // video resolution relative to training
   std::string video_path = "auto";  // RenderArgs::path
@@ -136,8 +137,6 @@ struct CommandFlags {
 // `nerf options`: every training option with its default, values, help and the presets that set
 // it, then every subcommand's flags; `markdown`: the same as docs/OPTIONS.md's tables.
 int RunOptions(const OptionsArgs& args, const std::vector<CommandFlags>& commands);
-// `nerf run`'s training minutes when --minutes and --steps are not given.
-double DefaultRunMinutes(SceneKind kind);
 
 }  // namespace nerf
 

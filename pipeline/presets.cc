@@ -27,7 +27,8 @@ std::vector<ScenePreset> MakeTable() {
   // overfits (its held-out PSNR flat from a third of the budget while the training PSNR climbs).
   // Each value was chosen on fern at 15 minutes (docs/EVIDENCE.md): 2^16 samples per step scored
   // above 2^17 and far above 2^18; the learning rate falling 10x per 10k steps reaches the plateau
-  // of 15k's best runs ~3 minutes sooner, 20k peaks at 9 minutes and falls after; the distortion
+  // of 15k's best runs ~3 minutes sooner, 20k peaks at 9 minutes and falls after (annealed over 15
+  // minutes to 0.018x instead: 0.14 dB lower); the distortion
   // loss at 0.01 against 0.003-0.005, which score as high but render 30 % slower; the hash tables'
   // weight decay 0.07 led 0.01-0.1; the finest level 1024 (NDC's x and y span the image, so ~1.4
   // cells per pixel of a 504-pixel-wide capture) led 2048, whose finer levels fit what the views
@@ -121,6 +122,44 @@ AppliedPreset BudgetPreset(double default_minutes, const std::string& why) {
   return {"budget", StrCat("neither minutes nor steps was given: ", why), {{"minutes", default_minutes}}};
 }
 
+double RunBudgetMinutes(SceneKind kind) {
+  // A forward-facing scene, its learning rate annealed over the budget: in 4.5 minutes the Quick
+  // start's held-out PSNR of 7 minutes with the step decay (poses ~0.4 min, video and export
+  // ~1 min: under 6 minutes in all). Synthetic scenes: 7 minutes. A 360 capture's field holds the
+  // whole room around the subject: 10 minutes (bonsai, 252 photos: poses ~4 min, video ~3.5 min,
+  // within 20).
+  if (kind == SceneKind::kForwardFacing) return 4.5;
+  return kind == SceneKind::k360 ? 10 : 7;
+}
+
+AppliedPreset BudgetPreset(TrainingCommand command, const PreparedScene& scene, const std::string& model) {
+  if (command == TrainingCommand::kTrain) return BudgetPreset(10, "nerf train's default");
+  AppliedPreset preset = BudgetPreset(RunBudgetMinutes(scene.kind),
+                                      StrCat("nerf run's default for a ", SceneKindName(scene.kind), " scene"));
+  if (scene.space.ndc && model == "fast") {
+    // The NDC preset's step decay (10x per 10k steps) is at 0.08x by minute 4.5 on this machine, and
+    // the Quick start's held-out PSNR 0.2 dB short of its 7-minute figure; annealed to 0.018x over
+    // the short budget it reaches it. Over 15 minutes the step decay led (docs/EVIDENCE.md).
+    preset.values["fast"] = {{"lrate_decay", 0}, {"budget_decay", 0.018}};
+    preset.reason += ", its learning rate annealed to 0.018x over that short budget in place of the step decay";
+  }
+  return preset;
+}
+
+std::vector<AppliedPreset> CommandPresets(TrainingCommand command) {
+  if (command == TrainingCommand::kRun) return {RunStopPreset()};
+  return {};
+}
+
+AppliedPreset RunStopPreset() {
+  // A window of 1 minute ended fern's 15-minute curve at minute 7 with its final PSNR (0.01 dB
+  // below), and none of the Quick start's 7-minute, lego's 10-minute or bonsai's curves, which still
+  // rise (docs/EVIDENCE.md).
+  return {"nerf run",
+          "nerf run ends training once the held-out estimate has stopped rising; the budget is its cap",
+          {{"stop_when_flat_minutes", 1}}};
+}
+
 void ApplyPreset(const AppliedPreset& preset, PipelineConfig* config) {
   ApplyConfigJson(preset.values, "preset " + preset.name, config);
   config->presets.push_back(preset);
@@ -134,6 +173,11 @@ std::vector<std::string> PresetsSetting(const std::string& key) {
     for (const auto& [path, value] : values) {
       if (path == key) out.push_back(StrCat(preset.name, " (", preset.when, "): ", value.dump()));
     }
+  }
+  std::vector<std::pair<std::string, json>> run_values;
+  Flatten(RunStopPreset().values, "", &run_values);
+  for (const auto& [path, value] : run_values) {
+    if (path == key) out.push_back(StrCat("nerf run (every scene): ", value.dump()));
   }
   return out;
 }

@@ -34,14 +34,33 @@ const std::vector<ScenePreset>& ScenePresetTable();
 // The presets for `scene` and `model`, in the order they apply.
 std::vector<AppliedPreset> ScenePresets(const PreparedScene& scene, const std::string& model);
 
-// The budget a new run gets when neither the config file nor the flags set minutes or steps.
-AppliedPreset BudgetPreset(double default_minutes, const std::string& why);
+// The command that trains: its presets differ (nerf run's budgets and stopping rule).
+enum class TrainingCommand { kTrain, kRun };
+
+// A budget preset of `minutes`, and why.
+AppliedPreset BudgetPreset(double minutes, const std::string& why);
+// The budget a new run gets when neither the config file nor the flags set minutes or steps:
+// nerf train's 10 minutes; nerf run's RunBudgetMinutes of the scene's kind, and for a forward-facing
+// scene with the fast model its learning rate annealed over that budget in place of the NDC
+// preset's step decay. Applied before the config file and the flags, which override its values.
+AppliedPreset BudgetPreset(TrainingCommand command, const PreparedScene& scene, const std::string& model);
+// nerf run's training minutes when --minutes and --steps are not given.
+double RunBudgetMinutes(SceneKind kind);
+// The command's own presets, applied after the scene's and before the config file and the flags:
+// nerf run's RunStopPreset; none for nerf train.
+std::vector<AppliedPreset> CommandPresets(TrainingCommand command);
+
+// nerf run's rule for ending training (stop_when_flat_minutes 1): training ends once the held-out
+// estimate of the last minute is under stop_when_flat_db above the best before it, and the budget
+// is only its cap. Applied before the config file and the flags, so `--stop-when-flat 0` trains to
+// the budget.
+AppliedPreset RunStopPreset();
 
 // Sets the preset's values in `config` (through ApplyConfigJson) and records it.
 void ApplyPreset(const AppliedPreset& preset, PipelineConfig* config);
 
 // The presets that set option `key` (fast.grid.finest_resolution), as
-// "fast ndc (forward-facing scenes in NDC space): 1024".
+// "fast ndc (forward-facing scenes in NDC space): 1024"; the scenes' and nerf run's.
 std::vector<std::string> PresetsSetting(const std::string& key);
 
 // A preset's values as "fast.batch_samples=65536, fast.lrate_decay=10".

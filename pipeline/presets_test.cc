@@ -95,6 +95,41 @@ TEST(ScenePresets, AreOverriddenByFlagsAndRecordedWithTheirReasons) {
   EXPECT_INPUT_ERROR(ApplyConfigJson(json::parse(R"({"presets": 3})"), "c.json", &back), "c.json.presets");
 }
 
+// nerf train's budget is 10 minutes; nerf run's follows the kind of scene, and a forward-facing
+// scene's fast field anneals its learning rate over that short budget.
+TEST(BudgetPreset, FollowsTheCommandTheSceneAndTheModel) {
+  const PreparedScene fern = SceneOf(SceneKind::kForwardFacing, true, false);
+  const PreparedScene bonsai = SceneOf(SceneKind::k360, false, true);
+  const PreparedScene lego = SceneOf(SceneKind::kSynthetic, false, false);
+  EXPECT_EQ(BudgetPreset(TrainingCommand::kTrain, fern, "fast").values, json({{"minutes", 10}}));
+  PipelineConfig run_fern;
+  for (const AppliedPreset& p : ScenePresets(fern, "fast")) ApplyPreset(p, &run_fern);
+  ApplyPreset(BudgetPreset(TrainingCommand::kRun, fern, "fast"), &run_fern);
+  EXPECT_EQ(run_fern.minutes, 4.5);
+  EXPECT_EQ(run_fern.fast.lrate_decay, 0);  // the NDC preset's step decay replaced
+  EXPECT_EQ(run_fern.fast.budget_decay, 0.018);
+  EXPECT_NE(run_fern.presets.back().reason.find("annealed"), std::string::npos);
+  EXPECT_EQ(BudgetPreset(TrainingCommand::kRun, fern, "nerf").values, json({{"minutes", 4.5}}));
+  EXPECT_EQ(BudgetPreset(TrainingCommand::kRun, bonsai, "fast").values, json({{"minutes", 10}}));
+  EXPECT_EQ(BudgetPreset(TrainingCommand::kRun, lego, "fast").values, json({{"minutes", 7}}));
+  EXPECT_TRUE(CommandPresets(TrainingCommand::kTrain).empty());
+  EXPECT_EQ(Names(CommandPresets(TrainingCommand::kRun)), std::vector<std::string>{"nerf run"});
+}
+
+// nerf run's stopping rule is on unless a flag turns it off, and says why it is on.
+TEST(RunStopPreset, EndsTrainingOnAFlatMinuteUnlessAFlagSaysOtherwise) {
+  PipelineConfig config;
+  EXPECT_EQ(config.stop_when_flat_minutes, 0);  // nerf train trains to the budget
+  ApplyPreset(RunStopPreset(), &config);
+  EXPECT_EQ(config.stop_when_flat_minutes, 1);
+  EXPECT_EQ(config.stop_when_flat_db, PipelineConfig().stop_when_flat_db);
+  ASSERT_EQ(config.presets.size(), 1u);
+  EXPECT_NE(config.presets[0].reason.find("cap"), std::string::npos);
+  ApplyOptionText("stop_when_flat_minutes", "0", "--stop-when-flat 0", &config);
+  EXPECT_EQ(config.stop_when_flat_minutes, 0);
+  EXPECT_EQ(PresetsSetting("stop_when_flat_minutes"), std::vector<std::string>{"nerf run (every scene): 1"});
+}
+
 // Every key a preset sets is an option, of the model it is for; `nerf options` names the presets
 // that set each one.
 TEST(ScenePresets, SetOnlyOptionsOfTheirModelAndAreListedByOption) {

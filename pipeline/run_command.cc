@@ -16,13 +16,6 @@
 namespace nerf {
 namespace fs = std::filesystem;
 
-double DefaultRunMinutes(SceneKind kind) {
-  // Forward-facing and synthetic scenes converge in 7 minutes to what fern's Quick start shows
-  // (poses ~0.5 min, video ~1 min: ~9 minutes in all). A 360 capture's field holds the whole room
-  // around the subject: 10 minutes (bonsai, 252 photos: poses ~4 min, video ~3.5 min, within 20).
-  return kind == SceneKind::k360 ? 10 : 7;
-}
-
 namespace {
 
 // The pose pipeline's stages from SCENE/colmap/report.json, in the order they ran (the file keeps
@@ -70,13 +63,7 @@ int RunEndToEnd(const RunArgs& args, Clock::time_point process_start) {
   train.data_dir = scene_dir;
   train.out_dir = train_dir;
   train.overrides = args.overrides;
-  {
-    SceneLoadOptions load;
-    load.llff.load_images = false;
-    const SceneKind kind = LoadScene(scene_dir, load).kind;
-    train.default_minutes = DefaultRunMinutes(kind);
-    train.default_minutes_reason = StrCat("nerf run's default for a ", SceneKindName(kind), " scene");
-  }
+  train.command = TrainingCommand::kRun;
   // The training budget counts from the start of training, not of the whole run.
   const int trained = RunTrain(train, Clock::now());
   if (trained != 0) return trained;

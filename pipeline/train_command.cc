@@ -50,17 +50,17 @@ void ApplyOverrides(const ConfigOverrides& o, PipelineConfig* config) {
   config->fast.seed = config->nerf_train.seed = config->seed;
 }
 
-// Defaults, then the presets for what the scene setup decided and the model, then the config file
-// and the flags, then the budget preset if neither gave a budget.
+// Defaults, then the presets for what the scene setup decided and the model, then the budget
+// preset if neither the config file nor the flags give a budget, then the command's presets, then
+// the config file and the flags.
 PipelineConfig BuildConfig(const TrainArgs& args, const PreparedScene& scene) {
-  PipelineConfig given;  // the model comes from the file or the flags
+  PipelineConfig given;  // the model and the budget come from the file or the flags
   ApplyOverrides(args.overrides, &given);
   PipelineConfig config;
   for (const AppliedPreset& preset : ScenePresets(scene, given.model)) ApplyPreset(preset, &config);
+  if (given.minutes <= 0 && given.steps <= 0) ApplyPreset(BudgetPreset(args.command, scene, given.model), &config);
+  for (const AppliedPreset& preset : CommandPresets(args.command)) ApplyPreset(preset, &config);
   ApplyOverrides(args.overrides, &config);
-  if (config.minutes <= 0 && config.steps <= 0) {
-    ApplyPreset(BudgetPreset(args.default_minutes, args.default_minutes_reason), &config);
-  }
   config.Check();
   return config;
 }

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <regex>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -37,6 +38,10 @@ TEST(CliRun, MakesAVideoAReportAndAScene) {
   const std::string csv = ReadFileToString((out / "train" / "report" / "metrics.csv").string());
   EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 2);
   EXPECT_NE(r.output.find("space              ndc"), std::string::npos) << r.output;
+  // nerf run ends training once the held-out curve is flat, and says so.
+  EXPECT_NE(r.output.find("preset             nerf run"), std::string::npos) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(ReadFileToString((out / "train" / "config.json").string()))["stop_when_flat_minutes"],
+            1);
 
   // The report page, printed last, opens in a real browser: no console errors, every picture and
   // the video loaded (the page's own check says so), and the screenshot shows something.
