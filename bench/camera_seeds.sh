@@ -5,8 +5,10 @@
 # by 1 degree about a random axis and moved by 1 % of the camera spread (build/bench/camera_poses
 # perturb), `nerf train` with refinement on, `nerf eval` with the stored and with fitted test poses,
 # and the refined cameras against the reference in figures no choice of frame changes (pairwise
-# relative rotation, centres after a similarity alignment). Writes $OUT (default
-# bench/results/camera_seeds); prints one line per seed, then the worst of each figure.
+# relative rotation, centres after a similarity alignment), and the part of the rotation error that
+# is the rig's toe-in (build/bench/camera_poses compare: a near-gauge of forward-facing captures).
+# Writes $OUT (default bench/results/camera_seeds); prints one line per seed, then the worst of
+# each figure.
 # SET="KEY=VALUE ..." adds options to every run (nerf train --set).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,12 +45,16 @@ for s in seeds:
                  "stored": load(f"seed{s}.eval.json")["psnr"], "fitted": load(f"seed{s}.eval_fitted.json")["psnr"],
                  "restart": restart[-1] if restart else ""})
 print("seed | pairwise rotation before -> after (deg; max) | centres before -> after (% of spread; max) | "
+      "rotation rms after, without the toe-in (deg) | toe-in pan, tilt slopes before -> after (deg per spread) | "
       "held-out PSNR stored / fitted | restart")
 for r in rows:
     b, a = r["before"], r["after"]
     print(f"{r['seed']} | {b['mean_pairwise_rotation_deg']:.3f} -> {a['mean_pairwise_rotation_deg']:.4f} "
           f"({a['max_pairwise_rotation_deg']:.4f}) | {100 * b['mean_centre_offset_of_spread']:.3f} -> "
           f"{100 * a['mean_centre_offset_of_spread']:.3f} ({100 * a['max_centre_offset_of_spread']:.3f}) | "
+          f"{a['rotation_rms_deg']:.3f}, {a['rotation_rms_without_toe_in_deg']:.3f} | "
+          f"{b['toe_in_pan_per_right_deg']:+.2f}, {b['toe_in_tilt_per_up_deg']:+.2f} -> "
+          f"{a['toe_in_pan_per_right_deg']:+.2f}, {a['toe_in_tilt_per_up_deg']:+.2f} | "
           f"{r['stored']:.2f} / {r['fitted']:.2f} | {r['restart'] or 'none'}")
 worst = lambda key: max(r["after"][key] for r in rows)
 print(f"worst: pairwise rotation {worst('mean_pairwise_rotation_deg'):.4f} deg, centres "
