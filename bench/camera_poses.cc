@@ -38,9 +38,14 @@ std::vector<Eigen::Matrix4d> Poses(const LlffPosesBounds& poses_bounds) {
   return out;
 }
 
-double Spread(const std::vector<Eigen::Matrix4d>& poses) {
+Eigen::Vector3d MeanCentre(const std::vector<Eigen::Matrix4d>& poses) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& pose : poses) mean += pose.block<3, 1>(0, 3) / poses.size();
+  return mean;
+}
+
+double Spread(const std::vector<Eigen::Matrix4d>& poses) {
+  const Eigen::Vector3d mean = MeanCentre(poses);
   double radius = 0;
   for (const auto& pose : poses) radius = std::max(radius, (pose.block<3, 1>(0, 3) - mean).norm());
   return 2 * radius;  // as CompareCameraSets measures it
@@ -63,12 +68,6 @@ Eigen::Matrix3d RigAxes(const std::vector<Eigen::Matrix4d>& poses) {
   for (const auto& pose : poses) sum += pose.block<3, 3>(0, 0);
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
   return svd.matrixU() * svd.matrixV().transpose();
-}
-
-Eigen::Vector3d MeanCentre(const std::vector<Eigen::Matrix4d>& poses) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& pose : poses) mean += pose.block<3, 1>(0, 3) / poses.size();
-  return mean;
 }
 
 // Every training view turned by the toe-in (FitToeIn below) of SLOPE degrees per spread: panned by

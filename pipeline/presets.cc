@@ -28,8 +28,7 @@ std::vector<ScenePreset> MakeTable() {
   // Each value was chosen on fern at 15 minutes (docs/EVIDENCE.md): 2^16 samples per step scored
   // above 2^17 and far above 2^18; the learning rate falling 10x per 10k steps reaches the plateau
   // of 15k's best runs ~3 minutes sooner, 20k peaks at 9 minutes and falls after (annealed over 15
-  // minutes to 0.018x instead: 0.14 dB lower); the distortion
-  // loss at 0.01 against 0.003-0.005, which score as high but render 30 % slower; the hash tables'
+  // minutes to 0.018x instead: 0.14 dB lower); the distortion loss at 0.01 against 0.003-0.005, which score as high but render 30 % slower; the hash tables'
   // weight decay 0.07 led 0.01-0.1; the finest level 1024 (NDC's x and y span the image, so ~1.4
   // cells per pixel of a 504-pixel-wide capture) led 2048, whose finer levels fit what the views
   // leave free.
@@ -174,10 +173,12 @@ std::vector<std::string> PresetsSetting(const std::string& key) {
       if (path == key) out.push_back(StrCat(preset.name, " (", preset.when, "): ", value.dump()));
     }
   }
-  std::vector<std::pair<std::string, json>> run_values;
-  Flatten(RunStopPreset().values, "", &run_values);
-  for (const auto& [path, value] : run_values) {
-    if (path == key) out.push_back(StrCat("nerf run (every scene): ", value.dump()));
+  for (const AppliedPreset& preset : CommandPresets(TrainingCommand::kRun)) {
+    std::vector<std::pair<std::string, json>> values;
+    Flatten(preset.values, "", &values);
+    for (const auto& [path, value] : values) {
+      if (path == key) out.push_back(StrCat(preset.name, " (every scene): ", value.dump()));
+    }
   }
   return out;
 }
